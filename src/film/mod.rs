@@ -1,0 +1,143 @@
+//! Pixels: a linear f32 RGB film, the sub-pixel sample pattern both backends
+//! share, and the encodings from linear values to 8-bit pixels.
+
+use crate::math::Rgb;
+use glam::Vec2;
+
+/// A linear, unclamped RGB image, row-major from the top-left corner.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Film {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width · height` pixels, each the mean of its samples.
+    pub pixels: Vec<Rgb>,
+}
+
+impl Film {
+    /// A film filled with one colour.
+    pub fn new(width: u32, height: u32, fill: Rgb) -> Self {
+        Film {
+            width,
+            height,
+            pixels: vec![fill; width as usize * height as usize],
+        }
+    }
+
+    /// The pixel at column `x`, row `y`.
+    #[inline]
+    pub fn get(&self, x: u32, y: u32) -> Rgb {
+        self.pixels[y as usize * self.width as usize + x as usize]
+    }
+
+    /// 8-bit RGB bytes, row-major, each channel clamped to [0, 1] and encoded.
+    pub fn to_rgb8(&self, encoding: crate::scene::Encoding) -> Vec<u8> {
+        let mut out = Vec::with_capacity(self.pixels.len() * 3);
+        for p in &self.pixels {
+            for c in p.to_array() {
+                out.push(encode(c, encoding));
+            }
+        }
+        out
+    }
+}
+
+/// A linear value to an 8-bit code: clamp to [0, 1], apply the encoding,
+/// round to nearest (so 0.5 → 128 with the direct mapping). NaN maps to 0.
+#[inline]
+pub fn encode(value: f32, encoding: crate::scene::Encoding) -> u8 {
+    let v = if value.is_nan() { 0.0 } else { value.clamp(0.0, 1.0) };
+    let v = match encoding {
+        crate::scene::Encoding::Linear => v,
+        crate::scene::Encoding::Srgb => {
+            if v <= 0.003_130_8 {
+                12.92 * v
+            } else {
+                1.055 * v.powf(1.0 / 2.4) - 0.055
+            }
+        }
+    };
+    (v * 255.0 + 0.5) as u8
+}
+
+/// The sub-pixel positions of `n` samples in the unit square, the same for
+/// every pixel and both backends.
+///
+/// # Guarantees
+/// One sample is the pixel centre (0.5, 0.5). A square count k² is a regular
+/// k × k grid of cell centres; any other count is a Hammersley set (x = (i+½)/n,
+/// y = the base-2 radical inverse of i, shifted by half a cell).
+pub fn sample_offsets(n: u32) -> Vec<Vec2> {
+    let n = n.max(1);
+    let k = (n as f32).sqrt().round() as u32;
+    if k * k == n {
+        let mut out = Vec::with_capacity(n as usize);
+        for j in 0..k {
+            for i in 0..k {
+                out.push(Vec2::new((i as f32 + 0.5) / k as f32, (j as f32 + 0.5) / k as f32));
+            }
+        }
+        return out;
+    }
+    (0..n)
+        .map(|i| {
+            let y = (i.reverse_bits() as f64 / (1u64 << 32) as f64) as f32;
+            Vec2::new((i as f32 + 0.5) / n as f32, (y + 0.5 / n as f32).fract())
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Encoding;
+
+    #[test]
+    fn direct_mapping_reads_the_numbers() {
+        assert_eq!(encode(0.5, Encoding::Linear), 128);
+        assert_eq!(encode(0.0, Encoding::Linear), 0);
+        assert_eq!(encode(1.0, Encoding::Linear), 255);
+        assert_eq!(encode(7.0, Encoding::Linear), 255);
+        assert_eq!(encode(-1.0, Encoding::Linear), 0);
+        assert_eq!(encode(f32::NAN, Encoding::Linear), 0);
+        assert_eq!(encode(0.2, Encoding::Linear), 51);
+    }
+
+    #[test]
+    fn srgb_mapping_matches_the_standard() {
+        // sRGB(0.5) = 0.7354 → 188; sRGB(0.2) = 0.4845 → 124.
+        assert_eq!(encode(0.5, Encoding::Srgb), 188);
+        assert_eq!(encode(0.2, Encoding::Srgb), 124);
+        assert_eq!(encode(1.0, Encoding::Srgb), 255);
+    }
+
+    #[test]
+    fn sample_patterns_are_inside_and_centred() {
+        assert_eq!(sample_offsets(1), vec![Vec2::splat(0.5)]);
+        for n in [2, 3, 4, 5, 8, 9, 16] {
+            let s = sample_offsets(n);
+            assert_eq!(s.len(), n as usize);
+            assert!(s.iter().all(|p| p.x > 0.0 && p.x < 1.0 && p.y > 0.0 && p.y < 1.0));
+            let mean = s.iter().copied().sum::<Vec2>() / n as f32;
+            assert!(mean.distance(Vec2::splat(0.5)) < 0.15, "{n}: {mean}");
+        }
+    }
+}
+
+/// Receives the progress of a render; a progress bar implements it.
+pub trait Progress: Sync {
+    /// Called once, before any work, with the number of work units.
+    fn start(&self, total: u64);
+    /// Called as units finish, from any thread.
+    fn advance(&self, done: u64);
+}
+
+/// Reports nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoProgress;
+
+impl Progress for NoProgress {
+    fn start(&self, _: u64) {}
+    fn advance(&self, _: u64) {}
+}

@@ -1,0 +1,630 @@
+//! The illumination model of SPEC §1, written once: every backend and every
+//! shading method reduces a visible point to a [`SurfaceSample`] and calls
+//! [`shade`] (or [`shade_terms`] to see each term apart), then applies depth
+//! cueing with [`Lighting::depth_cue`]. The model never casts a ray: shadows
+//! come in through the [`Visibility`] trait, which the ray tracer answers with
+//! shadow rays and the rasterizer with [`AlwaysVisible`].
+//!
+//! # Formula
+//! ```text
+//! I_λ = I_aλ(P)·k_aλ + Σ_i f_att(d_i)·I_pλ,i·[k_dλ·max(N·L_i, 0) + k_sλ·spec_i]
+//! spec_i = max(R_i·V, 0)^n  (Phong, R_i = 2(N·L_i)N − L_i)
+//!        | max(N·H_i, 0)^n  (Blinn–Phong, H_i = normalize(L_i + V)),  0 where N·L_i ≤ 0
+//! I'_λ = s_o·I_λ + (1 − s_o)·I_dcλ                       (depth cueing)
+//! ```
+//! References: Phong, "Illumination for computer generated pictures" (CACM
+//! 1975); Blinn, "Models of light reflection for computer synthesized pictures"
+//! (SIGGRAPH 1977); Foley, van Dam et al., *Computer Graphics*, §16.1.
+
+use crate::math::Rgb;
+use crate::scene::{
+    Ambient, AmbientField, Attenuation, DepthCue, DepthCueCurve, Light, Material, Scene, SpecularModel, Terms,
+};
+use glam::Vec3;
+
+/// The distance below which point-light attenuation treats `d` as this value.
+///
+/// `1/d` and `1/d²` grow without bound as a surface point approaches the light
+/// (the lecture's warning); clamping `d` to 10⁻³ scene units bounds them at 10³
+/// and 10⁶, finite, so no inf or NaN ever reaches the image. The safe form
+/// needs no guard: `min(1/q, 1)` is computed as `1` whenever `q ≤ 1`,
+/// including `q = 0`.
+pub const MIN_LIGHT_DISTANCE: f32 = 1e-3;
+
+/// A visible point, reduced to what the model needs.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceSample<'a> {
+    /// P, world space.
+    pub position: Vec3,
+    /// N, the unit shading normal, on the viewer's side of the surface.
+    pub normal: Vec3,
+    /// V, the unit direction from P to the eye.
+    pub to_viewer: Vec3,
+    /// The material at P.
+    pub material: &'a Material,
+}
+
+/// One light as seen from a surface point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightSample {
+    /// `f_att(d) · I_p`.
+    pub radiance: Rgb,
+    /// L, the unit direction from the point to the light.
+    pub to_light: Vec3,
+    /// d, the distance to the light (infinite for directional lights).
+    pub distance: f32,
+    /// f_att(d).
+    pub attenuation: f32,
+}
+
+/// Answers whether a light reaches a point (shadows).
+pub trait Visibility {
+    /// Whether nothing blocks the segment from `point` (with geometric normal
+    /// `normal`, for offsetting) towards `light`.
+    fn is_unoccluded(&self, point: Vec3, normal: Vec3, light: &LightSample) -> bool;
+}
+
+/// Every light reaches every point: the classic model, without shadows.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct AlwaysVisible;
+
+impl Visibility for AlwaysVisible {
+    #[inline]
+    fn is_unoccluded(&self, _: Vec3, _: Vec3, _: &LightSample) -> bool {
+        true
+    }
+}
+
+/// Everything the model reads that does not depend on the point: the lights,
+/// the ambient light, the depth cue, and which terms are on.
+#[derive(Clone, Copy, Debug)]
+pub struct Lighting<'a> {
+    /// The light sources.
+    pub lights: &'a [Light],
+    /// I_a.
+    pub ambient: &'a Ambient,
+    /// The depth cue, if any and if its term is on.
+    pub depth_cue: Option<&'a DepthCue>,
+    /// The terms switched on.
+    pub terms: Terms,
+    /// The default specular formula.
+    pub specular: SpecularModel,
+}
+
+/// The terms of the model at one point, before depth cueing. Their sum is the
+/// intensity (see [`TermContributions::total`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TermContributions {
+    /// `I_a(P)·k_a`.
+    pub ambient: Rgb,
+    /// `Σ f_att·I_p·k_d·max(N·L, 0)`.
+    pub diffuse: Rgb,
+    /// `Σ f_att·I_p·k_s·spec`.
+    pub specular: Rgb,
+    /// The material's colour for colour-only (unlit) materials, else zero.
+    pub unlit: Rgb,
+}
+
+impl TermContributions {
+    /// The intensity I: the sum of the terms.
+    #[inline]
+    pub fn total(&self) -> Rgb {
+        self.ambient + self.diffuse + self.specular + self.unlit
+    }
+}
+
+impl<'a> Lighting<'a> {
+    /// The lighting of a scene, honouring its term switches.
+    pub fn from_scene(scene: &'a Scene) -> Self {
+        let terms = scene.render.terms;
+        Lighting {
+            lights: &scene.lights,
+            ambient: &scene.ambient,
+            depth_cue: scene.depth_cue.as_ref().filter(|_| terms.depth_cue),
+            terms,
+            specular: scene.render.specular,
+        }
+    }
+
+    /// Applies depth cueing to the intensity of a point at view depth `depth`.
+    #[inline]
+    pub fn depth_cue(&self, intensity: Rgb, depth: f32) -> Rgb {
+        match self.depth_cue {
+            Some(cue) => cue.apply(intensity, depth),
+            None => intensity,
+        }
+    }
+}
+
+/// The intensity `I` at a point, before depth cueing.
+#[inline]
+pub fn shade(sample: &SurfaceSample, lighting: &Lighting, visibility: &impl Visibility) -> Rgb {
+    shade_terms(sample, lighting, visibility).total()
+}
+
+/// The model's terms at a point, each on its own.
+pub fn shade_terms(sample: &SurfaceSample, lighting: &Lighting, visibility: &impl Visibility) -> TermContributions {
+    let m = sample.material;
+    if m.unlit {
+        return TermContributions {
+            unlit: m.kd,
+            ..Default::default()
+        };
+    }
+    let terms = lighting.terms;
+    let mut out = TermContributions::default();
+    if terms.ambient {
+        out.ambient = ambient_at(lighting.ambient, sample.position) * m.ka;
+    }
+    if !(terms.diffuse || terms.specular) {
+        return out;
+    }
+    let n = sample.normal;
+    let v = sample.to_viewer;
+    let model = m.specular.unwrap_or(lighting.specular);
+    for light in lighting.lights {
+        let Some(ls) = sample_light(light, sample.position, terms.attenuation) else {
+            continue;
+        };
+        let n_dot_l = n.dot(ls.to_light);
+        if n_dot_l <= 0.0 || !visibility.is_unoccluded(sample.position, n, &ls) {
+            continue;
+        }
+        if terms.diffuse {
+            out.diffuse += ls.radiance * m.kd * n_dot_l;
+        }
+        if terms.specular && m.ks != Rgb::ZERO {
+            out.specular += ls.radiance * m.ks * specular_factor(model, n, ls.to_light, v, m.shininess);
+        }
+    }
+    out
+}
+
+/// `spec`: the specular factor for a light with `N·L > 0`.
+///
+/// # Formula
+/// ```text
+/// Phong:  max(R·V, 0)^n,  R = 2(N·L)N − L
+/// Blinn:  max(N·H, 0)^n,  H = normalize(L + V)
+/// ```
+#[inline]
+pub fn specular_factor(model: SpecularModel, n: Vec3, to_light: Vec3, to_viewer: Vec3, shininess: f32) -> f32 {
+    let cos = match model {
+        SpecularModel::Phong => reflect(to_light, n).dot(to_viewer),
+        SpecularModel::Blinn => match (to_light + to_viewer).try_normalize() {
+            Some(h) => n.dot(h),
+            None => 0.0,
+        },
+    };
+    cos.max(0.0).powf(shininess)
+}
+
+/// `R = 2(N·L)N − L`, the mirror image of `l` about the unit normal `n`.
+#[inline]
+pub fn reflect(l: Vec3, n: Vec3) -> Vec3 {
+    2.0 * n.dot(l) * n - l
+}
+
+/// A light as seen from `point`; `None` when the point is at the light itself
+/// (no direction exists, so the light adds nothing there).
+#[inline]
+pub fn sample_light(light: &Light, point: Vec3, attenuation_on: bool) -> Option<LightSample> {
+    match *light {
+        Light::Point {
+            position,
+            intensity,
+            attenuation: att,
+        } => {
+            let offset = position - point;
+            let distance = offset.length();
+            let to_light = (offset / distance).try_normalize()?;
+            let f = if attenuation_on { attenuation(att, distance) } else { 1.0 };
+            Some(LightSample {
+                radiance: intensity * f,
+                to_light,
+                distance,
+                attenuation: f,
+            })
+        }
+        Light::Directional { direction, intensity } => Some(LightSample {
+            radiance: intensity,
+            to_light: -direction,
+            distance: f32::INFINITY,
+            attenuation: 1.0,
+        }),
+    }
+}
+
+/// `f_att(d)`, finite and non-negative for every `d ≥ 0` (see [`MIN_LIGHT_DISTANCE`]).
+///
+/// # Formula
+/// ```text
+/// none: 1    inverse: 1/d    inverse-square: 1/d²    safe: min(1/(c1 + c2·d + c3·d²), 1)
+/// ```
+#[inline]
+pub fn attenuation(att: Attenuation, distance: f32) -> f32 {
+    let d = distance.max(MIN_LIGHT_DISTANCE);
+    match att {
+        Attenuation::None => 1.0,
+        Attenuation::Inverse => 1.0 / d,
+        Attenuation::InverseSquare => 1.0 / (d * d),
+        Attenuation::Safe { c1, c2, c3 } => {
+            let q = c1 + c2 * distance + c3 * distance * distance;
+            if q <= 1.0 { 1.0 } else { 1.0 / q }
+        }
+    }
+}
+
+/// `I_a(P)`, never below 0.
+#[inline]
+pub fn ambient_at(ambient: &Ambient, p: Vec3) -> Rgb {
+    match ambient {
+        Ambient::Constant(c) => *c,
+        Ambient::Field(field) => field.evaluate(p).max(Rgb::ZERO),
+    }
+}
+
+impl AmbientField {
+    /// The polynomial's value at `p`, per channel (may be negative; see [`ambient_at`]).
+    pub fn evaluate(&self, p: Vec3) -> Rgb {
+        let channel = |i: usize| match self {
+            AmbientField::Linear(c) => {
+                let c = &c[i];
+                c[0] + c[1] * p.x + c[2] * p.y + c[3] * p.z
+            }
+            AmbientField::Quadratic(c) => {
+                let c = &c[i];
+                c[0] + c[1] * p.x
+                    + c[2] * p.y
+                    + c[3] * p.z
+                    + c[4] * p.x * p.x
+                    + c[5] * p.y * p.y
+                    + c[6] * p.z * p.z
+                    + c[7] * p.x * p.y
+                    + c[8] * p.y * p.z
+                    + c[9] * p.z * p.x
+            }
+        };
+        Rgb::new(channel(0), channel(1), channel(2))
+    }
+}
+
+impl DepthCue {
+    /// `s_o`, the scale factor at view depth `z`.
+    ///
+    /// # Formula
+    /// ```text
+    /// s_o = s_f                                     z ≤ z_f
+    ///     = s_b + (s_f − s_b)·w(t),  t = (z_b − z)/(z_b − z_f)   z_f < z < z_b
+    ///     = s_b                                     z ≥ z_b
+    /// w(t) = t (linear) or 3t² − 2t³ (sigmoid: smoothstep, same ends, no jump)
+    /// ```
+    #[inline]
+    pub fn scale(&self, z: f32) -> f32 {
+        if z <= self.front {
+            return self.front_scale;
+        }
+        if z >= self.back {
+            return self.back_scale;
+        }
+        let t = (self.back - z) / (self.back - self.front);
+        let w = match self.curve {
+            DepthCueCurve::Linear => t,
+            DepthCueCurve::Sigmoid => t * t * (3.0 - 2.0 * t),
+        };
+        self.back_scale + (self.front_scale - self.back_scale) * w
+    }
+
+    /// `I' = s_o·I + (1 − s_o)·I_dc`.
+    #[inline]
+    pub fn apply(&self, intensity: Rgb, z: f32) -> Rgb {
+        let s = self.scale(z);
+        s * intensity + (1.0 - s) * self.color
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn material() -> Material {
+        Material {
+            ka: Rgb::new(0.3, 0.2, 0.1),
+            kd: Rgb::new(0.6, 0.5, 0.4),
+            ks: Rgb::new(0.5, 0.5, 0.5),
+            shininess: 10.0,
+            ..Material::default()
+        }
+    }
+
+    fn lighting<'a>(lights: &'a [Light], ambient: &'a Ambient) -> Lighting<'a> {
+        Lighting {
+            lights,
+            ambient,
+            depth_cue: None,
+            terms: Terms::default(),
+            specular: SpecularModel::Phong,
+        }
+    }
+
+    fn close(a: Rgb, b: Rgb) -> bool {
+        (a - b).abs().max_element() < 1e-5
+    }
+
+    #[test]
+    fn lambert_at_normal_incidence_is_kd_i_over_d_squared() {
+        let lights = [Light::Point {
+            position: Vec3::new(0.0, 2.0, 0.0),
+            intensity: Rgb::new(1.0, 0.5, 0.25),
+            attenuation: Attenuation::InverseSquare,
+        }];
+        let ambient = Ambient::Constant(Rgb::ZERO);
+        let m = Material {
+            ks: Rgb::ZERO,
+            ..material()
+        };
+        let s = SurfaceSample {
+            position: Vec3::ZERO,
+            normal: Vec3::Y,
+            to_viewer: Vec3::Z,
+            material: &m,
+        };
+        let i = shade(&s, &lighting(&lights, &ambient), &AlwaysVisible);
+        // kd · I / d² with d = 2.
+        assert!(close(i, Rgb::new(0.6 * 1.0 / 4.0, 0.5 * 0.5 / 4.0, 0.4 * 0.25 / 4.0)), "{i}");
+    }
+
+    #[test]
+    fn lambert_at_sixty_degrees_halves() {
+        let dir = Vec3::new(3f32.sqrt() / 2.0, -0.5, 0.0); // 60° from the normal
+        let lights = [Light::Directional {
+            direction: dir,
+            intensity: Rgb::ONE,
+        }];
+        let ambient = Ambient::Constant(Rgb::ZERO);
+        let m = Material {
+            ks: Rgb::ZERO,
+            ..material()
+        };
+        let s = SurfaceSample {
+            position: Vec3::ZERO,
+            normal: Vec3::Y,
+            to_viewer: Vec3::Y,
+            material: &m,
+        };
+        let i = shade(&s, &lighting(&lights, &ambient), &AlwaysVisible);
+        assert!(close(i, m.kd * 0.5), "{i}");
+    }
+
+    #[test]
+    fn head_on_sum_is_ambient_plus_diffuse_plus_specular() {
+        // Light behind the eye, eye on the normal: N·L = 1 and R·V = 1.
+        let lights = [Light::Directional {
+            direction: -Vec3::Z,
+            intensity: Rgb::new(0.8, 0.8, 0.8),
+        }];
+        let ambient = Ambient::Constant(Rgb::splat(0.5));
+        let m = material();
+        let s = SurfaceSample {
+            position: Vec3::ZERO,
+            normal: Vec3::Z,
+            to_viewer: Vec3::Z,
+            material: &m,
+        };
+        let t = shade_terms(&s, &lighting(&lights, &ambient), &AlwaysVisible);
+        assert!(close(t.ambient, Rgb::new(0.15, 0.1, 0.05)));
+        assert!(close(t.diffuse, Rgb::new(0.48, 0.4, 0.32)));
+        assert!(close(t.specular, Rgb::splat(0.4)));
+    }
+
+    #[test]
+    fn phong_peak_sits_on_the_mirror_direction() {
+        let n = Vec3::Y;
+        let l = Vec3::new(1.0, 1.0, 0.0).normalize();
+        let mirror = Vec3::new(-1.0, 1.0, 0.0).normalize();
+        let peak = specular_factor(SpecularModel::Phong, n, l, mirror, 50.0);
+        assert!((peak - 1.0).abs() < 1e-5);
+        for angle in [0.05f32, 0.2, 0.5] {
+            let off = glam::Quat::from_rotation_z(angle) * mirror;
+            assert!(specular_factor(SpecularModel::Phong, n, l, off, 50.0) < peak);
+            // R·V = cos(angle) exactly, so the factor is cos^n.
+            let expected = angle.cos().powf(50.0);
+            assert!((specular_factor(SpecularModel::Phong, n, l, off, 50.0) - expected).abs() < 1e-4);
+        }
+        // Blinn–Phong peaks there too (H = N).
+        assert!((specular_factor(SpecularModel::Blinn, n, l, mirror, 50.0) - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn blinn_uses_the_half_vector() {
+        // L along the normal, V at 60°: H at 30°, so N·H = cos 30°.
+        let v = Vec3::new(3f32.sqrt() / 2.0, 0.5, 0.0);
+        let v = Vec3::new(v.y, v.x, 0.0); // 30° from x-axis → 60° from y
+        let f = specular_factor(SpecularModel::Blinn, Vec3::Y, Vec3::Y, v, 4.0);
+        assert!((f - (30f32.to_radians().cos()).powi(4)).abs() < 1e-5, "{f}");
+        // Phong at the same geometry: R = N, R·V = cos 60° = 0.5.
+        let f = specular_factor(SpecularModel::Phong, Vec3::Y, Vec3::Y, v, 4.0);
+        assert!((f - 0.0625).abs() < 1e-5);
+    }
+
+    #[test]
+    fn no_light_from_behind_the_surface() {
+        let lights = [Light::Point {
+            position: Vec3::new(0.0, -1.0, 0.0),
+            intensity: Rgb::ONE,
+            attenuation: Attenuation::None,
+        }];
+        let ambient = Ambient::Constant(Rgb::splat(0.1));
+        let m = material();
+        let s = SurfaceSample {
+            position: Vec3::ZERO,
+            normal: Vec3::Y,
+            to_viewer: -Vec3::Y,
+            material: &m,
+        };
+        let t = shade_terms(&s, &lighting(&lights, &ambient), &AlwaysVisible);
+        assert_eq!(t.diffuse, Rgb::ZERO);
+        assert_eq!(t.specular, Rgb::ZERO);
+        assert!(close(t.ambient, m.ka * 0.1));
+    }
+
+    #[test]
+    fn attenuation_forms_ordered_and_finite() {
+        let safe = Attenuation::Safe {
+            c1: 1.0,
+            c2: 0.5,
+            c3: 0.25,
+        };
+        // d = 0.5: 1/d² = 4 > 1/d = 2 > none = 1 ≥ safe (clamped to 1).
+        assert_eq!(attenuation(Attenuation::InverseSquare, 0.5), 4.0);
+        assert_eq!(attenuation(Attenuation::Inverse, 0.5), 2.0);
+        assert_eq!(attenuation(Attenuation::None, 0.5), 1.0);
+        assert_eq!(attenuation(safe, 0.5), 1.0 / (1.0 + 0.25 + 0.0625));
+        // d = 1: all the pure forms are 1.
+        assert_eq!(attenuation(Attenuation::InverseSquare, 1.0), 1.0);
+        assert_eq!(attenuation(Attenuation::Inverse, 1.0), 1.0);
+        assert_eq!(attenuation(safe, 1.0), 1.0 / 1.75);
+        // d = 4: none > 1/d > 1/d², safe = 1/(1 + 2 + 4).
+        assert_eq!(attenuation(Attenuation::Inverse, 4.0), 0.25);
+        assert_eq!(attenuation(Attenuation::InverseSquare, 4.0), 0.0625);
+        assert!((attenuation(safe, 4.0) - 1.0 / 7.0).abs() < 1e-7);
+        // The safe form never exceeds 1.
+        let strong = Attenuation::Safe {
+            c1: 0.1,
+            c2: 0.0,
+            c3: 0.0,
+        };
+        assert_eq!(attenuation(strong, 2.0), 1.0);
+        // d = 0 never gives inf or NaN.
+        for att in [Attenuation::None, Attenuation::Inverse, Attenuation::InverseSquare, safe, strong] {
+            let f = attenuation(att, 0.0);
+            assert!(f.is_finite() && f >= 0.0, "{att:?} {f}");
+        }
+        let zero = Attenuation::Safe {
+            c1: 0.0,
+            c2: 1.0,
+            c3: 0.0,
+        };
+        assert_eq!(attenuation(zero, 0.0), 1.0);
+    }
+
+    #[test]
+    fn light_at_the_point_adds_nothing_and_no_nan() {
+        let lights = [Light::Point {
+            position: Vec3::ZERO,
+            intensity: Rgb::ONE,
+            attenuation: Attenuation::InverseSquare,
+        }];
+        let ambient = Ambient::Constant(Rgb::splat(0.1));
+        let m = material();
+        let s = SurfaceSample {
+            position: Vec3::ZERO,
+            normal: Vec3::Y,
+            to_viewer: Vec3::Y,
+            material: &m,
+        };
+        let i = shade(&s, &lighting(&lights, &ambient), &AlwaysVisible);
+        assert!(i.is_finite());
+        assert!(close(i, m.ka * 0.1));
+    }
+
+    #[test]
+    fn depth_cue_hits_its_end_values() {
+        for curve in [DepthCueCurve::Linear, DepthCueCurve::Sigmoid] {
+            let cue = DepthCue {
+                color: Rgb::new(0.6, 0.6, 0.7),
+                front: 2.0,
+                back: 10.0,
+                front_scale: 1.0,
+                back_scale: 0.2,
+                curve,
+            };
+            let i = Rgb::new(0.9, 0.1, 0.3);
+            assert_eq!(cue.apply(i, 1.0), i);
+            assert!(close(cue.apply(i, 2.0), i));
+            assert!(close(cue.apply(i, 10.0), 0.2 * i + 0.8 * cue.color));
+            assert!(close(cue.apply(i, 50.0), 0.2 * i + 0.8 * cue.color));
+            // Monotonic in between, and continuous at both ends.
+            let mut last = cue.scale(2.0);
+            for k in 1..=80 {
+                let s = cue.scale(2.0 + k as f32 * 0.1);
+                assert!(s <= last + 1e-6);
+                last = s;
+            }
+            assert!((cue.scale(2.0001) - 1.0).abs() < 1e-3 && (cue.scale(9.9999) - 0.2).abs() < 1e-3);
+        }
+        let linear = DepthCue {
+            color: Rgb::ZERO,
+            front: 2.0,
+            back: 10.0,
+            front_scale: 1.0,
+            back_scale: 0.0,
+            curve: DepthCueCurve::Linear,
+        };
+        // s_o = s_b + (z_b − z)(s_f − s_b)/(z_b − z_f) = (10 − 4)/8.
+        assert!((linear.scale(4.0) - 0.75).abs() < 1e-6);
+        let sigmoid = DepthCue {
+            curve: DepthCueCurve::Sigmoid,
+            ..linear.clone()
+        };
+        assert!((sigmoid.scale(6.0) - 0.5).abs() < 1e-6);
+        assert!(sigmoid.scale(4.0) > linear.scale(4.0));
+    }
+
+    #[test]
+    fn ambient_field_is_evaluated_and_never_negative() {
+        let field = AmbientField::Linear([[0.5, 0.1, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [-1.0, 0.0, 0.0, 0.0]]);
+        let a = ambient_at(&Ambient::Field(field), Vec3::new(2.0, 0.25, 0.0));
+        assert!(close(a, Rgb::new(0.7, 0.25, 0.0)));
+        let q = AmbientField::Quadratic([[0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.5]; 3]);
+        // x² + 0.5·z·x at (2, 0, 3) = 4 + 3.
+        assert!(close(q.evaluate(Vec3::new(2.0, 0.0, 3.0)), Rgb::splat(7.0)));
+    }
+
+    #[test]
+    fn each_term_switches_off_alone() {
+        let lights = [Light::Directional {
+            direction: -Vec3::Z,
+            intensity: Rgb::ONE,
+        }];
+        let ambient = Ambient::Constant(Rgb::splat(0.5));
+        let m = material();
+        let s = SurfaceSample {
+            position: Vec3::ZERO,
+            normal: Vec3::Z,
+            to_viewer: Vec3::Z,
+            material: &m,
+        };
+        let all = shade_terms(&s, &lighting(&lights, &ambient), &AlwaysVisible);
+        for (off, pick) in [
+            (Terms { ambient: false, ..Terms::default() }, 0),
+            (Terms { diffuse: false, ..Terms::default() }, 1),
+            (Terms { specular: false, ..Terms::default() }, 2),
+        ] {
+            let mut l = lighting(&lights, &ambient);
+            l.terms = off;
+            let t = shade_terms(&s, &l, &AlwaysVisible);
+            let parts = [t.ambient, t.diffuse, t.specular];
+            let full = [all.ambient, all.diffuse, all.specular];
+            for k in 0..3 {
+                assert_eq!(parts[k], if k == pick { Rgb::ZERO } else { full[k] });
+            }
+        }
+    }
+
+    #[test]
+    fn unlit_material_shows_its_colour() {
+        let m = Material {
+            unlit: true,
+            ..material()
+        };
+        let ambient = Ambient::Constant(Rgb::ZERO);
+        let s = SurfaceSample {
+            position: Vec3::ZERO,
+            normal: Vec3::Z,
+            to_viewer: Vec3::Z,
+            material: &m,
+        };
+        assert_eq!(shade(&s, &lighting(&[], &ambient), &AlwaysVisible), m.kd);
+    }
+}

@@ -1,0 +1,97 @@
+//! Writing films: 8-bit PNG (the direct mapping or sRGB) and PFM (linear,
+//! unclamped floats). A file is written whole or not at all: the bytes go to
+//! a temporary file beside the target, which is renamed over it only once
+//! complete.
+
+use crate::film::Film;
+use crate::scene::Encoding;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The kind of image file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageFormat {
+    /// 8-bit RGB PNG.
+    Png,
+    /// Portable float map: 32-bit linear RGB, unclamped (HDR).
+    Pfm,
+}
+
+impl ImageFormat {
+    /// The format an output path asks for by its extension, if known.
+    pub fn from_path(path: &Path) -> Option<ImageFormat> {
+        match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
+            "png" => Some(ImageFormat::Png),
+            "pfm" => Some(ImageFormat::Pfm),
+            _ => None,
+        }
+    }
+}
+
+/// Writes `film` to `path` atomically.
+pub fn write_image(film: &Film, path: &Path, format: ImageFormat, encoding: Encoding) -> std::io::Result<()> {
+    let bytes = match format {
+        ImageFormat::Png => encode_png(film, encoding)?,
+        ImageFormat::Pfm => encode_pfm(film),
+    };
+    let tmp = temporary_path(path);
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(&bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+fn temporary_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    path.with_file_name(format!(".{name}.{}.partial", std::process::id()))
+}
+
+fn encode_png(film: &Film, encoding: Encoding) -> std::io::Result<Vec<u8>> {
+    let mut out = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut out, film.width, film.height);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_compression(png::Compression::Fast);
+        if encoding == Encoding::Srgb {
+            encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        }
+        let mut writer = encoder.write_header().map_err(std::io::Error::other)?;
+        writer.write_image_data(&film.to_rgb8(encoding)).map_err(std::io::Error::other)?;
+    }
+    Ok(out)
+}
+
+fn encode_pfm(film: &Film) -> Vec<u8> {
+    // PFM stores rows bottom to top; a negative scale means little-endian.
+    let mut out = format!("PF\n{} {}\n-1.0\n", film.width, film.height).into_bytes();
+    for y in (0..film.height).rev() {
+        for x in 0..film.width {
+            for c in film.get(x, y).to_array() {
+                out.extend(c.to_le_bytes());
+            }
+        }
+    }
+    out
+}
+
+/// Reads an 8-bit RGB or RGBA PNG into `(width, height, rgb bytes)`; for tests and tools.
+pub fn read_png(path: &Path) -> std::io::Result<(u32, u32, Vec<u8>)> {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path)?));
+    let mut reader = decoder.read_info().map_err(std::io::Error::other)?;
+    let mut buf = vec![0; reader.output_buffer_size().unwrap_or(0)];
+    let info = reader.next_frame(&mut buf).map_err(std::io::Error::other)?;
+    let data = &buf[..info.buffer_size()];
+    let rgb = match info.color_type {
+        png::ColorType::Rgb => data.to_vec(),
+        png::ColorType::Rgba => data.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect(),
+        other => return Err(std::io::Error::other(format!("unsupported PNG colour type {other:?}"))),
+    };
+    Ok((info.width, info.height, rgb))
+}

@@ -1,0 +1,354 @@
+//! Wavefront OBJ with MTL materials.
+//!
+//! Hand-written rather than tobj because users need errors with line numbers
+//! (tobj reports none) and because smoothing groups (`s`), which tobj drops,
+//! decide where computed normals are sharp. One pass over the text; faces are
+//! kept flat and split by material at the end, one [`MeshPart`] per material.
+
+use super::{FileError, MeshPart};
+use crate::math::Rgb;
+use crate::scene::{Material, MeshBuilder};
+use glam::Vec3;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Reads MTL files named by `mtllib`.
+pub type MtlReader<'a> = dyn Fn(&Path) -> Result<String, FileError> + 'a;
+
+/// Parses OBJ text from `path`. With `read_mtl`, `mtllib` files are read and
+/// each `usemtl` material becomes the part's material; without it, `mtllib`
+/// is ignored (the scene gives the material).
+pub fn load_obj(
+    text: &str,
+    path: &Path,
+    crease_angle_degrees: f32,
+    read_mtl: Option<&MtlReader>,
+) -> Result<Vec<MeshPart>, FileError> {
+    let err = |line: usize, message: String, fix: &str| FileError::new(path, Some(line), message, fix);
+    let mut positions: Vec<Vec3> = Vec::new();
+    let mut normals: Vec<Vec3> = Vec::new();
+    let mut texcoords = 0usize;
+    let mut materials: HashMap<String, Material> = HashMap::new();
+    let mut mtl_loaded = false;
+    // Parts by material name ("" = none).
+    let mut part_names: Vec<String> = vec![String::new()];
+    let mut part_of: HashMap<String, u16> = HashMap::from([(String::new(), 0)]);
+    let mut current_part = 0u16;
+    let mut smoothing = 0u32;
+    // Faces, flat.
+    let mut face_part: Vec<u16> = Vec::new();
+    let mut face_smoothing: Vec<u32> = Vec::new();
+    let mut face_start: Vec<u32> = Vec::new();
+    let mut corners: Vec<(u32, u32)> = Vec::new();
+
+    for (index, raw) in text.lines().enumerate() {
+        let line_no = index + 1;
+        let line = raw.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let mut words = line.split_ascii_whitespace();
+        let keyword = words.next().unwrap_or("");
+        match keyword {
+            "v" | "vn" => {
+                let mut xyz = [0.0f32; 3];
+                for (k, c) in xyz.iter_mut().enumerate() {
+                    let w = words.next().ok_or_else(|| {
+                        err(line_no, format!("'{keyword}' needs 3 numbers, found {k}"), "write x y z")
+                    })?;
+                    *c = parse_float(w).ok_or_else(|| {
+                        err(line_no, format!("'{w}' is not a finite number"), "write a decimal number such as 0.5")
+                    })?;
+                }
+                if keyword == "v" {
+                    positions.push(Vec3::from(xyz));
+                } else {
+                    normals.push(Vec3::from(xyz));
+                }
+            }
+            "vt" => texcoords += 1,
+            "f" => {
+                face_part.push(current_part);
+                face_smoothing.push(smoothing);
+                face_start.push(corners.len() as u32);
+                let mut count = 0;
+                for w in words {
+                    let mut fields = w.split('/');
+                    let resolve = |field: Option<&str>, len: usize, what: &str| -> Result<Option<u32>, FileError> {
+                        let Some(f) = field.filter(|f| !f.is_empty()) else {
+                            return Ok(None);
+                        };
+                        let i: i64 = f.parse().map_err(|_| {
+                            err(line_no, format!("'{w}' is not a valid face vertex"), "write v, v/vt, v//vn or v/vt/vn with integer indices")
+                        })?;
+                        let resolved = if i > 0 { i - 1 } else { len as i64 + i };
+                        if i == 0 || resolved < 0 || resolved >= len as i64 {
+                            return Err(err(
+                                line_no,
+                                format!("{what} index {i} is out of range: {len} {what}s are defined before this line"),
+                                "refer only to earlier vertices (1-based, or negative counting back)",
+                            ));
+                        }
+                        Ok(Some(resolved as u32))
+                    };
+                    let p = resolve(fields.next(), positions.len(), "vertex")?.ok_or_else(|| {
+                        err(line_no, format!("'{w}' has no vertex index"), "write v, v/vt, v//vn or v/vt/vn")
+                    })?;
+                    resolve(fields.next(), texcoords, "texture coordinate")?;
+                    let n = resolve(fields.next(), normals.len(), "normal")?;
+                    corners.push((p, n.unwrap_or(u32::MAX)));
+                    count += 1;
+                }
+                if count < 3 {
+                    return Err(err(
+                        line_no,
+                        format!("a face needs at least 3 vertices, this one has {count}"),
+                        "remove the line or add the missing vertices",
+                    ));
+                }
+            }
+            "s" => {
+                let w = words.next().unwrap_or("off");
+                smoothing = if w == "off" {
+                    0
+                } else {
+                    w.parse().map_err(|_| {
+                        err(line_no, format!("smoothing group '{w}' is not a number"), "write 's N' or 's off'")
+                    })?
+                };
+            }
+            "usemtl" => {
+                let name = line[keyword.len()..].trim().to_string();
+                let next = part_of.len() as u16;
+                current_part = *part_of.entry(name.clone()).or_insert_with(|| {
+                    part_names.push(name.clone());
+                    next
+                });
+                if mtl_loaded && !materials.contains_key(&name) {
+                    return Err(err(
+                        line_no,
+                        format!("material '{name}' is not defined in the mtllib files"),
+                        "add it to the MTL file or fix the name",
+                    ));
+                }
+            }
+            "mtllib" => {
+                let Some(read_mtl) = read_mtl else { continue };
+                let name = line[keyword.len()..].trim();
+                let mtl_path = path.parent().unwrap_or(Path::new("")).join(name);
+                match read_mtl(&mtl_path) {
+                    Ok(text) => {
+                        parse_mtl(&text, &mtl_path, &mut materials)?;
+                        mtl_loaded = true;
+                    }
+                    Err(e) => {
+                        return Err(err(
+                            line_no,
+                            format!("mtllib '{name}': {}", e.message),
+                            "put the MTL file beside the OBJ, or give the object a `material` in the scene",
+                        ));
+                    }
+                }
+            }
+            _ => {} // o, g, l, p, vp, curves and vendor extensions carry nothing we draw
+        }
+    }
+    if face_start.is_empty() {
+        return Err(FileError::new(
+            path,
+            None,
+            "the file has no faces",
+            "export the mesh with faces ('f' lines)",
+        ));
+    }
+
+    let mut parts = Vec::new();
+    let mut remap = vec![u32::MAX; positions.len()];
+    for (pid, name) in part_names.iter().enumerate() {
+        let mut builder = MeshBuilder::new();
+        builder.normals = normals.clone();
+        remap.iter_mut().for_each(|r| *r = u32::MAX);
+        for f in 0..face_start.len() {
+            if face_part[f] as usize != pid {
+                continue;
+            }
+            let end = face_start.get(f + 1).map_or(corners.len(), |&e| e as usize);
+            let face = &corners[face_start[f] as usize..end];
+            for &(p, _) in face {
+                if remap[p as usize] == u32::MAX {
+                    remap[p as usize] = builder.positions.len() as u32;
+                    builder.positions.push(positions[p as usize]);
+                }
+            }
+            builder.add_polygon(
+                face.iter().map(|&(p, n)| (remap[p as usize], (n != u32::MAX).then_some(n))),
+                face_smoothing[f],
+            );
+        }
+        if builder.polygon_count() == 0 {
+            continue;
+        }
+        let (mesh, _) = builder.build(crease_angle_degrees);
+        parts.push(MeshPart {
+            name: if name.is_empty() { "default".into() } else { name.clone() },
+            mesh,
+            material: materials.get(name).cloned(),
+        });
+    }
+    Ok(parts)
+}
+
+fn parse_float(w: &str) -> Option<f32> {
+    w.parse::<f32>().ok().filter(|v| v.is_finite())
+}
+
+/// Parses MTL text into `materials`, mapping Ka/Kd/Ks/Ns/illum to the model.
+///
+/// `illum 0` is colour only (the surface shows Kd, unlit); `1` has no
+/// highlight; `2` has one; `3` to `7` add mirror reflection with k_r = Ks.
+/// A missing Ka is 0.2 · Kd.
+fn parse_mtl(text: &str, path: &Path, materials: &mut HashMap<String, Material>) -> Result<(), FileError> {
+    struct Raw {
+        name: String,
+        ka: Option<Rgb>,
+        kd: Option<Rgb>,
+        ks: Option<Rgb>,
+        ns: Option<f32>,
+        illum: u32,
+    }
+    let finish = |r: Raw| {
+        let kd = r.kd.unwrap_or(Rgb::splat(0.8));
+        let ks = r.ks.unwrap_or(Rgb::ZERO);
+        Material {
+            name: r.name,
+            ka: r.ka.unwrap_or(0.2 * kd),
+            kd,
+            ks: if r.illum == 1 { Rgb::ZERO } else { ks },
+            shininess: r.ns.unwrap_or(32.0),
+            mirror: if (3..=7).contains(&r.illum) { ks } else { Rgb::ZERO },
+            specular: None,
+            unlit: r.illum == 0,
+        }
+    };
+    let mut current: Option<Raw> = None;
+    for (index, raw) in text.lines().enumerate() {
+        let line_no = index + 1;
+        let err = |message: String, fix: &str| FileError::new(path, Some(line_no), message, fix);
+        let line = raw.split('#').next().unwrap_or("").trim();
+        let mut words = line.split_ascii_whitespace();
+        let Some(keyword) = words.next() else { continue };
+        if keyword == "newmtl" {
+            if let Some(done) = current.take() {
+                materials.insert(done.name.clone(), finish(done));
+            }
+            current = Some(Raw {
+                name: line[keyword.len()..].trim().to_string(),
+                ka: None,
+                kd: None,
+                ks: None,
+                ns: None,
+                illum: 2,
+            });
+            continue;
+        }
+        let Some(m) = current.as_mut() else {
+            if matches!(keyword, "Ka" | "Kd" | "Ks" | "Ns" | "illum") {
+                return Err(err(format!("'{keyword}' comes before any 'newmtl'"), "start the material with 'newmtl NAME'"));
+            }
+            continue;
+        };
+        match keyword {
+            "Ka" | "Kd" | "Ks" => {
+                let values: Vec<f32> = words.map_while(parse_float).collect();
+                let c = match values.as_slice() {
+                    [v] => Rgb::splat(*v),
+                    [r, g, b, ..] => Rgb::new(*r, *g, *b),
+                    _ => return Err(err(format!("'{keyword}' needs 1 or 3 numbers"), "write e.g. 'Kd 0.8 0.2 0.2'")),
+                };
+                if c.min_element() < 0.0 || c.max_element() > 1.0 {
+                    return Err(err(
+                        format!("{keyword} {} {} {} is outside [0, 1]", c.x, c.y, c.z),
+                        "reflection coefficients must lie between 0 and 1",
+                    ));
+                }
+                match keyword {
+                    "Ka" => m.ka = Some(c),
+                    "Kd" => m.kd = Some(c),
+                    _ => m.ks = Some(c),
+                }
+            }
+            "Ns" => {
+                let v = words.next().and_then(parse_float).filter(|v| *v >= 0.0);
+                m.ns = Some(v.ok_or_else(|| err("'Ns' needs a number ≥ 0".into(), "write e.g. 'Ns 32'"))?);
+            }
+            "illum" => {
+                let v = words.next().and_then(|w| w.parse::<u32>().ok()).filter(|v| *v <= 10);
+                m.illum = v.ok_or_else(|| err("'illum' needs an integer 0 to 10".into(), "write e.g. 'illum 2'"))?;
+            }
+            _ => {} // Ke, Ni, d, Tr, Tf, map_*: not part of this model
+        }
+    }
+    if let Some(done) = current.take() {
+        materials.insert(done.name.clone(), finish(done));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quads_negative_indices_and_crlf() {
+        let text = "v 0 0 0\r\nv 1 0 0\r\nv 1 1 0\r\nv 0 1 0\r\nf -4 -3 -2 -1\r\n";
+        let parts = load_obj(text, Path::new("q.obj"), 60.0, None).unwrap();
+        assert_eq!(parts.len(), 1);
+        let m = &parts[0].mesh;
+        assert_eq!(m.triangles.len(), 2);
+        assert_eq!(m.polygons, vec![0, 0]);
+        assert!(m.normals.iter().all(|n| n.distance(Vec3::Z) < 1e-6));
+    }
+
+    #[test]
+    fn file_normals_are_used() {
+        let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 2\nvt 0 0\nf 1/1/1 2/1/1 3//1\n";
+        let parts = load_obj(text, Path::new("n.obj"), 60.0, None).unwrap();
+        assert!(parts[0].mesh.normals.iter().all(|n| *n == Vec3::Z));
+    }
+
+    #[test]
+    fn bad_index_names_the_line() {
+        let text = "v 0 0 0\nv 1 0 0\n\nf 1 2 3\n";
+        let e = load_obj(text, Path::new("bad.obj"), 60.0, None).unwrap_err();
+        assert_eq!(e.line, Some(4));
+        assert!(e.message.contains("out of range"), "{e}");
+    }
+
+    #[test]
+    fn mtl_maps_to_the_model() {
+        let mtl = "newmtl red\nKa 0.1 0 0\nKd 0.8 0.1 0.1\nKs 0.5 0.5 0.5\nNs 40\nillum 2\n\
+                   newmtl flat\nKd 0.2 0.4 0.6\nillum 0\nnewmtl mirror\nKs 0.9 0.9 0.9\nillum 3\n";
+        let read = |_: &Path| Ok(mtl.to_string());
+        let text = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\nusemtl flat\nf 1 3 2\nusemtl mirror\nf 1 2 3\n";
+        let parts = load_obj(text, Path::new("m.obj"), 60.0, Some(&read)).unwrap();
+        assert_eq!(parts.len(), 3);
+        let red = parts[0].material.as_ref().unwrap();
+        assert_eq!((red.ka, red.kd, red.ks, red.shininess), (Rgb::new(0.1, 0.0, 0.0), Rgb::new(0.8, 0.1, 0.1), Rgb::splat(0.5), 40.0));
+        let flat = parts[1].material.as_ref().unwrap();
+        assert!(flat.unlit && flat.kd == Rgb::new(0.2, 0.4, 0.6));
+        let mirror = parts[2].material.as_ref().unwrap();
+        assert_eq!(mirror.mirror, Rgb::splat(0.9));
+    }
+
+    #[test]
+    fn unknown_material_and_bad_numbers_are_errors() {
+        let read = |_: &Path| Ok("newmtl a\nKd 1 1 1\n".to_string());
+        let e = load_obj("mtllib m.mtl\nusemtl b\n", Path::new("m.obj"), 60.0, Some(&read)).unwrap_err();
+        assert_eq!(e.line, Some(2));
+        let e = load_obj("v 0 nan 0\n", Path::new("m.obj"), 60.0, None).unwrap_err();
+        assert_eq!(e.line, Some(1));
+        let bad_mtl = |_: &Path| Ok("newmtl a\nKd 1.5 1 1\n".to_string());
+        let e = load_obj("mtllib m.mtl\n", Path::new("m.obj"), 60.0, Some(&bad_mtl)).unwrap_err();
+        assert!(e.message.contains("outside [0, 1]"), "{e}");
+    }
+}

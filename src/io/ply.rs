@@ -1,0 +1,382 @@
+//! PLY meshes, ASCII and binary (either byte order).
+//!
+//! Hand-written: the PLY crates on crates.io report no line or record
+//! numbers, and this parser reads the 34 MB ASCII dragon in well under a
+//! second. Only `vertex` (x, y, z, optional nx, ny, nz) and `face`
+//! (`vertex_indices` or `vertex_index`) are used; every other element and
+//! property is read past.
+
+use super::FileError;
+use crate::scene::{Mesh, MeshBuilder};
+use glam::Vec3;
+use std::path::Path;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Scalar {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
+}
+
+impl Scalar {
+    fn parse(name: &str) -> Option<Scalar> {
+        Some(match name {
+            "char" | "int8" => Scalar::I8,
+            "uchar" | "uint8" => Scalar::U8,
+            "short" | "int16" => Scalar::I16,
+            "ushort" | "uint16" => Scalar::U16,
+            "int" | "int32" => Scalar::I32,
+            "uint" | "uint32" => Scalar::U32,
+            "float" | "float32" => Scalar::F32,
+            "double" | "float64" => Scalar::F64,
+            _ => return None,
+        })
+    }
+
+    fn size(self) -> usize {
+        match self {
+            Scalar::I8 | Scalar::U8 => 1,
+            Scalar::I16 | Scalar::U16 => 2,
+            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
+            Scalar::F64 => 8,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+struct Property {
+    name: String,
+    /// `Some(count type)` for a list property.
+    list: Option<Scalar>,
+    item: Scalar,
+}
+
+#[derive(Clone, Debug)]
+struct Element {
+    name: String,
+    count: usize,
+    properties: Vec<Property>,
+    line: usize,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Format {
+    Ascii,
+    BinaryLittle,
+    BinaryBig,
+}
+
+/// Parses a PLY file's bytes into a mesh, computing normals with the crease
+/// angle (degrees) when the file has none.
+pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<Mesh, FileError> {
+    let err = |line: Option<usize>, message: String, fix: &str| FileError::new(path, line, message, fix);
+    // Header.
+    let mut pos = 0;
+    let mut line_no = 0;
+    let mut format = None;
+    let mut elements: Vec<Element> = Vec::new();
+    loop {
+        let Some(end) = bytes[pos..].iter().position(|&b| b == b'\n') else {
+            return Err(err(None, "the header has no 'end_header' line".into(), "check that this is a complete PLY file"));
+        };
+        let line = String::from_utf8_lossy(&bytes[pos..pos + end]).trim().to_string();
+        pos += end + 1;
+        line_no += 1;
+        if line_no == 1 {
+            if line != "ply" {
+                return Err(err(Some(1), "the file does not start with 'ply'".into(), "give a PLY file"));
+            }
+            continue;
+        }
+        let words: Vec<&str> = line.split_ascii_whitespace().collect();
+        match words.as_slice() {
+            ["format", f, _] => {
+                format = Some(match *f {
+                    "ascii" => Format::Ascii,
+                    "binary_little_endian" => Format::BinaryLittle,
+                    "binary_big_endian" => Format::BinaryBig,
+                    _ => {
+                        return Err(err(Some(line_no), format!("unknown PLY format '{f}'"), "use ascii, binary_little_endian or binary_big_endian"));
+                    }
+                })
+            }
+            ["element", name, count] => elements.push(Element {
+                name: name.to_string(),
+                count: count
+                    .parse()
+                    .map_err(|_| err(Some(line_no), format!("element count '{count}' is not a number"), "write 'element NAME COUNT'"))?,
+                properties: Vec::new(),
+                line: line_no,
+            }),
+            ["property", "list", count, item, name] => {
+                let (Some(c), Some(i)) = (Scalar::parse(count), Scalar::parse(item)) else {
+                    return Err(err(Some(line_no), format!("unknown list types '{count} {item}'"), "use PLY scalar types such as uchar and int"));
+                };
+                push_property(&mut elements, Property { name: name.to_string(), list: Some(c), item: i })
+                    .ok_or_else(|| err(Some(line_no), "a property comes before any element".into(), "declare 'element' first"))?;
+            }
+            ["property", ty, name] => {
+                let t = Scalar::parse(ty)
+                    .ok_or_else(|| err(Some(line_no), format!("unknown property type '{ty}'"), "use a PLY scalar type such as float"))?;
+                push_property(&mut elements, Property { name: name.to_string(), list: None, item: t })
+                    .ok_or_else(|| err(Some(line_no), "a property comes before any element".into(), "declare 'element' first"))?;
+            }
+            ["end_header"] => break,
+            ["comment", ..] | ["obj_info", ..] | [] => {}
+            _ => return Err(err(Some(line_no), format!("unexpected header line '{line}'"), "check the PLY header")),
+        }
+    }
+    let format = format.ok_or_else(|| err(None, "the header has no 'format' line".into(), "add 'format ascii 1.0'"))?;
+    let vertex = elements
+        .iter()
+        .position(|e| e.name == "vertex")
+        .ok_or_else(|| err(None, "the file has no 'vertex' element".into(), "give a PLY mesh with vertices and faces"))?;
+    let face = elements
+        .iter()
+        .position(|e| e.name == "face")
+        .ok_or_else(|| err(None, "the file has no 'face' element".into(), "give a PLY mesh with faces (a point cloud cannot be drawn)"))?;
+    let find = |e: usize, name: &str| elements[e].properties.iter().position(|p| p.name == name && p.list.is_none());
+    let (Some(px), Some(py), Some(pz)) = (find(vertex, "x"), find(vertex, "y"), find(vertex, "z")) else {
+        return Err(err(Some(elements[vertex].line), "the vertex element lacks x, y or z".into(), "declare float x, y and z"));
+    };
+    let normal_props = match (find(vertex, "nx"), find(vertex, "ny"), find(vertex, "nz")) {
+        (Some(a), Some(b), Some(c)) => Some([a, b, c]),
+        _ => None,
+    };
+    let Some(indices) = elements[face]
+        .properties
+        .iter()
+        .position(|p| p.list.is_some() && (p.name == "vertex_indices" || p.name == "vertex_index"))
+    else {
+        return Err(err(Some(elements[face].line), "the face element has no 'vertex_indices' list".into(), "declare 'property list uchar int vertex_indices'"));
+    };
+
+    let mut builder = MeshBuilder::new();
+    let n_vertices = elements[vertex].count;
+    builder.positions.reserve(n_vertices);
+    let mut reader = Reader {
+        bytes,
+        pos,
+        line: line_no,
+        format,
+    };
+    let mut values: Vec<f64> = Vec::new();
+    let mut list: Vec<f64> = Vec::new();
+    for (ei, element) in elements.iter().enumerate() {
+        for record in 0..element.count {
+            let here = reader.location(&element.name, record);
+            reader.begin_record().map_err(|m| err(here.0, format!("{}: {m}", here.1), "check that the file is complete and matches its header"))?;
+            values.clear();
+            list.clear();
+            for (pi, p) in element.properties.iter().enumerate() {
+                let bad = |m: String| err(here.0, format!("{}: {m}", here.1), "check that the file is complete and matches its header");
+                match p.list {
+                    None => values.push(reader.scalar(p.item).map_err(bad)?),
+                    Some(count_type) => {
+                        let n = reader.scalar(count_type).map_err(bad)?;
+                        values.push(f64::NAN);
+                        let keep = ei == face && pi == indices;
+                        for _ in 0..n as usize {
+                            let v = reader.scalar(p.item).map_err(bad)?;
+                            if keep {
+                                list.push(v);
+                            }
+                        }
+                    }
+                }
+            }
+            reader.end_record().map_err(|m| err(here.0, format!("{}: {m}", here.1), "give each record on its own line, as the header declares"))?;
+            if ei == vertex {
+                let p = Vec3::new(values[px] as f32, values[py] as f32, values[pz] as f32);
+                if !p.is_finite() {
+                    return Err(err(here.0, format!("{}: the position is not finite", here.1), "replace NaN or infinite coordinates"));
+                }
+                builder.positions.push(p);
+                if let Some([a, b, c]) = normal_props {
+                    builder.normals.push(Vec3::new(values[a] as f32, values[b] as f32, values[c] as f32));
+                }
+            } else if ei == face {
+                if list.len() < 3 {
+                    return Err(err(here.0, format!("{}: a face needs at least 3 vertices, this one has {}", here.1, list.len()), "remove the face"));
+                }
+                for &i in &list {
+                    if i < 0.0 || i as usize >= n_vertices || i.fract() != 0.0 {
+                        return Err(err(
+                            here.0,
+                            format!("{}: vertex index {i} is out of range (the file has {n_vertices} vertices)", here.1),
+                            "indices count from 0 and must be below the vertex count",
+                        ));
+                    }
+                }
+                let with_normals = normal_props.is_some();
+                builder.add_polygon(list.iter().map(|&i| (i as u32, with_normals.then_some(i as u32))), 0);
+            }
+        }
+    }
+    if builder.polygon_count() == 0 {
+        return Err(err(None, "the file has no faces".into(), "give a PLY mesh with faces"));
+    }
+    Ok(builder.build(crease_angle_degrees).0)
+}
+
+fn push_property(elements: &mut [Element], p: Property) -> Option<()> {
+    elements.last_mut()?.properties.push(p);
+    Some(())
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    line: usize,
+    format: Format,
+}
+
+impl Reader<'_> {
+    /// The line (ASCII) and a description of the record, for messages.
+    fn location(&self, element: &str, record: usize) -> (Option<usize>, String) {
+        match self.format {
+            Format::Ascii => (Some(self.line + 1), format!("{element} {record}")),
+            _ => (None, format!("{element} {record} (byte {})", self.pos)),
+        }
+    }
+
+    fn begin_record(&mut self) -> Result<(), String> {
+        if self.format == Format::Ascii {
+            // Skip blank lines.
+            while self.pos < self.bytes.len() && self.bytes[self.pos].is_ascii_whitespace() {
+                if self.bytes[self.pos] == b'\n' {
+                    self.line += 1;
+                }
+                self.pos += 1;
+            }
+            self.line += 1;
+        }
+        if self.pos >= self.bytes.len() {
+            return Err("the file ends before this record".into());
+        }
+        Ok(())
+    }
+
+    fn end_record(&mut self) -> Result<(), String> {
+        if self.format != Format::Ascii {
+            return Ok(());
+        }
+        while self.pos < self.bytes.len() && self.bytes[self.pos] != b'\n' {
+            if !self.bytes[self.pos].is_ascii_whitespace() {
+                return Err("the line has more values than the header declares".into());
+            }
+            self.pos += 1;
+        }
+        self.pos += 1;
+        Ok(())
+    }
+
+    #[inline]
+    fn scalar(&mut self, t: Scalar) -> Result<f64, String> {
+        match self.format {
+            Format::Ascii => {
+                while self.pos < self.bytes.len() && (self.bytes[self.pos] == b' ' || self.bytes[self.pos] == b'\t' || self.bytes[self.pos] == b'\r') {
+                    self.pos += 1;
+                }
+                let start = self.pos;
+                while self.pos < self.bytes.len() && !self.bytes[self.pos].is_ascii_whitespace() {
+                    self.pos += 1;
+                }
+                if start == self.pos {
+                    return Err("the line has fewer values than the header declares".into());
+                }
+                let word = std::str::from_utf8(&self.bytes[start..self.pos]).map_err(|_| "a value is not text".to_string())?;
+                let v: f64 = word.parse().map_err(|_| format!("'{word}' is not a number"))?;
+                if !v.is_finite() {
+                    return Err(format!("'{word}' is not a finite number"));
+                }
+                Ok(v)
+            }
+            _ => {
+                let n = t.size();
+                let Some(b) = self.bytes.get(self.pos..self.pos + n) else {
+                    return Err("the file ends before this record".into());
+                };
+                self.pos += n;
+                let little = self.format == Format::BinaryLittle;
+                let mut a = [0u8; 8];
+                a[..n].copy_from_slice(b);
+                if !little {
+                    a[..n].reverse();
+                }
+                Ok(match t {
+                    Scalar::I8 => a[0] as i8 as f64,
+                    Scalar::U8 => a[0] as f64,
+                    Scalar::I16 => i16::from_le_bytes([a[0], a[1]]) as f64,
+                    Scalar::U16 => u16::from_le_bytes([a[0], a[1]]) as f64,
+                    Scalar::I32 => i32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
+                    Scalar::U32 => u32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
+                    Scalar::F32 => f32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
+                    Scalar::F64 => f64::from_le_bytes(a),
+                })
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEADER: &str = "ply\nformat ascii 1.0\ncomment test\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty float confidence\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n";
+
+    #[test]
+    fn ascii_quad() {
+        let text = format!("{HEADER}0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n3 0 1 2\n3 0 2 3\n");
+        let m = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap();
+        assert_eq!(m.triangles.len(), 2);
+        assert!(m.normals.iter().all(|n| n.distance(Vec3::Z) < 1e-6));
+    }
+
+    #[test]
+    fn binary_matches_ascii() {
+        for little in [true, false] {
+            let mut bytes = format!(
+                "ply\nformat {} 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty double z\nelement face 1\nproperty list uchar uint vertex_indices\nend_header\n",
+                if little { "binary_little_endian" } else { "binary_big_endian" }
+            )
+            .into_bytes();
+            for p in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+                for (k, c) in p.iter().enumerate() {
+                    if k == 2 {
+                        let v = *c as f64;
+                        bytes.extend(if little { v.to_le_bytes() } else { v.to_be_bytes() });
+                    } else {
+                        bytes.extend(if little { c.to_le_bytes() } else { c.to_be_bytes() });
+                    }
+                }
+            }
+            bytes.push(3);
+            for i in 0u32..3 {
+                bytes.extend(if little { i.to_le_bytes() } else { i.to_be_bytes() });
+            }
+            let m = load_ply(&bytes, Path::new("b.ply"), 60.0).unwrap();
+            assert_eq!(m.triangles.len(), 1);
+            assert_eq!(m.positions[1], Vec3::X);
+        }
+    }
+
+    #[test]
+    fn errors_name_the_line() {
+        let text = format!("{HEADER}0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n3 0 1 2\n3 0 2 9\n");
+        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap_err();
+        assert_eq!(e.line, Some(17));
+        assert!(e.message.contains("out of range"), "{e}");
+        let text = format!("{HEADER}0 0 0 1\n1 0 nan 1\n");
+        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap_err();
+        assert_eq!(e.line, Some(13));
+        let text = format!("{HEADER}0 0 0 1\n");
+        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap_err();
+        assert!(e.message.contains("ends"), "{e}");
+    }
+}

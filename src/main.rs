@@ -1,0 +1,344 @@
+//! The `illume` command line: the only place that knows every module.
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use illume::film::Progress;
+use illume::io::{self, ImageFormat};
+use illume::scene::{Backend, Encoding, Scene, Shading, SpecularModel};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// illume renders scenes with the classic illumination model: ambient,
+/// diffuse and specular light from point and directional sources, with
+/// distance attenuation and depth cueing, by z-buffer rasterization or ray
+/// tracing.
+#[derive(Parser)]
+#[command(name = "illume", version, about, long_about = None)]
+#[command(after_help = "Start with `illume render` (the embedded default scene, written to illume.png),\n\
+then `illume render scenes/spheres.toml -o spheres.png`. Scene keys: docs/scene-format.md.")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene file (or the embedded default scene) to a PNG or PFM image.
+    Render(RenderArgs),
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    /// The scene file (TOML). Without it, the embedded default scene is rendered.
+    scene: Option<PathBuf>,
+
+    /// The output image: .png (8-bit) or .pfm (linear floats, unclamped).
+    #[arg(short, long, default_value = "illume.png")]
+    output: PathBuf,
+
+    /// Visible-surface backend.
+    #[arg(long, value_enum)]
+    backend: Option<BackendArg>,
+
+    /// Shading method: once per polygon, per vertex, or per pixel.
+    #[arg(long, value_enum)]
+    shading: Option<ShadingArg>,
+
+    /// Samples per pixel (antialiasing).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
+    samples: Option<u32>,
+
+    /// Image width in pixels.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    width: Option<u32>,
+
+    /// Image height in pixels.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    height: Option<u32>,
+
+    /// Cull back faces (the default).
+    #[arg(long, overrides_with = "no_cull")]
+    cull: bool,
+    /// Draw back faces too (lit from their own side).
+    #[arg(long)]
+    no_cull: bool,
+
+    /// Specular formula: Phong (R·V) or Blinn–Phong (N·H).
+    #[arg(long, value_enum)]
+    specular: Option<SpecularArg>,
+
+    /// Cast shadow rays (ray tracer).
+    #[arg(long, overrides_with = "no_shadows")]
+    shadows: bool,
+    /// No shadows (the classic model; the default).
+    #[arg(long)]
+    no_shadows: bool,
+
+    /// Mirror recursion depth (ray tracer).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=64))]
+    max_depth: Option<u32>,
+
+    /// Switch off the ambient term.
+    #[arg(long)]
+    no_ambient: bool,
+    /// Switch off the diffuse term.
+    #[arg(long)]
+    no_diffuse: bool,
+    /// Switch off the specular term.
+    #[arg(long)]
+    no_specular: bool,
+    /// Switch off distance attenuation (f_att = 1).
+    #[arg(long)]
+    no_attenuation: bool,
+    /// Switch off depth cueing.
+    #[arg(long)]
+    no_depth_cue: bool,
+    /// Switch off mirror reflection (ray tracer).
+    #[arg(long)]
+    no_mirror: bool,
+
+    /// Encode the PNG with the sRGB curve instead of the direct mapping (0.5 → 128).
+    #[arg(long)]
+    srgb: bool,
+
+    /// Print the time of each stage, triangle and pixel counts, and peak memory.
+    #[arg(long)]
+    stats: bool,
+
+    /// Render this many times and report the median render time (benchmarking).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    repeat: u32,
+
+    /// No progress bar.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BackendArg {
+    Raster,
+    Trace,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ShadingArg {
+    Flat,
+    Gouraud,
+    Phong,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SpecularArg {
+    Phong,
+    Blinn,
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => render(args),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn apply_overrides(scene: &mut Scene, a: &RenderArgs) {
+    let r = &mut scene.render;
+    if let Some(b) = a.backend {
+        r.backend = match b {
+            BackendArg::Raster => Backend::Raster,
+            BackendArg::Trace => Backend::Trace,
+        };
+    }
+    if let Some(s) = a.shading {
+        r.shading = match s {
+            ShadingArg::Flat => Shading::Flat,
+            ShadingArg::Gouraud => Shading::Gouraud,
+            ShadingArg::Phong => Shading::Phong,
+        };
+    }
+    if let Some(s) = a.specular {
+        r.specular = match s {
+            SpecularArg::Phong => SpecularModel::Phong,
+            SpecularArg::Blinn => SpecularModel::Blinn,
+        };
+    }
+    if a.cull {
+        r.cull_backfaces = true;
+    }
+    if a.no_cull {
+        r.cull_backfaces = false;
+    }
+    if a.shadows {
+        r.shadows = true;
+    }
+    if a.no_shadows {
+        r.shadows = false;
+    }
+    if let Some(d) = a.max_depth {
+        r.max_depth = d;
+    }
+    let t = &mut r.terms;
+    t.ambient &= !a.no_ambient;
+    t.diffuse &= !a.no_diffuse;
+    t.specular &= !a.no_specular;
+    t.attenuation &= !a.no_attenuation;
+    t.depth_cue &= !a.no_depth_cue;
+    t.mirror &= !a.no_mirror;
+    let image = &mut scene.image;
+    if let Some(s) = a.samples {
+        image.samples = s;
+    }
+    if let Some(w) = a.width {
+        image.width = w;
+    }
+    if let Some(h) = a.height {
+        image.height = h;
+    }
+    if a.srgb {
+        image.encoding = Encoding::Srgb;
+    }
+}
+
+fn render(args: RenderArgs) -> Result<()> {
+    let format = ImageFormat::from_path(&args.output).with_context(|| {
+        format!(
+            "cannot tell the image format of '{}'\n  fix: name the output .png (8-bit) or .pfm (HDR floats)",
+            args.output.display()
+        )
+    })?;
+    if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            bail!(
+                "the output folder '{}' does not exist\n  fix: create it, or write the image elsewhere with -o",
+                dir.display()
+            );
+        }
+    }
+
+    let t_load = Instant::now();
+    let mut scene = match &args.scene {
+        Some(path) => io::load_scene(path)?,
+        None => io::parse_scene(io::DEFAULT_SCENE, Path::new("<embedded default scene>"), None)?,
+    };
+    apply_overrides(&mut scene, &args);
+    let load = t_load.elapsed();
+
+    let pixels = scene.image.width as u64 * scene.image.height as u64;
+    let work = pixels * scene.image.samples as u64 + scene.triangle_count() as u64 * 2;
+    let show_bar = !args.quiet && std::io::stderr().is_terminal() && work > 3_000_000;
+    let bar = Bar::new(show_bar);
+
+    let mut times = Vec::with_capacity(args.repeat as usize);
+    let mut output = None;
+    for _ in 0..args.repeat {
+        let t = Instant::now();
+        output = Some(illume::render(&scene, &bar));
+        times.push(t.elapsed());
+    }
+    bar.finish();
+    let output = output.expect("at least one render");
+    times.sort();
+    let render_time = times[times.len() / 2];
+
+    let t_write = Instant::now();
+    io::write_image(&output.film, &args.output, format, scene.image.encoding)
+        .with_context(|| format!("cannot write '{}'", args.output.display()))?;
+    let write = t_write.elapsed();
+
+    if args.stats {
+        print_stats(&scene, &output, load, render_time, &times, write);
+    }
+    Ok(())
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1000.0
+}
+
+fn print_stats(scene: &Scene, out: &illume::RenderOutput, load: Duration, render: Duration, all: &[Duration], write: Duration) {
+    let img = &scene.image;
+    println!("illume statistics");
+    println!("  load      {:10.1} ms  (scene and meshes)", ms(load));
+    match scene.render.backend {
+        Backend::Raster => {
+            let s = &out.raster.setup;
+            println!("  render    {:10.1} ms  (raster: transform, set-up, fill, shade)", ms(render));
+            println!("  triangles {:10}     submitted ({} mesh, {} tessellated spheres/planes)", s.submitted, s.submitted - out.raster.tessellated, out.raster.tessellated);
+            println!("            {:10}     outside the view volume", s.outside);
+            println!("            {:10}     back faces culled", s.culled);
+            println!("            {:10}     clipped", s.clipped);
+            println!("            {:10}     covering no sample", s.empty);
+            println!("            {:10}     rasterized", s.binned);
+        }
+        Backend::Trace => {
+            let t = &out.trace;
+            println!("  build     {:10.1} ms  (BVH over {} triangles, {} nodes)", t.build_seconds * 1000.0, t.triangles, t.nodes);
+            println!("  render    {:10.1} ms  (trace, build included)", ms(render));
+            println!("  rays      {:10}     primary", t.primary_rays);
+            println!("            {:10}     shadow", t.shadow_rays);
+            println!("            {:10}     mirror", t.mirror_rays);
+            let secs = render.as_secs_f64() - t.build_seconds;
+            if secs > 0.0 {
+                println!("            {:10.2}     Mrays/s (all rays, after the build)", (t.primary_rays + t.shadow_rays + t.mirror_rays) as f64 / secs / 1e6);
+            }
+        }
+    }
+    if all.len() > 1 {
+        println!("  renders   {:10}     min {:.1} ms, median {:.1} ms, max {:.1} ms", all.len(), ms(all[0]), ms(render), ms(*all.last().unwrap()));
+    }
+    println!("  write     {:10.1} ms", ms(write));
+    println!("  pixels    {:10}     ({} × {}, {} samples each)", img.width as u64 * img.height as u64, img.width, img.height, img.samples);
+    println!("  threads   {:10}", rayon::current_num_threads());
+    if let Some(kb) = peak_memory_kb() {
+        println!("  peak mem  {:10.1} MiB", kb as f64 / 1024.0);
+    }
+}
+
+/// Peak resident set size from /proc (Linux); `None` elsewhere.
+fn peak_memory_kb() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// An indicatif progress bar, or nothing.
+struct Bar(Option<indicatif::ProgressBar>);
+
+impl Bar {
+    fn new(show: bool) -> Self {
+        Bar(show.then(|| {
+            let bar = indicatif::ProgressBar::new(0);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{spinner} rendering [{bar:40}] {percent:>3}% {elapsed_precise} (eta {eta})")
+                    .expect("valid template")
+                    .progress_chars("=> "),
+            );
+            bar
+        }))
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.0 {
+            b.finish_and_clear();
+        }
+    }
+}
+
+impl Progress for Bar {
+    fn start(&self, total: u64) {
+        if let Some(b) = &self.0 {
+            b.set_length(total);
+            b.set_position(0);
+        }
+    }
+
+    fn advance(&self, done: u64) {
+        if let Some(b) = &self.0 {
+            b.inc(done);
+        }
+    }
+}

@@ -1,0 +1,314 @@
+//! The z-buffer rasterizer: vertex transform, clip, cull, set-up and binning
+//! into tiles, scan conversion into a per-tile visibility buffer (depth and
+//! triangle id per sample), then a resolve pass that shades each visible
+//! sample once.
+//!
+//! Shading modes choose *where* [`illumination::shade`] runs: flat once per
+//! polygon (at its centroid), Gouraud once per vertex (the intensities are
+//! interpolated with perspective-correct weights), Phong once per sample (with
+//! the perspective-correctly interpolated normal; spheres and planes use their
+//! exact surface and normal). Depth cueing is atmospheric and applies per
+//! sample in every mode. Perspective-correct weights come from intersecting the
+//! sample's primary ray with the visible triangle, the same ray the ray tracer
+//! casts, so both backends see the same points.
+//!
+//! Tiles are independent and rasterize their triangles in submission order,
+//! so the image is identical for any number of threads.
+
+mod fill;
+mod setup;
+mod tessellate;
+
+pub use setup::SetupStats;
+
+use crate::film::{Film, Progress};
+use crate::illumination::{AlwaysVisible, Lighting, SurfaceSample, shade};
+use crate::math::Rgb;
+use crate::scene::{Material, Mesh, Scene, Shading, Shape, View};
+use fill::{EMPTY, TileBuffer};
+use glam::{Vec3, Vec4};
+use rayon::prelude::*;
+use setup::{BACK_FACE, Bins, SamplePattern, TILE, Target, setup_chunk};
+use std::borrow::Cow;
+
+/// Triangles per set-up task. Fixed (not derived from the thread count) so
+/// that the submission order, and so the image, never depends on it.
+const CHUNK: usize = 16 * 1024;
+
+/// What the rasterizer did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RasterStats {
+    /// Triangle counts through set-up (spheres and planes included, tessellated).
+    pub setup: SetupStats,
+    /// Triangles generated for spheres and planes.
+    pub tessellated: u64,
+}
+
+/// The exact surface behind a tessellated part, for Phong shading.
+#[derive(Clone, Copy, Debug)]
+enum Exact {
+    Mesh,
+    Sphere { center: Vec3, radius: f32 },
+    Plane { point: Vec3, normal: Vec3 },
+}
+
+/// One object's triangles and what shading needs of them.
+struct Part<'a> {
+    mesh: Cow<'a, Mesh>,
+    material: &'a Material,
+    exact: Exact,
+    first_id: u32,
+    clip: Vec<Vec4>,
+    /// Gouraud: per-vertex intensity for front faces and (culling off) back faces.
+    /// Flat: per-triangle intensity for front and back faces.
+    front: Vec<Rgb>,
+    back: Vec<Rgb>,
+}
+
+/// Renders the scene with the z-buffer rasterizer.
+pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
+    let image = &scene.image;
+    let view = scene.camera.view(image.width, image.height);
+    let lighting = Lighting::from_scene(scene);
+    let settings = &scene.render;
+    let mut stats = RasterStats::default();
+
+    // Geometry: meshes as they are, spheres and planes tessellated for this view.
+    let mut parts: Vec<Part> = Vec::with_capacity(scene.objects.len());
+    let mut next_id = 0u32;
+    for object in &scene.objects {
+        let material = &scene.materials[object.material as usize];
+        let (mesh, exact) = match &object.shape {
+            Shape::Mesh(m) => (Cow::Borrowed(m), Exact::Mesh),
+            &Shape::Sphere { center, radius } => {
+                let slices = tessellate::sphere_slices(center, radius, &view);
+                (
+                    Cow::Owned(tessellate::sphere(center, radius, slices)),
+                    Exact::Sphere { center, radius },
+                )
+            }
+            &Shape::Plane { point, normal } => (
+                Cow::Owned(tessellate::plane(point, normal, view.eye, 2.0 * view.far)),
+                Exact::Plane { point, normal },
+            ),
+        };
+        if !matches!(exact, Exact::Mesh) {
+            stats.tessellated += mesh.triangles.len() as u64;
+        }
+        let n = mesh.triangles.len() as u32;
+        parts.push(Part {
+            mesh,
+            material,
+            exact,
+            first_id: next_id,
+            clip: Vec::new(),
+            front: Vec::new(),
+            back: Vec::new(),
+        });
+        next_id += n;
+    }
+
+    // Vertex stage: clip positions, and the intensities of flat and Gouraud shading.
+    let two_sided = !settings.cull_backfaces;
+    for part in &mut parts {
+        part.clip = part.mesh.positions.par_iter().map(|&p| view.to_clip(p)).collect();
+        let shade_at = |position: Vec3, normal: Vec3| {
+            let s = SurfaceSample {
+                position,
+                normal,
+                to_viewer: view.to_viewer(position),
+                material: part.material,
+            };
+            shade(&s, &lighting, &AlwaysVisible)
+        };
+        match settings.shading {
+            Shading::Gouraud => {
+                let m = &part.mesh;
+                part.front = (0..m.positions.len())
+                    .into_par_iter()
+                    .map(|v| shade_at(m.positions[v], m.normals[v]))
+                    .collect();
+                if two_sided {
+                    part.back = (0..m.positions.len())
+                        .into_par_iter()
+                        .map(|v| shade_at(m.positions[v], -m.normals[v]))
+                        .collect();
+                }
+            }
+            Shading::Flat => {
+                let anchors = part.mesh.flat_anchors();
+                part.front = anchors.par_iter().map(|&(p, n)| shade_at(p, n)).collect();
+                if two_sided {
+                    part.back = anchors.par_iter().map(|&(p, n)| shade_at(p, -n)).collect();
+                }
+            }
+            Shading::Phong => {}
+        }
+    }
+
+    // Set-up and binning, in fixed-size chunks.
+    let pattern = SamplePattern::new(image.samples);
+    let target = Target {
+        width: image.width,
+        height: image.height,
+        cull_backfaces: settings.cull_backfaces,
+        pattern: &pattern,
+    };
+    let jobs: Vec<(usize, usize)> = parts
+        .iter()
+        .enumerate()
+        .flat_map(|(i, p)| (0..p.mesh.triangles.len()).step_by(CHUNK).map(move |s| (i, s)))
+        .collect();
+    let bins: Vec<Bins> = jobs
+        .par_iter()
+        .map(|&(i, start)| {
+            let p = &parts[i];
+            let end = (start + CHUNK).min(p.mesh.triangles.len());
+            setup_chunk(&p.clip, &p.mesh.triangles[start..end], p.first_id + start as u32, &target)
+        })
+        .collect();
+    for b in &bins {
+        stats.setup += b.stats;
+    }
+
+    // Tiles: scan conversion, then resolve.
+    let (tiles_x, tiles_y) = (target.tiles_x(), target.tiles_y());
+    let n_tiles = (tiles_x * tiles_y) as usize;
+    progress.start(n_tiles as u64);
+    let resolver = Resolver {
+        parts: &parts,
+        view: &view,
+        lighting: &lighting,
+        shading: settings.shading,
+        background: image.background,
+        pattern: &pattern,
+    };
+    let tiles: Vec<Vec<Rgb>> = (0..n_tiles)
+        .into_par_iter()
+        .map(|t| {
+            let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
+            let mut buffer = TileBuffer::new(x0, y0, pattern.offsets.len());
+            for b in &bins {
+                for &r in &b.refs[b.tile_start[t] as usize..b.tile_start[t + 1] as usize] {
+                    buffer.fill(&b.tris[r as usize], &pattern);
+                }
+            }
+            let out = resolver.resolve(&buffer, image.width, image.height);
+            progress.advance(1);
+            out
+        })
+        .collect();
+
+    let mut film = Film::new(image.width, image.height, image.background);
+    for (t, pixels) in tiles.iter().enumerate() {
+        let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
+        let w = TILE.min(image.width - x0) as usize;
+        for (row, chunk) in pixels.chunks(w).enumerate() {
+            let start = (y0 as usize + row) * image.width as usize + x0 as usize;
+            film.pixels[start..start + w].copy_from_slice(chunk);
+        }
+    }
+    (film, stats)
+}
+
+/// Shades the visible samples of a tile.
+struct Resolver<'a> {
+    parts: &'a [Part<'a>],
+    view: &'a View,
+    lighting: &'a Lighting<'a>,
+    shading: Shading,
+    background: Rgb,
+    pattern: &'a SamplePattern,
+}
+
+impl Resolver<'_> {
+    /// The tile's pixels (clipped to the image), row-major, each the mean of its samples.
+    fn resolve(&self, buffer: &TileBuffer, width: u32, height: u32) -> Vec<Rgb> {
+        let w = TILE.min(width - buffer.x0);
+        let h = TILE.min(height - buffer.y0);
+        let samples = self.pattern.offsets.len();
+        let mut out = Vec::with_capacity((w * h) as usize);
+        for row in 0..h {
+            for col in 0..w {
+                let base = ((row * TILE + col) as usize) * samples;
+                let mut sum = Rgb::ZERO;
+                for s in 0..samples {
+                    let id = buffer.id[base + s];
+                    sum += if id == EMPTY {
+                        self.background
+                    } else {
+                        let (ox, oy) = self.pattern.offset_px(s);
+                        self.shade_sample(id, (buffer.x0 + col) as f32 + ox, (buffer.y0 + row) as f32 + oy)
+                    };
+                }
+                out.push(sum / samples as f32);
+            }
+        }
+        out
+    }
+
+    /// The final (depth-cued) intensity of the sample at raster `(x, y)` covered by triangle `id`.
+    fn shade_sample(&self, id: u32, x: f32, y: f32) -> Rgb {
+        let back = id & BACK_FACE != 0;
+        let gid = id & !BACK_FACE;
+        let part_index = self.parts.partition_point(|p| p.first_id <= gid) - 1;
+        let part = &self.parts[part_index];
+        let local = (gid - part.first_id) as usize;
+        let mesh = &part.mesh;
+        let tri = mesh.triangles[local];
+        let corners = mesh.triangle_positions(local);
+        let (ray, _) = self.view.primary_ray(x, y);
+        let weights = match ray.triangle_plane_hit(&corners) {
+            Some((_, u, v)) => {
+                let w = Vec3::new(1.0 - u - v, u, v).max(Vec3::ZERO);
+                w / (w.x + w.y + w.z).max(f32::MIN_POSITIVE)
+            }
+            None => Vec3::splat(1.0 / 3.0),
+        };
+        let lerp = |a: Vec3, b: Vec3, c: Vec3| a * weights.x + b * weights.y + c * weights.z;
+        let mut position = lerp(corners[0], corners[1], corners[2]);
+        let intensity = match self.shading {
+            Shading::Flat => {
+                let table = if back { &part.back } else { &part.front };
+                table[local]
+            }
+            Shading::Gouraud => {
+                let table = if back { &part.back } else { &part.front };
+                lerp(table[tri[0] as usize], table[tri[1] as usize], table[tri[2] as usize])
+            }
+            Shading::Phong => {
+                let mut normal = match part.exact {
+                    Exact::Mesh => {
+                        let n = &mesh.normals;
+                        lerp(n[tri[0] as usize], n[tri[1] as usize], n[tri[2] as usize])
+                            .try_normalize()
+                            .unwrap_or(Vec3::Y)
+                    }
+                    Exact::Sphere { center, radius } => {
+                        if let Some(t) = ray.intersect_sphere(center, radius, 0.0, f32::INFINITY) {
+                            position = ray.at(t);
+                        }
+                        ((position - center) / radius).try_normalize().unwrap_or(Vec3::Y)
+                    }
+                    Exact::Plane { point, normal } => {
+                        if let Some(t) = ray.intersect_plane(point, normal, 0.0, f32::INFINITY) {
+                            position = ray.at(t);
+                        }
+                        normal
+                    }
+                };
+                if back {
+                    normal = -normal;
+                }
+                let sample = SurfaceSample {
+                    position,
+                    normal,
+                    to_viewer: -ray.direction,
+                    material: part.material,
+                };
+                shade(&sample, self.lighting, &AlwaysVisible)
+            }
+        };
+        self.lighting.depth_cue(intensity, self.view.depth(position))
+    }
+}

@@ -1,0 +1,130 @@
+//! Spheres and infinite planes as triangle meshes for the rasterizer.
+//!
+//! A sphere is cut finely enough for its projected size: the chord error of
+//! the silhouette stays under a quarter of a pixel. A plane becomes a grid
+//! centred under the eye that reaches past the far plane, so the clipper cuts
+//! it to the view volume and a floor reaches the horizon.
+
+use crate::scene::Mesh;
+use crate::scene::View;
+use glam::Vec3;
+use std::f32::consts::PI;
+
+/// The largest silhouette error, in pixels, that sphere tessellation allows.
+const SILHOUETTE_TOLERANCE_PX: f32 = 0.25;
+
+/// Cells along each side of a plane's grid.
+const PLANE_CELLS: u32 = 32;
+
+/// The number of slices (around the axis) for a sphere of `radius` at `center`.
+pub fn sphere_slices(center: Vec3, radius: f32, view: &View) -> u32 {
+    let radius_px = radius * view.pixels_per_unit(view.depth(center) - radius);
+    // A chord of angle 2π/slices deviates r·(1 − cos(π/slices)) from the circle.
+    let c = 1.0 - SILHOUETTE_TOLERANCE_PX / radius_px.max(1.0);
+    let slices = if c <= 0.0 { 12.0 } else { (PI / c.acos()).ceil() };
+    (slices as u32).clamp(12, 1024)
+}
+
+/// A UV sphere with `slices` around the y axis and `slices / 2` stacks, with
+/// exact normals; its vertices lie on the sphere.
+pub fn sphere(center: Vec3, radius: f32, slices: u32) -> Mesh {
+    let stacks = (slices / 2).max(6);
+    let mut mesh = Mesh::default();
+    for i in 0..=stacks {
+        let theta = PI * i as f32 / stacks as f32;
+        for j in 0..=slices {
+            let phi = 2.0 * PI * j as f32 / slices as f32;
+            let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+            mesh.positions.push(center + radius * n);
+            mesh.normals.push(n);
+        }
+    }
+    let row = slices + 1;
+    for i in 0..stacks {
+        for j in 0..slices {
+            let a = i * row + j;
+            let (b, c, d) = (a + 1, a + row, a + row + 1);
+            if i != 0 {
+                mesh.triangles.push([a, c, b]);
+            }
+            if i != stacks - 1 {
+                mesh.triangles.push([b, c, d]);
+            }
+        }
+    }
+    fix_winding(&mut mesh, |p| p - center);
+    mesh
+}
+
+/// A square grid on the plane through `point` with unit `normal`, centred at
+/// the eye's foot, reaching `reach` from it.
+pub fn plane(point: Vec3, normal: Vec3, eye: Vec3, reach: f32) -> Mesh {
+    let (u, v) = normal.any_orthonormal_pair();
+    let foot = eye - normal * (eye - point).dot(normal);
+    let mut mesh = Mesh::default();
+    let n = PLANE_CELLS;
+    for i in 0..=n {
+        for j in 0..=n {
+            let s = (i as f32 / n as f32 * 2.0 - 1.0) * reach;
+            let t = (j as f32 / n as f32 * 2.0 - 1.0) * reach;
+            mesh.positions.push(foot + s * u + t * v);
+            mesh.normals.push(normal);
+        }
+    }
+    for i in 0..n {
+        for j in 0..n {
+            let a = i * (n + 1) + j;
+            let (b, c, d) = (a + 1, a + n + 1, a + n + 2);
+            mesh.triangles.push([a, c, b]);
+            mesh.triangles.push([b, c, d]);
+        }
+    }
+    fix_winding(&mut mesh, |_| normal);
+    mesh
+}
+
+/// Makes every triangle counter-clockwise seen from the side `outward(p)` points to.
+fn fix_winding(mesh: &mut Mesh, outward: impl Fn(Vec3) -> Vec3) {
+    for t in 0..mesh.triangles.len() {
+        let [a, b, c] = mesh.triangle_positions(t);
+        if (b - a).cross(c - a).dot(outward((a + b + c) / 3.0)) < 0.0 {
+            mesh.triangles[t].swap(1, 2);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sphere_faces_outwards_and_is_closed() {
+        let c = Vec3::new(1.0, 2.0, 3.0);
+        let m = sphere(c, 2.0, 24);
+        for t in 0..m.triangles.len() {
+            let [a, b, d] = m.triangle_positions(t);
+            let n = (b - a).cross(d - a);
+            assert!(n.length() > 0.0);
+            assert!(n.dot((a + b + d) / 3.0 - c) > 0.0);
+        }
+        // Euler characteristic of a closed surface: V − E + F = 2 over unique positions
+        // is awkward with seams, so check area instead: close to 4πr².
+        let area: f32 = (0..m.triangles.len())
+            .map(|t| {
+                let [a, b, d] = m.triangle_positions(t);
+                0.5 * (b - a).cross(d - a).length()
+            })
+            .sum();
+        assert!((area / (4.0 * PI * 4.0) - 1.0).abs() < 0.02, "{area}");
+    }
+
+    #[test]
+    fn plane_grid_faces_its_normal() {
+        let m = plane(Vec3::ZERO, Vec3::Y, Vec3::new(3.0, 2.0, 1.0), 10.0);
+        for t in 0..m.triangles.len() {
+            let [a, b, c] = m.triangle_positions(t);
+            assert!((b - a).cross(c - a).y > 0.0);
+            assert!(a.y.abs() < 1e-6);
+        }
+    }
+}

@@ -1,0 +1,421 @@
+//! Triangle meshes, and the one place where polygons become triangles and
+//! missing normals are computed.
+//!
+//! Loaders feed polygons into a [`MeshBuilder`]; [`MeshBuilder::build`] fans
+//! them into triangles, unifies corners into vertices, and computes
+//! area-weighted vertex normals where the file has none: faces meet smoothly
+//! across an edge when they share a smoothing group (if the file has smoothing
+//! groups) or, otherwise, when their normals differ by less than the crease
+//! angle, so a cube stays sharp and a sphere smooth.
+
+use crate::math::{Aabb, Transform};
+use glam::Vec3;
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// An indexed triangle mesh in world space, with one unit normal per vertex.
+///
+/// # Guarantees
+/// `positions.len() == normals.len()`, every index is in range, and
+/// `polygons` is empty or has one entry per triangle.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    /// Vertex positions.
+    pub positions: Vec<Vec3>,
+    /// Vertex normals, unit length.
+    pub normals: Vec<Vec3>,
+    /// Counter-clockwise (front) vertex index triples.
+    pub triangles: Vec<[u32; 3]>,
+    /// The polygon each triangle was cut from, for flat shading of polygons;
+    /// empty when every polygon is a triangle.
+    pub polygons: Vec<u32>,
+}
+
+/// Where a mesh's vertex normals came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NormalSource {
+    /// Every corner had a normal in the file.
+    File,
+    /// Computed from the faces, by smoothing group.
+    SmoothingGroups,
+    /// Computed from the faces with a crease angle.
+    CreaseAngle,
+}
+
+const NO_NORMAL: u32 = u32::MAX;
+
+/// Collects polygons and builds a [`Mesh`].
+#[derive(Clone, Debug, Default)]
+pub struct MeshBuilder {
+    /// Positions referred to by corners.
+    pub positions: Vec<Vec3>,
+    /// Normals referred to by corners (from the file).
+    pub normals: Vec<Vec3>,
+    corner_position: Vec<u32>,
+    corner_normal: Vec<u32>,
+    polygon_start: Vec<u32>,
+    polygon_smoothing: Vec<u32>,
+    has_smoothing: bool,
+}
+
+impl MeshBuilder {
+    /// An empty builder.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a polygon of at least three corners, each a position index and an
+    /// optional normal index, in smoothing group `smoothing` (0 = none; any
+    /// non-zero group makes the builder honour smoothing groups).
+    ///
+    /// Indices must be in range of `positions` and `normals` (loaders check).
+    pub fn add_polygon(&mut self, corners: impl IntoIterator<Item = (u32, Option<u32>)>, smoothing: u32) {
+        self.polygon_start.push(self.corner_position.len() as u32);
+        for (p, n) in corners {
+            debug_assert!((p as usize) < self.positions.len());
+            self.corner_position.push(p);
+            self.corner_normal.push(n.unwrap_or(NO_NORMAL));
+        }
+        self.polygon_smoothing.push(smoothing);
+        self.has_smoothing |= smoothing != 0;
+    }
+
+    /// The number of polygons added.
+    pub fn polygon_count(&self) -> usize {
+        self.polygon_start.len()
+    }
+
+    /// Fans the polygons into triangles and computes missing normals with the
+    /// given crease angle (degrees) unless the file has smoothing groups.
+    pub fn build(self, crease_angle_degrees: f32) -> (Mesh, NormalSource) {
+        let n_poly = self.polygon_start.len();
+        let corner_end = |i: usize| {
+            if i + 1 < n_poly {
+                self.polygon_start[i + 1] as usize
+            } else {
+                self.corner_position.len()
+            }
+        };
+        // Triangles as corner-index triples.
+        let mut tri_corners: Vec<[u32; 3]> = Vec::with_capacity(self.corner_position.len().saturating_sub(2 * n_poly));
+        let mut tri_polygon: Vec<u32> = Vec::with_capacity(tri_corners.capacity());
+        let mut any_polygon = false;
+        for p in 0..n_poly {
+            let start = self.polygon_start[p] as usize;
+            let end = corner_end(p);
+            any_polygon |= end - start > 3;
+            for k in start + 1..end.saturating_sub(1) {
+                tri_corners.push([start as u32, k as u32, k as u32 + 1]);
+                tri_polygon.push(p as u32);
+            }
+        }
+        let all_have_normals = self.corner_normal.iter().all(|&n| n != NO_NORMAL) && !self.corner_normal.is_empty();
+
+        let (corner_normal_vec, source): (Vec<Vec3>, NormalSource) = if all_have_normals {
+            let fallback = face_normals(&self.positions, &self.corner_position, &tri_corners);
+            let mut out = vec![Vec3::ZERO; self.corner_position.len()];
+            for (t, tc) in tri_corners.iter().enumerate() {
+                for &c in tc {
+                    let n = self.normals[self.corner_normal[c as usize] as usize];
+                    out[c as usize] = n.try_normalize().unwrap_or(fallback[t].try_normalize().unwrap_or(Vec3::Y));
+                }
+            }
+            (out, NormalSource::File)
+        } else {
+            let source = if self.has_smoothing {
+                NormalSource::SmoothingGroups
+            } else {
+                NormalSource::CreaseAngle
+            };
+            let tri_smoothing: Vec<u32> = tri_polygon.iter().map(|&p| self.polygon_smoothing[p as usize]).collect();
+            let normals = computed_corner_normals(
+                &self.positions,
+                &self.corner_position,
+                &tri_corners,
+                match source {
+                    NormalSource::SmoothingGroups => Smoothing::Groups(&tri_smoothing),
+                    _ => Smoothing::Crease(crease_angle_degrees.to_radians().cos()),
+                },
+            );
+            (normals, source)
+        };
+
+        // Unify corners into vertices: same position index and same normal bits.
+        let mut head = vec![u32::MAX; self.positions.len()];
+        let mut next: Vec<u32> = Vec::new();
+        let mut positions = Vec::new();
+        let mut normals = Vec::new();
+        let mut vertex_position: Vec<u32> = Vec::new();
+        let mut corner_vertex = vec![0u32; self.corner_position.len()];
+        for c in 0..self.corner_position.len() {
+            let p = self.corner_position[c];
+            let n = corner_normal_vec[c];
+            let mut v = head[p as usize];
+            while v != u32::MAX && normals[v as usize] != n {
+                v = next[v as usize];
+            }
+            if v == u32::MAX {
+                v = positions.len() as u32;
+                positions.push(self.positions[p as usize]);
+                normals.push(n);
+                vertex_position.push(p);
+                next.push(head[p as usize]);
+                head[p as usize] = v;
+            }
+            corner_vertex[c] = v;
+        }
+        let triangles = tri_corners
+            .iter()
+            .map(|t| [corner_vertex[t[0] as usize], corner_vertex[t[1] as usize], corner_vertex[t[2] as usize]])
+            .collect();
+        let mesh = Mesh {
+            positions,
+            normals,
+            triangles,
+            polygons: if any_polygon { tri_polygon } else { Vec::new() },
+        };
+        (mesh, source)
+    }
+}
+
+enum Smoothing<'a> {
+    Groups(&'a [u32]),
+    Crease(f32),
+}
+
+/// Unnormalised face normals `(p1 − p0) × (p2 − p0)` (length = twice the area).
+fn face_normals(positions: &[Vec3], corner_position: &[u32], tris: &[[u32; 3]]) -> Vec<Vec3> {
+    tris.par_iter()
+        .map(|t| {
+            let p = |k: usize| positions[corner_position[t[k] as usize] as usize];
+            (p(1) - p(0)).cross(p(2) - p(0))
+        })
+        .collect()
+}
+
+fn computed_corner_normals(
+    positions: &[Vec3],
+    corner_position: &[u32],
+    tris: &[[u32; 3]],
+    smoothing: Smoothing,
+) -> Vec<Vec3> {
+    // Weld bit-identical positions so that duplicated seam vertices still share normals.
+    let mut weld_of: HashMap<[u32; 3], u32> = HashMap::with_capacity(positions.len());
+    let welded: Vec<u32> = positions
+        .iter()
+        .map(|p| {
+            let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+            let next = weld_of.len() as u32;
+            *weld_of.entry(key).or_insert(next)
+        })
+        .collect();
+    let n_weld = weld_of.len();
+    drop(weld_of);
+
+    let cross = face_normals(positions, corner_position, tris);
+    let unit: Vec<Vec3> = cross.par_iter().map(|c| c.normalize_or_zero()).collect();
+
+    // Compressed adjacency: welded vertex -> triangles.
+    let mut start = vec![0u32; n_weld + 1];
+    for t in tris {
+        for &c in t {
+            start[welded[corner_position[c as usize] as usize] as usize + 1] += 1;
+        }
+    }
+    for i in 0..n_weld {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut adjacent = vec![0u32; start[n_weld] as usize];
+    for (ti, t) in tris.iter().enumerate() {
+        for &c in t {
+            let w = welded[corner_position[c as usize] as usize] as usize;
+            adjacent[fill[w] as usize] = ti as u32;
+            fill[w] += 1;
+        }
+    }
+
+    let mut out = vec![Vec3::ZERO; corner_position.len()];
+    let per_tri: Vec<[Vec3; 3]> = (0..tris.len())
+        .into_par_iter()
+        .map(|ti| {
+            let t = &tris[ti];
+            let mut normals = [Vec3::ZERO; 3];
+            for k in 0..3 {
+                let w = welded[corner_position[t[k] as usize] as usize] as usize;
+                let neighbours = &adjacent[start[w] as usize..start[w + 1] as usize];
+                let mut sum = Vec3::ZERO;
+                for &g in neighbours {
+                    let joins = g as usize == ti
+                        || match smoothing {
+                            Smoothing::Groups(sg) => sg[ti] != 0 && sg[g as usize] == sg[ti],
+                            Smoothing::Crease(cos_max) => unit[ti].dot(unit[g as usize]) >= cos_max,
+                        };
+                    if joins {
+                        sum += cross[g as usize];
+                    }
+                }
+                normals[k] = sum
+                    .try_normalize()
+                    .or_else(|| neighbours.iter().map(|&g| cross[g as usize]).sum::<Vec3>().try_normalize())
+                    .unwrap_or(Vec3::Y);
+            }
+            normals
+        })
+        .collect();
+    for (t, n) in tris.iter().zip(per_tri) {
+        for k in 0..3 {
+            out[t[k] as usize] = n[k];
+        }
+    }
+    out
+}
+
+impl Mesh {
+    /// The bounding box of all vertices.
+    pub fn bounds(&self) -> Aabb {
+        self.positions.iter().fold(Aabb::EMPTY, |b, &p| b.grow(p))
+    }
+
+    /// Moves the mesh by `transform` (positions, normals, and the winding when
+    /// the transform mirrors).
+    pub fn transform(&mut self, transform: &Transform) {
+        if transform.is_identity() {
+            return;
+        }
+        let m = transform.to_world_from_object();
+        let n = transform.to_normal_matrix();
+        self.positions.par_iter_mut().for_each(|p| *p = m.transform_point3(*p));
+        self.normals
+            .par_iter_mut()
+            .for_each(|v| *v = (n * *v).try_normalize().unwrap_or(Vec3::Y));
+        if m.determinant() < 0.0 {
+            self.triangles.par_iter_mut().for_each(|t| t.swap(1, 2));
+        }
+    }
+
+    /// The three corner positions of triangle `t`.
+    #[inline]
+    pub fn triangle_positions(&self, t: usize) -> [Vec3; 3] {
+        let [a, b, c] = self.triangles[t];
+        [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
+    }
+
+    /// For each triangle, the point and unit normal at which flat shading
+    /// evaluates the model: the area-weighted centroid and the normal of the
+    /// polygon the triangle belongs to, so a flat quad is one colour.
+    pub fn flat_anchors(&self) -> Vec<(Vec3, Vec3)> {
+        let tri_data = |t: usize| {
+            let [a, b, c] = self.triangle_positions(t);
+            let cross = (b - a).cross(c - a);
+            (cross, (a + b + c) / 3.0)
+        };
+        if self.polygons.is_empty() {
+            return (0..self.triangles.len())
+                .into_par_iter()
+                .map(|t| {
+                    let (cross, centroid) = tri_data(t);
+                    (centroid, cross.try_normalize().unwrap_or(Vec3::Y))
+                })
+                .collect();
+        }
+        let n_poly = self.polygons.iter().copied().max().map_or(0, |m| m as usize + 1);
+        let mut acc = vec![(Vec3::ZERO, Vec3::ZERO, 0.0f32, Vec3::ZERO, 0u32); n_poly];
+        for t in 0..self.triangles.len() {
+            let (cross, centroid) = tri_data(t);
+            let area = cross.length();
+            let a = &mut acc[self.polygons[t] as usize];
+            a.0 += cross;
+            a.1 += centroid * area;
+            a.2 += area;
+            a.3 += centroid;
+            a.4 += 1;
+        }
+        self.polygons
+            .iter()
+            .map(|&p| {
+                let (cross, weighted, area, plain, count) = acc[p as usize];
+                let centroid = if area > 0.0 { weighted / area } else { plain / count as f32 };
+                (centroid, cross.try_normalize().unwrap_or(Vec3::Y))
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A unit cube of six quads, no normals.
+    fn cube() -> MeshBuilder {
+        let mut b = MeshBuilder::new();
+        for i in 0..8 {
+            b.positions.push(Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32));
+        }
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        for q in quads {
+            b.add_polygon(q.iter().map(|&i| (i, None)), 0);
+        }
+        b
+    }
+
+    #[test]
+    fn cube_stays_sharp_with_crease_angle() {
+        let (mesh, source) = cube().build(60.0);
+        assert_eq!(source, NormalSource::CreaseAngle);
+        assert_eq!(mesh.triangles.len(), 12);
+        // Every corner of every face carries that face's normal: 24 vertices.
+        assert_eq!(mesh.positions.len(), 24);
+        for t in 0..12 {
+            let [a, b, c] = mesh.triangle_positions(t);
+            let face = (b - a).cross(c - a).normalize();
+            for &v in &mesh.triangles[t] {
+                assert!(mesh.normals[v as usize].distance(face) < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn cube_is_smooth_beyond_the_crease_angle() {
+        let (mesh, _) = cube().build(100.0);
+        assert_eq!(mesh.positions.len(), 8);
+        // A corner normal points along the diagonal.
+        let n = mesh.normals[mesh.positions.iter().position(|p| *p == Vec3::ONE).unwrap()];
+        assert!(n.distance(Vec3::ONE.normalize()) < 1e-6);
+    }
+
+    #[test]
+    fn smoothing_groups_override_crease_angle() {
+        let mut b = cube();
+        b.polygon_smoothing.iter_mut().for_each(|s| *s = 1);
+        b.has_smoothing = true;
+        let (mesh, source) = b.build(10.0);
+        assert_eq!(source, NormalSource::SmoothingGroups);
+        assert_eq!(mesh.positions.len(), 8);
+    }
+
+    #[test]
+    fn quad_flat_anchor_is_shared() {
+        let (mesh, _) = cube().build(60.0);
+        let anchors = mesh.flat_anchors();
+        assert_eq!(anchors[0], anchors[1]);
+        assert!(anchors[0].0.distance(Vec3::new(0.5, 0.5, 0.0)) < 1e-6);
+        assert!(anchors[0].1.distance(-Vec3::Z) < 1e-6);
+    }
+
+    #[test]
+    fn degenerate_triangle_gets_a_finite_normal() {
+        let mut b = MeshBuilder::new();
+        b.positions = vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
+        b.add_polygon([(0, None), (1, None), (2, None)], 0);
+        let (mesh, _) = b.build(60.0);
+        assert!(mesh.normals.iter().all(|n| n.is_finite() && (n.length() - 1.0).abs() < 1e-5));
+    }
+}

@@ -1,0 +1,346 @@
+//! The scene as plain data: what is drawn, never how.
+//!
+//! A [`Scene`] holds the camera, the image settings, the render settings, the
+//! lights, the materials and the objects, all in world space and already
+//! validated (the loaders in `io` refuse anything out of range, so the
+//! backends never have to). Materials are referred to by [`MaterialId`], an
+//! index into [`Scene::materials`].
+
+pub(crate) mod camera;
+mod mesh;
+
+pub use camera::{Camera, Projection, View};
+pub use mesh::{Mesh, MeshBuilder, NormalSource};
+
+use crate::math::Rgb;
+use glam::Vec3;
+
+/// An index into [`Scene::materials`].
+pub type MaterialId = u32;
+
+/// A complete, validated scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The image to produce.
+    pub image: ImageSettings,
+    /// The viewpoint.
+    pub camera: Camera,
+    /// Which backend and shading method, and which terms.
+    pub render: RenderSettings,
+    /// The ambient light I_a.
+    pub ambient: Ambient,
+    /// Atmospheric attenuation; `None` for none.
+    pub depth_cue: Option<DepthCue>,
+    /// The point and directional lights.
+    pub lights: Vec<Light>,
+    /// Every material any object uses.
+    pub materials: Vec<Material>,
+    /// What is drawn.
+    pub objects: Vec<Object>,
+}
+
+impl Scene {
+    /// The number of triangles in all meshes (spheres and planes are not counted).
+    pub fn triangle_count(&self) -> usize {
+        self.objects
+            .iter()
+            .map(|o| match &o.shape {
+                Shape::Mesh(m) => m.triangles.len(),
+                _ => 0,
+            })
+            .sum()
+    }
+}
+
+/// How the film maps linear values to 8-bit pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Encoding {
+    /// A value maps directly to a pixel: `round(255 · clamp(v, 0, 1))`, so 0.5 → 128.
+    #[default]
+    Linear,
+    /// The sRGB transfer curve, for display on a monitor.
+    Srgb,
+}
+
+/// The `[image]` table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImageSettings {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// The colour where no object is hit (never depth-cued).
+    pub background: Rgb,
+    /// Samples per pixel (antialiasing); 1 samples the pixel centre.
+    pub samples: u32,
+    /// Output encoding of 8-bit images.
+    pub encoding: Encoding,
+}
+
+impl Default for ImageSettings {
+    fn default() -> Self {
+        ImageSettings {
+            width: 640,
+            height: 480,
+            background: Rgb::ZERO,
+            samples: 1,
+            encoding: Encoding::Linear,
+        }
+    }
+}
+
+/// Which visible-surface algorithm renders the scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Backend {
+    /// The z-buffer rasterizer.
+    #[default]
+    Raster,
+    /// The ray tracer.
+    Trace,
+}
+
+/// Where the illumination model is evaluated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Shading {
+    /// Once per polygon, at its centroid, with its face normal.
+    Flat,
+    /// Once per vertex; the intensities are interpolated.
+    Gouraud,
+    /// Once per pixel sample, with the interpolated normal.
+    #[default]
+    Phong,
+}
+
+/// The specular term's formula.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SpecularModel {
+    /// `max(R·V, 0)^n`.
+    #[default]
+    Phong,
+    /// `max(N·H, 0)^n`, `H = normalize(L + V)`.
+    Blinn,
+}
+
+/// Which terms of the model are on; each can be switched off alone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Terms {
+    /// `I_a · k_a`.
+    pub ambient: bool,
+    /// `k_d · max(N·L, 0)`.
+    pub diffuse: bool,
+    /// `k_s · spec`.
+    pub specular: bool,
+    /// `f_att(d)`; off means `f_att = 1`.
+    pub attenuation: bool,
+    /// Depth cueing; off means `s_o = 1`.
+    pub depth_cue: bool,
+    /// Mirror reflection `k_r · I_reflected` (ray tracer).
+    pub mirror: bool,
+}
+
+impl Default for Terms {
+    fn default() -> Self {
+        Terms {
+            ambient: true,
+            diffuse: true,
+            specular: true,
+            attenuation: true,
+            depth_cue: true,
+            mirror: true,
+        }
+    }
+}
+
+/// The `[render]` table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Raster or trace.
+    pub backend: Backend,
+    /// Flat, Gouraud or Phong.
+    pub shading: Shading,
+    /// Skip triangles that face away from the viewer.
+    pub cull_backfaces: bool,
+    /// Default specular formula (a material may choose its own).
+    pub specular: SpecularModel,
+    /// Shadow rays (ray tracer only).
+    pub shadows: bool,
+    /// Mirror recursion depth (ray tracer only).
+    pub max_depth: u32,
+    /// The terms switched on.
+    pub terms: Terms,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            backend: Backend::Raster,
+            shading: Shading::Phong,
+            cull_backfaces: true,
+            specular: SpecularModel::Phong,
+            shadows: false,
+            max_depth: 4,
+            terms: Terms::default(),
+        }
+    }
+}
+
+/// A polynomial in world coordinates, one per channel, for an ambient field.
+#[derive(Clone, Debug, PartialEq)]
+pub enum AmbientField {
+    /// `c0 + cx·x + cy·y + cz·z` per channel.
+    Linear([[f32; 4]; 3]),
+    /// `c0 + cx·x + cy·y + cz·z + cxx·x² + cyy·y² + czz·z² + cxy·xy + cyz·yz + czx·zx`.
+    Quadratic([[f32; 10]; 3]),
+}
+
+/// The ambient light I_a.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Ambient {
+    /// The same intensity everywhere.
+    Constant(Rgb),
+    /// An intensity that varies over space, never below 0.
+    Field(AmbientField),
+}
+
+impl Default for Ambient {
+    fn default() -> Self {
+        Ambient::Constant(Rgb::splat(0.2))
+    }
+}
+
+/// The shape of the depth-cue curve between the reference depths.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum DepthCueCurve {
+    /// Linear in depth.
+    #[default]
+    Linear,
+    /// Smoothstep in depth: the same end values, zero slope at both ends.
+    Sigmoid,
+}
+
+/// Depth cueing (atmospheric attenuation): `I' = s_o·I + (1 − s_o)·I_dc`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DepthCue {
+    /// I_dc, the colour far objects fade into.
+    pub color: Rgb,
+    /// z_f, the front reference depth.
+    pub front: f32,
+    /// z_b, the back reference depth (`front < back`).
+    pub back: f32,
+    /// s_f ∈ [0, 1].
+    pub front_scale: f32,
+    /// s_b ∈ [0, 1].
+    pub back_scale: f32,
+    /// Linear or sigmoid.
+    pub curve: DepthCueCurve,
+}
+
+/// Distance attenuation `f_att(d)` of a point light.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum Attenuation {
+    /// `f_att = 1`.
+    #[default]
+    None,
+    /// `1 / d`.
+    Inverse,
+    /// `1 / d²`.
+    InverseSquare,
+    /// `min(1 / (c1 + c2·d + c3·d²), 1)`.
+    Safe {
+        /// Constant coefficient.
+        c1: f32,
+        /// Linear coefficient.
+        c2: f32,
+        /// Quadratic coefficient.
+        c3: f32,
+    },
+}
+
+/// A light source.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Light {
+    /// A point source at `position`.
+    Point {
+        /// World position.
+        position: Vec3,
+        /// I_p, RGB.
+        intensity: Rgb,
+        /// Distance attenuation.
+        attenuation: Attenuation,
+    },
+    /// A source at infinity shining along `direction` (towards the scene).
+    Directional {
+        /// Unit direction the light travels.
+        direction: Vec3,
+        /// I_p, RGB.
+        intensity: Rgb,
+    },
+}
+
+/// A material: the coefficients of the model, already multiplied by their colours.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    /// The name the scene file or MTL gave it.
+    pub name: String,
+    /// k_a per channel (`ka · color`).
+    pub ka: Rgb,
+    /// k_d per channel (`kd · color`).
+    pub kd: Rgb,
+    /// k_s per channel (`ks · specular_color`).
+    pub ks: Rgb,
+    /// n, the specular exponent.
+    pub shininess: f32,
+    /// k_r per channel, the mirror reflectance (ray tracer).
+    pub mirror: Rgb,
+    /// Overrides the render setting's specular formula.
+    pub specular: Option<SpecularModel>,
+    /// Colour only (MTL `illum 0`): the surface shows k_d, unlit.
+    pub unlit: bool,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material {
+            name: "default".into(),
+            ka: Rgb::splat(0.2),
+            kd: Rgb::splat(0.8),
+            ks: Rgb::ZERO,
+            shininess: 32.0,
+            mirror: Rgb::ZERO,
+            specular: None,
+            unlit: false,
+        }
+    }
+}
+
+/// The geometry of an object, in world space.
+#[derive(Clone, Debug)]
+pub enum Shape {
+    /// A sphere, intersected exactly by the ray tracer and tessellated for the rasterizer.
+    Sphere {
+        /// Centre.
+        center: Vec3,
+        /// Radius (> 0).
+        radius: f32,
+    },
+    /// An infinite plane through `point`, facing along `normal`.
+    Plane {
+        /// A point on the plane.
+        point: Vec3,
+        /// Unit normal (the front side).
+        normal: Vec3,
+    },
+    /// A triangle mesh.
+    Mesh(Mesh),
+}
+
+/// One drawable thing: a shape and its material.
+#[derive(Clone, Debug)]
+pub struct Object {
+    /// A name for messages and `explain`.
+    pub name: String,
+    /// Its geometry.
+    pub shape: Shape,
+    /// Its material.
+    pub material: MaterialId,
+}

@@ -1,0 +1,468 @@
+//! The ray tracer: primary rays through the same sample positions as the
+//! rasterizer, closest hits through a BVH over all triangles (and one over the
+//! spheres; planes are tested directly), shadow rays, and perfect-mirror
+//! recursion.
+//!
+//! Every hit is reduced to a [`SurfaceSample`] and lit by
+//! [`illumination::shade_terms`]; shadows enter through [`Visibility`], answered
+//! here with shadow rays. Shading methods map as follows: `phong` and
+//! `gouraud` use the interpolated vertex normal at the hit (a ray tracer has
+//! no vertices to light, so Gouraud cannot be reproduced per hit), `flat` uses
+//! the triangle's face normal. Spheres and planes always use their exact
+//! normal. Mirror reflection adds `k_r · I(reflected ray)`; depth cueing
+//! applies once, to the sum at the primary hit, with its view depth.
+//!
+//! Pixels are independent, so the image is the same for any thread count.
+
+pub mod bvh;
+
+use crate::film::{Film, Progress, sample_offsets};
+use crate::illumination::{AlwaysVisible, LightSample, Lighting, SurfaceSample, Visibility, reflect, shade_terms};
+use crate::math::{Aabb, Ray, Rgb};
+use crate::scene::{Material, Mesh, Scene, Shading, Shape, View};
+use bvh::Bvh;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Tile edge in pixels for parallel work.
+const TILE: u32 = 16;
+
+/// What the ray tracer did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TraceStats {
+    /// Triangles in the BVH.
+    pub triangles: u64,
+    /// BVH nodes.
+    pub nodes: u64,
+    /// Seconds spent building the BVHs.
+    pub build_seconds: f64,
+    /// Primary rays cast.
+    pub primary_rays: u64,
+    /// Shadow rays cast.
+    pub shadow_rays: u64,
+    /// Mirror rays cast.
+    pub mirror_rays: u64,
+}
+
+/// A triangle in BVH order: a corner and two edges, ready for Möller–Trumbore.
+#[derive(Clone, Copy, Debug)]
+struct Triangle {
+    p0: Vec3,
+    e1: Vec3,
+    e2: Vec3,
+}
+
+/// What a ray hit.
+#[derive(Clone, Copy, Debug)]
+enum Hit {
+    /// Triangle `index` (BVH order) at barycentric (u, v).
+    Triangle { index: u32, u: f32, v: f32 },
+    /// Sphere `index` in the scene's sphere list.
+    Sphere { index: u32 },
+    /// Plane `index` in the scene's plane list.
+    Plane { index: u32 },
+}
+
+/// The scene prepared for ray queries.
+pub struct Tracer<'a> {
+    scene: &'a Scene,
+    /// Meshes and their first global triangle id.
+    meshes: Vec<(&'a Mesh, u32, &'a Material)>,
+    triangles: Vec<Triangle>,
+    /// Global triangle id per BVH-order triangle.
+    triangle_ids: Vec<u32>,
+    triangle_bvh: Bvh,
+    spheres: Vec<(Vec3, f32, &'a Material)>,
+    sphere_bvh: Bvh,
+    planes: Vec<(Vec3, Vec3, &'a Material)>,
+    cull_backfaces: bool,
+    stats: TraceStats,
+}
+
+impl<'a> Tracer<'a> {
+    /// Builds the acceleration structures for a scene.
+    pub fn new(scene: &'a Scene) -> Self {
+        let start = std::time::Instant::now();
+        let mut meshes = Vec::new();
+        let mut spheres = Vec::new();
+        let mut planes = Vec::new();
+        let mut next = 0u32;
+        for o in &scene.objects {
+            let material = &scene.materials[o.material as usize];
+            match &o.shape {
+                Shape::Mesh(m) => {
+                    meshes.push((m, next, material));
+                    next += m.triangles.len() as u32;
+                }
+                &Shape::Sphere { center, radius } => spheres.push((center, radius, material)),
+                &Shape::Plane { point, normal } => planes.push((point, normal, material)),
+            }
+        }
+        let corners: Vec<[Vec3; 3]> = meshes
+            .par_iter()
+            .flat_map_iter(|(m, _, _)| (0..m.triangles.len()).map(|t| m.triangle_positions(t)))
+            .collect();
+        let bounds: Vec<Aabb> = corners
+            .par_iter()
+            .map(|c| Aabb::EMPTY.grow(c[0]).grow(c[1]).grow(c[2]))
+            .collect();
+        let triangle_bvh = Bvh::build(&bounds);
+        let triangles = triangle_bvh
+            .order
+            .par_iter()
+            .map(|&i| {
+                let c = corners[i as usize];
+                Triangle {
+                    p0: c[0],
+                    e1: c[1] - c[0],
+                    e2: c[2] - c[0],
+                }
+            })
+            .collect();
+        let sphere_bounds: Vec<Aabb> = spheres
+            .iter()
+            .map(|&(c, r, _)| Aabb {
+                min: c - Vec3::splat(r),
+                max: c + Vec3::splat(r),
+            })
+            .collect();
+        let sphere_bvh = Bvh::build(&sphere_bounds);
+        let stats = TraceStats {
+            triangles: corners.len() as u64,
+            nodes: (triangle_bvh.nodes.len() + sphere_bvh.nodes.len()) as u64,
+            build_seconds: start.elapsed().as_secs_f64(),
+            ..Default::default()
+        };
+        Tracer {
+            scene,
+            meshes,
+            triangle_ids: triangle_bvh.order.clone(),
+            triangles,
+            triangle_bvh,
+            spheres,
+            sphere_bvh,
+            planes,
+            cull_backfaces: scene.render.cull_backfaces,
+            stats,
+        }
+    }
+
+    /// The nearest hit in `(t_min, t_max)`; with `cull`, back faces are passed through.
+    pub fn closest_hit(&self, ray: &Ray, t_min: f32, t_max: f32, cull: bool) -> Option<(f32, HitRef)> {
+        let mut best: Option<(f32, Hit)> = None;
+        let mut t_best = t_max;
+        let d = ray.direction;
+        // `triangles` is stored in BVH leaf order, so leaves index it directly.
+        self.traverse_triangles(ray, t_min, &mut t_best, |k, t, u, v| {
+            let tri = &self.triangles[k as usize];
+            if cull && tri.e1.cross(tri.e2).dot(d) > 0.0 {
+                return false;
+            }
+            best = Some((t, Hit::Triangle { index: k, u, v }));
+            true
+        });
+        self.sphere_bvh.traverse(ray, t_min, t_best, |i, t_limit| {
+            let (c, r, _) = self.spheres[i as usize];
+            let far_only = cull && (ray.origin - c).length_squared() < r * r;
+            if far_only {
+                return false;
+            }
+            if let Some(t) = ray.intersect_sphere(c, r, t_min, *t_limit) {
+                *t_limit = t;
+                t_best = t;
+                best = Some((t, Hit::Sphere { index: i }));
+            }
+            false
+        });
+        for (i, &(point, normal, _)) in self.planes.iter().enumerate() {
+            if cull && normal.dot(d) > 0.0 {
+                continue;
+            }
+            if let Some(t) = ray.intersect_plane(point, normal, t_min, t_best) {
+                t_best = t;
+                best = Some((t, Hit::Plane { index: i as u32 }));
+            }
+        }
+        best.map(|(t, h)| (t, HitRef(h)))
+    }
+
+    /// Tests triangles leaf by leaf; `accept(k, t, u, v)` is called for each
+    /// geometric hit closer than `t_best` and returns whether to keep it.
+    #[inline]
+    fn traverse_triangles(&self, ray: &Ray, t_min: f32, t_best: &mut f32, mut accept: impl FnMut(u32, f32, f32, f32) -> bool) {
+        let mut limit = *t_best;
+        self.triangle_bvh.traverse_positions(ray, t_min, &mut limit, |k, limit| {
+            let tri = &self.triangles[k as usize];
+            if let Some((t, u, v)) = intersect(tri, ray, t_min, *limit) {
+                if accept(k, t, u, v) {
+                    *limit = t;
+                }
+            }
+            false
+        });
+        *t_best = limit;
+    }
+
+    /// Whether anything blocks the segment from `origin` along `direction` up to `t_max`.
+    pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        let mut blocked = false;
+        let mut limit = t_max;
+        self.triangle_bvh.traverse_positions(ray, 0.0, &mut limit, |k, limit| {
+            blocked = intersect(&self.triangles[k as usize], ray, 0.0, *limit).is_some();
+            blocked
+        });
+        if blocked {
+            return true;
+        }
+        self.sphere_bvh.traverse(ray, 0.0, t_max, |i, limit| {
+            let (c, r, _) = self.spheres[i as usize];
+            blocked = ray.intersect_sphere(c, r, 0.0, *limit).is_some();
+            blocked
+        });
+        if blocked {
+            return true;
+        }
+        self.planes
+            .iter()
+            .any(|&(p, n, _)| ray.intersect_plane(p, n, 0.0, t_max).is_some())
+    }
+}
+
+/// An opaque reference to a hit, resolved by [`Tracer::surface`].
+#[derive(Clone, Copy, Debug)]
+pub struct HitRef(Hit);
+
+/// A hit point ready for shading.
+struct Surface<'a> {
+    position: Vec3,
+    /// Unit geometric normal, facing the incoming ray.
+    geometric: Vec3,
+    /// Unit shading normal, on the same side as `geometric`.
+    normal: Vec3,
+    material: &'a Material,
+}
+
+#[inline]
+fn intersect(tri: &Triangle, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
+    let pv = ray.direction.cross(tri.e2);
+    let det = tri.e1.dot(pv);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let tv = ray.origin - tri.p0;
+    let u = tv.dot(pv) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let qv = tv.cross(tri.e1);
+    let v = ray.direction.dot(qv) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = tri.e2.dot(qv) * inv;
+    (t > t_min && t < t_max).then_some((t, u, v))
+}
+
+impl Tracer<'_> {
+    fn surface(&self, ray: &Ray, t: f32, hit: HitRef, shading: Shading) -> Surface<'_> {
+        let position = ray.at(t);
+        let (geometric, normal, material) = match hit.0 {
+            Hit::Triangle { index, u, v } => {
+                let gid = self.triangle_ids[index as usize];
+                let m = self.meshes.partition_point(|&(_, first, _)| first <= gid) - 1;
+                let (mesh, first, material) = self.meshes[m];
+                let local = (gid - first) as usize;
+                let tri = &self.triangles[index as usize];
+                let g = tri.e1.cross(tri.e2).try_normalize().unwrap_or(Vec3::Y);
+                let n = match shading {
+                    Shading::Flat => g,
+                    _ => {
+                        let [a, b, c] = mesh.triangles[local];
+                        let nn = &mesh.normals;
+                        (nn[a as usize] * (1.0 - u - v) + nn[b as usize] * u + nn[c as usize] * v)
+                            .try_normalize()
+                            .unwrap_or(g)
+                    }
+                };
+                (g, n, material)
+            }
+            Hit::Sphere { index } => {
+                let (c, r, material) = self.spheres[index as usize];
+                let n = ((position - c) / r).try_normalize().unwrap_or(Vec3::Y);
+                (n, n, material)
+            }
+            Hit::Plane { index } => {
+                let (_, n, material) = self.planes[index as usize];
+                (n, n, material)
+            }
+        };
+        if geometric.dot(ray.direction) > 0.0 {
+            Surface {
+                position,
+                geometric: -geometric,
+                normal: -normal,
+                material,
+            }
+        } else {
+            Surface {
+                position,
+                geometric,
+                normal,
+                material,
+            }
+        }
+    }
+}
+
+/// Shadow rays from one surface point.
+struct ShadowRays<'a> {
+    tracer: &'a Tracer<'a>,
+    geometric: Vec3,
+    counter: &'a AtomicU64,
+}
+
+/// The offset of a secondary ray's origin from the surface, scaled with the
+/// point's magnitude: f32 positions carry a relative error of about 6·10⁻⁸, so
+/// 10⁻⁴ relative (plus an absolute floor) clears it with a wide margin on both
+/// flat and curved surfaces, while staying far below any feature that would
+/// let light leak through a contact point.
+#[inline]
+fn offset_origin(p: Vec3, geometric: Vec3, towards: Vec3) -> Vec3 {
+    let eps = 1e-4 * (1.0 + p.abs().max_element());
+    let side = if geometric.dot(towards) >= 0.0 { geometric } else { -geometric };
+    p + side * eps
+}
+
+impl Visibility for ShadowRays<'_> {
+    fn is_unoccluded(&self, point: Vec3, _normal: Vec3, light: &LightSample) -> bool {
+        self.counter.fetch_add(1, Ordering::Relaxed);
+        let origin = offset_origin(point, self.geometric, light.to_light);
+        let ray = Ray::new(origin, light.to_light);
+        let t_max = if light.distance.is_finite() {
+            (light.position_from(point) - origin).length() * (1.0 - 1e-5)
+        } else {
+            f32::INFINITY
+        };
+        !self.tracer.occluded(&ray, t_max)
+    }
+}
+
+impl LightSample {
+    /// The light's position, for a point light seen from `point`.
+    fn position_from(&self, point: Vec3) -> Vec3 {
+        point + self.to_light * self.distance
+    }
+}
+
+/// Renders the scene with the ray tracer.
+pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, TraceStats) {
+    let tracer = Tracer::new(scene);
+    let image = &scene.image;
+    let view = scene.camera.view(image.width, image.height);
+    let lighting = Lighting::from_scene(scene);
+    let offsets = sample_offsets(image.samples);
+    let tiles_x = image.width.div_ceil(TILE);
+    let tiles_y = image.height.div_ceil(TILE);
+    let counters = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
+    progress.start((tiles_x * tiles_y) as u64);
+    let ctx = Context {
+        tracer: &tracer,
+        view: &view,
+        lighting: &lighting,
+        counters: &counters,
+    };
+    let tiles: Vec<(u32, u32, Vec<Rgb>)> = (0..tiles_x * tiles_y)
+        .into_par_iter()
+        .map(|t| {
+            let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
+            let (x1, y1) = ((x0 + TILE).min(image.width), (y0 + TILE).min(image.height));
+            let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let mut sum = Rgb::ZERO;
+                    for o in &offsets {
+                        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y);
+                    }
+                    out.push(sum / offsets.len() as f32);
+                }
+            }
+            progress.advance(1);
+            (x0, y0, out)
+        })
+        .collect();
+    let mut film = Film::new(image.width, image.height, image.background);
+    for (x0, y0, pixels) in tiles {
+        let w = (TILE.min(image.width - x0)) as usize;
+        for (row, chunk) in pixels.chunks(w).enumerate() {
+            let start = (y0 as usize + row) * image.width as usize + x0 as usize;
+            film.pixels[start..start + w].copy_from_slice(chunk);
+        }
+    }
+    let mut stats = tracer.stats;
+    stats.primary_rays = (image.width as u64) * (image.height as u64) * offsets.len() as u64;
+    stats.shadow_rays = counters[0].load(Ordering::Relaxed);
+    stats.mirror_rays = counters[1].load(Ordering::Relaxed);
+    (film, stats)
+}
+
+struct Context<'a> {
+    tracer: &'a Tracer<'a>,
+    view: &'a View,
+    lighting: &'a Lighting<'a>,
+    counters: &'a [AtomicU64; 3],
+}
+
+impl Context<'_> {
+    /// The final intensity of the primary ray through raster point `(x, y)`.
+    fn pixel_sample(&self, x: f32, y: f32) -> Rgb {
+        let (ray, depth_per_t) = self.view.primary_ray(x, y);
+        // Clip to the view volume between the near and far planes, as the rasterizer does.
+        let t_min = self.view.near / depth_per_t;
+        let t_max = self.view.far / depth_per_t;
+        match self.radiance(&ray, t_min, t_max, 0) {
+            Some((intensity, position)) => self.lighting.depth_cue(intensity, self.view.depth(position)),
+            None => self.tracer.scene.image.background,
+        }
+    }
+
+    /// The intensity seen along `ray` (before depth cueing) and the point hit.
+    fn radiance(&self, ray: &Ray, t_min: f32, t_max: f32, depth: u32) -> Option<(Rgb, Vec3)> {
+        let scene = self.tracer.scene;
+        let settings = &scene.render;
+        let (t, hit) = self.tracer.closest_hit(ray, t_min, t_max, self.tracer.cull_backfaces)?;
+        let s = self.tracer.surface(ray, t, hit, settings.shading);
+        let sample = SurfaceSample {
+            position: s.position,
+            normal: s.normal,
+            to_viewer: -ray.direction,
+            material: s.material,
+        };
+        let mut intensity = if settings.shadows {
+            let shadows = ShadowRays {
+                tracer: self.tracer,
+                geometric: s.geometric,
+                counter: &self.counters[0],
+            };
+            shade_terms(&sample, self.lighting, &shadows).total()
+        } else {
+            shade_terms(&sample, self.lighting, &AlwaysVisible).total()
+        };
+        let kr = s.material.mirror;
+        if settings.terms.mirror && kr != Rgb::ZERO && !s.material.unlit {
+            if depth < settings.max_depth {
+                self.counters[1].fetch_add(1, Ordering::Relaxed);
+                let direction = reflect(-ray.direction, s.normal).normalize();
+                let reflected = Ray::new(offset_origin(s.position, s.geometric, direction), direction);
+                let seen = self
+                    .radiance(&reflected, 0.0, f32::INFINITY, depth + 1)
+                    .map_or(scene.image.background, |(i, _)| i);
+                intensity += kr * seen;
+            } else {
+                intensity += kr * scene.image.background;
+            }
+        }
+        Some((intensity, s.position))
+    }
+}
