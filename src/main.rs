@@ -15,8 +15,10 @@ use std::time::{Duration, Instant};
 /// tracing.
 #[derive(Parser)]
 #[command(name = "illume", version, about, long_about = None)]
-#[command(after_help = "Start with `illume render` (the embedded default scene, written to illume.png),\n\
-then `illume render scenes/spheres.toml -o spheres.png`. Scene keys: docs/scene-format.md.")]
+#[command(
+    after_help = "Start with `illume render` (the embedded default scene, written to illume.png),\n\
+then `illume render scenes/spheres.toml -o spheres.png`. Scene keys: docs/scene-format.md."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -210,8 +212,12 @@ fn render(args: RenderArgs) -> Result<()> {
             args.output.display()
         )
     })?;
-    if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
+    if let Some(dir) = args
+        .output
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty() && !d.is_dir())
+    {
+        {
             bail!(
                 "the output folder '{}' does not exist\n  fix: create it, or write the image elsewhere with -o",
                 dir.display()
@@ -222,7 +228,11 @@ fn render(args: RenderArgs) -> Result<()> {
     let t_load = Instant::now();
     let mut scene = match &args.scene {
         Some(path) => io::load_scene(path)?,
-        None => io::parse_scene(io::DEFAULT_SCENE, Path::new("<embedded default scene>"), None)?,
+        None => io::parse_scene(
+            io::DEFAULT_SCENE,
+            Path::new("<embedded default scene>"),
+            None,
+        )?,
     };
     apply_overrides(&mut scene, &args);
     let load = t_load.elapsed();
@@ -259,15 +269,30 @@ fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1000.0
 }
 
-fn print_stats(scene: &Scene, out: &illume::RenderOutput, load: Duration, render: Duration, all: &[Duration], write: Duration) {
+fn print_stats(
+    scene: &Scene,
+    out: &illume::RenderOutput,
+    load: Duration,
+    render: Duration,
+    all: &[Duration],
+    write: Duration,
+) {
     let img = &scene.image;
     println!("illume statistics");
     println!("  load      {:10.1} ms  (scene and meshes)", ms(load));
     match scene.render.backend {
         Backend::Raster => {
             let s = &out.raster.setup;
-            println!("  render    {:10.1} ms  (raster: transform, set-up, fill, shade)", ms(render));
-            println!("  triangles {:10}     submitted ({} mesh, {} tessellated spheres/planes)", s.submitted, s.submitted - out.raster.tessellated, out.raster.tessellated);
+            println!(
+                "  render    {:10.1} ms  (raster: transform, set-up, fill, shade)",
+                ms(render)
+            );
+            println!(
+                "  triangles {:10}     submitted ({} mesh, {} tessellated spheres/planes)",
+                s.submitted,
+                s.submitted - out.raster.tessellated,
+                out.raster.tessellated
+            );
             println!("            {:10}     outside the view volume", s.outside);
             println!("            {:10}     back faces culled", s.culled);
             println!("            {:10}     clipped", s.clipped);
@@ -276,22 +301,45 @@ fn print_stats(scene: &Scene, out: &illume::RenderOutput, load: Duration, render
         }
         Backend::Trace => {
             let t = &out.trace;
-            println!("  build     {:10.1} ms  (BVH over {} triangles, {} nodes)", t.build_seconds * 1000.0, t.triangles, t.nodes);
-            println!("  render    {:10.1} ms  (trace, build included)", ms(render));
+            println!(
+                "  build     {:10.1} ms  (BVH over {} triangles, {} nodes)",
+                t.build_seconds * 1000.0,
+                t.triangles,
+                t.nodes
+            );
+            println!(
+                "  render    {:10.1} ms  (trace, build included)",
+                ms(render)
+            );
             println!("  rays      {:10}     primary", t.primary_rays);
             println!("            {:10}     shadow", t.shadow_rays);
             println!("            {:10}     mirror", t.mirror_rays);
             let secs = render.as_secs_f64() - t.build_seconds;
             if secs > 0.0 {
-                println!("            {:10.2}     Mrays/s (all rays, after the build)", (t.primary_rays + t.shadow_rays + t.mirror_rays) as f64 / secs / 1e6);
+                println!(
+                    "            {:10.2}     Mrays/s (all rays, after the build)",
+                    (t.primary_rays + t.shadow_rays + t.mirror_rays) as f64 / secs / 1e6
+                );
             }
         }
     }
     if all.len() > 1 {
-        println!("  renders   {:10}     min {:.1} ms, median {:.1} ms, max {:.1} ms", all.len(), ms(all[0]), ms(render), ms(*all.last().unwrap()));
+        println!(
+            "  renders   {:10}     min {:.1} ms, median {:.1} ms, max {:.1} ms",
+            all.len(),
+            ms(all[0]),
+            ms(render),
+            ms(*all.last().unwrap())
+        );
     }
     println!("  write     {:10.1} ms", ms(write));
-    println!("  pixels    {:10}     ({} × {}, {} samples each)", img.width as u64 * img.height as u64, img.width, img.height, img.samples);
+    println!(
+        "  pixels    {:10}     ({} × {}, {} samples each)",
+        img.width as u64 * img.height as u64,
+        img.width,
+        img.height,
+        img.samples
+    );
     println!("  threads   {:10}", rayon::current_num_threads());
     if let Some(kb) = peak_memory_kb() {
         println!("  peak mem  {:10.1} MiB", kb as f64 / 1024.0);
@@ -313,9 +361,11 @@ impl Bar {
         Bar(show.then(|| {
             let bar = indicatif::ProgressBar::new(0);
             bar.set_style(
-                indicatif::ProgressStyle::with_template("{spinner} rendering [{bar:40}] {percent:>3}% {elapsed_precise} (eta {eta})")
-                    .expect("valid template")
-                    .progress_chars("=> "),
+                indicatif::ProgressStyle::with_template(
+                    "{spinner} rendering [{bar:40}] {percent:>3}% {elapsed_precise} (eta {eta})",
+                )
+                .expect("valid template")
+                .progress_chars("=> "),
             );
             bar
         }))

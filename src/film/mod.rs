@@ -47,7 +47,11 @@ impl Film {
 /// round to nearest (so 0.5 → 128 with the direct mapping). NaN maps to 0.
 #[inline]
 pub fn encode(value: f32, encoding: crate::scene::Encoding) -> u8 {
-    let v = if value.is_nan() { 0.0 } else { value.clamp(0.0, 1.0) };
+    let v = if value.is_nan() {
+        0.0
+    } else {
+        value.clamp(0.0, 1.0)
+    };
     let v = match encoding {
         crate::scene::Encoding::Linear => v,
         crate::scene::Encoding::Srgb => {
@@ -75,7 +79,10 @@ pub fn sample_offsets(n: u32) -> Vec<Vec2> {
         let mut out = Vec::with_capacity(n as usize);
         for j in 0..k {
             for i in 0..k {
-                out.push(Vec2::new((i as f32 + 0.5) / k as f32, (j as f32 + 0.5) / k as f32));
+                out.push(Vec2::new(
+                    (i as f32 + 0.5) / k as f32,
+                    (j as f32 + 0.5) / k as f32,
+                ));
             }
         }
         return out;
@@ -118,7 +125,10 @@ mod tests {
         for n in [2, 3, 4, 5, 8, 9, 16] {
             let s = sample_offsets(n);
             assert_eq!(s.len(), n as usize);
-            assert!(s.iter().all(|p| p.x > 0.0 && p.x < 1.0 && p.y > 0.0 && p.y < 1.0));
+            assert!(
+                s.iter()
+                    .all(|p| p.x > 0.0 && p.x < 1.0 && p.y > 0.0 && p.y < 1.0)
+            );
             let mean = s.iter().copied().sum::<Vec2>() / n as f32;
             assert!(mean.distance(Vec2::splat(0.5)) < 0.15, "{n}: {mean}");
         }

@@ -18,7 +18,8 @@
 
 use crate::math::Rgb;
 use crate::scene::{
-    Ambient, AmbientField, Attenuation, DepthCue, DepthCueCurve, Light, Material, Scene, SpecularModel, Terms,
+    Ambient, AmbientField, Attenuation, DepthCue, DepthCueCurve, Light, Material, Scene,
+    SpecularModel, Terms,
 };
 use glam::Vec3;
 
@@ -143,7 +144,11 @@ pub fn shade(sample: &SurfaceSample, lighting: &Lighting, visibility: &impl Visi
 }
 
 /// The model's terms at a point, each on its own.
-pub fn shade_terms(sample: &SurfaceSample, lighting: &Lighting, visibility: &impl Visibility) -> TermContributions {
+pub fn shade_terms(
+    sample: &SurfaceSample,
+    lighting: &Lighting,
+    visibility: &impl Visibility,
+) -> TermContributions {
     let m = sample.material;
     if m.unlit {
         return TermContributions {
@@ -174,7 +179,8 @@ pub fn shade_terms(sample: &SurfaceSample, lighting: &Lighting, visibility: &imp
             out.diffuse += ls.radiance * m.kd * n_dot_l;
         }
         if terms.specular && m.ks != Rgb::ZERO {
-            out.specular += ls.radiance * m.ks * specular_factor(model, n, ls.to_light, v, m.shininess);
+            out.specular +=
+                ls.radiance * m.ks * specular_factor(model, n, ls.to_light, v, m.shininess);
         }
     }
     out
@@ -188,7 +194,13 @@ pub fn shade_terms(sample: &SurfaceSample, lighting: &Lighting, visibility: &imp
 /// Blinn:  max(N·H, 0)^n,  H = normalize(L + V)
 /// ```
 #[inline]
-pub fn specular_factor(model: SpecularModel, n: Vec3, to_light: Vec3, to_viewer: Vec3, shininess: f32) -> f32 {
+pub fn specular_factor(
+    model: SpecularModel,
+    n: Vec3,
+    to_light: Vec3,
+    to_viewer: Vec3,
+    shininess: f32,
+) -> f32 {
     let cos = match model {
         SpecularModel::Phong => reflect(to_light, n).dot(to_viewer),
         SpecularModel::Blinn => match (to_light + to_viewer).try_normalize() {
@@ -218,7 +230,11 @@ pub fn sample_light(light: &Light, point: Vec3, attenuation_on: bool) -> Option<
             let offset = position - point;
             let distance = offset.length();
             let to_light = (offset / distance).try_normalize()?;
-            let f = if attenuation_on { attenuation(att, distance) } else { 1.0 };
+            let f = if attenuation_on {
+                attenuation(att, distance)
+            } else {
+                1.0
+            };
             Some(LightSample {
                 radiance: intensity * f,
                 to_light,
@@ -226,7 +242,10 @@ pub fn sample_light(light: &Light, point: Vec3, attenuation_on: bool) -> Option<
                 attenuation: f,
             })
         }
-        Light::Directional { direction, intensity } => Some(LightSample {
+        Light::Directional {
+            direction,
+            intensity,
+        } => Some(LightSample {
             radiance: intensity,
             to_light: -direction,
             distance: f32::INFINITY,
@@ -371,7 +390,13 @@ mod tests {
         };
         let i = shade(&s, &lighting(&lights, &ambient), &AlwaysVisible);
         // kd · I / d² with d = 2.
-        assert!(close(i, Rgb::new(0.6 * 1.0 / 4.0, 0.5 * 0.5 / 4.0, 0.4 * 0.25 / 4.0)), "{i}");
+        assert!(
+            close(
+                i,
+                Rgb::new(0.6 * 1.0 / 4.0, 0.5 * 0.5 / 4.0, 0.4 * 0.25 / 4.0)
+            ),
+            "{i}"
+        );
     }
 
     #[test]
@@ -429,7 +454,9 @@ mod tests {
             assert!(specular_factor(SpecularModel::Phong, n, l, off, 50.0) < peak);
             // R·V = cos(angle) exactly, so the factor is cos^n.
             let expected = angle.cos().powf(50.0);
-            assert!((specular_factor(SpecularModel::Phong, n, l, off, 50.0) - expected).abs() < 1e-4);
+            assert!(
+                (specular_factor(SpecularModel::Phong, n, l, off, 50.0) - expected).abs() < 1e-4
+            );
         }
         // Blinn–Phong peaks there too (H = N).
         assert!((specular_factor(SpecularModel::Blinn, n, l, mirror, 50.0) - 1.0).abs() < 1e-5);
@@ -438,8 +465,7 @@ mod tests {
     #[test]
     fn blinn_uses_the_half_vector() {
         // L along the normal, V at 60°: H at 30°, so N·H = cos 30°.
-        let v = Vec3::new(3f32.sqrt() / 2.0, 0.5, 0.0);
-        let v = Vec3::new(v.y, v.x, 0.0); // 30° from x-axis → 60° from y
+        let v = Vec3::new(60f32.to_radians().sin(), 60f32.to_radians().cos(), 0.0);
         let f = specular_factor(SpecularModel::Blinn, Vec3::Y, Vec3::Y, v, 4.0);
         assert!((f - (30f32.to_radians().cos()).powi(4)).abs() < 1e-5, "{f}");
         // Phong at the same geometry: R = N, R·V = cos 60° = 0.5.
@@ -496,7 +522,13 @@ mod tests {
         };
         assert_eq!(attenuation(strong, 2.0), 1.0);
         // d = 0 never gives inf or NaN.
-        for att in [Attenuation::None, Attenuation::Inverse, Attenuation::InverseSquare, safe, strong] {
+        for att in [
+            Attenuation::None,
+            Attenuation::Inverse,
+            Attenuation::InverseSquare,
+            safe,
+            strong,
+        ] {
             let f = attenuation(att, 0.0);
             assert!(f.is_finite() && f >= 0.0, "{att:?} {f}");
         }
@@ -551,7 +583,9 @@ mod tests {
                 assert!(s <= last + 1e-6);
                 last = s;
             }
-            assert!((cue.scale(2.0001) - 1.0).abs() < 1e-3 && (cue.scale(9.9999) - 0.2).abs() < 1e-3);
+            assert!(
+                (cue.scale(2.0001) - 1.0).abs() < 1e-3 && (cue.scale(9.9999) - 0.2).abs() < 1e-3
+            );
         }
         let linear = DepthCue {
             color: Rgb::ZERO,
@@ -573,7 +607,11 @@ mod tests {
 
     #[test]
     fn ambient_field_is_evaluated_and_never_negative() {
-        let field = AmbientField::Linear([[0.5, 0.1, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [-1.0, 0.0, 0.0, 0.0]]);
+        let field = AmbientField::Linear([
+            [0.5, 0.1, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+            [-1.0, 0.0, 0.0, 0.0],
+        ]);
         let a = ambient_at(&Ambient::Field(field), Vec3::new(2.0, 0.25, 0.0));
         assert!(close(a, Rgb::new(0.7, 0.25, 0.0)));
         let q = AmbientField::Quadratic([[0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.5]; 3]);
@@ -597,9 +635,27 @@ mod tests {
         };
         let all = shade_terms(&s, &lighting(&lights, &ambient), &AlwaysVisible);
         for (off, pick) in [
-            (Terms { ambient: false, ..Terms::default() }, 0),
-            (Terms { diffuse: false, ..Terms::default() }, 1),
-            (Terms { specular: false, ..Terms::default() }, 2),
+            (
+                Terms {
+                    ambient: false,
+                    ..Terms::default()
+                },
+                0,
+            ),
+            (
+                Terms {
+                    diffuse: false,
+                    ..Terms::default()
+                },
+                1,
+            ),
+            (
+                Terms {
+                    specular: false,
+                    ..Terms::default()
+                },
+                2,
+            ),
         ] {
             let mut l = lighting(&lights, &ambient);
             l.terms = off;

@@ -29,7 +29,12 @@ impl ImageFormat {
 }
 
 /// Writes `film` to `path` atomically.
-pub fn write_image(film: &Film, path: &Path, format: ImageFormat, encoding: Encoding) -> std::io::Result<()> {
+pub fn write_image(
+    film: &Film,
+    path: &Path,
+    format: ImageFormat,
+    encoding: Encoding,
+) -> std::io::Result<()> {
     let bytes = match format {
         ImageFormat::Png => encode_png(film, encoding)?,
         ImageFormat::Pfm => encode_pfm(film),
@@ -48,7 +53,10 @@ pub fn write_image(film: &Film, path: &Path, format: ImageFormat, encoding: Enco
 }
 
 fn temporary_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     path.with_file_name(format!(".{name}.{}.partial", std::process::id()))
 }
 
@@ -63,7 +71,9 @@ fn encode_png(film: &Film, encoding: Encoding) -> std::io::Result<Vec<u8>> {
             encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
         }
         let mut writer = encoder.write_header().map_err(std::io::Error::other)?;
-        writer.write_image_data(&film.to_rgb8(encoding)).map_err(std::io::Error::other)?;
+        writer
+            .write_image_data(&film.to_rgb8(encoding))
+            .map_err(std::io::Error::other)?;
     }
     Ok(out)
 }
@@ -91,7 +101,11 @@ pub fn read_png(path: &Path) -> std::io::Result<(u32, u32, Vec<u8>)> {
     let rgb = match info.color_type {
         png::ColorType::Rgb => data.to_vec(),
         png::ColorType::Rgba => data.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect(),
-        other => return Err(std::io::Error::other(format!("unsupported PNG colour type {other:?}"))),
+        other => {
+            return Err(std::io::Error::other(format!(
+                "unsupported PNG colour type {other:?}"
+            )));
+        }
     };
     Ok((info.width, info.height, rgb))
 }

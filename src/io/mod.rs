@@ -45,7 +45,12 @@ impl fmt::Display for FileError {
 
 impl FileError {
     /// An error at `line` of `path`.
-    pub fn new(path: &Path, line: Option<usize>, message: impl Into<String>, fix: impl Into<String>) -> Self {
+    pub fn new(
+        path: &Path,
+        line: Option<usize>,
+        message: impl Into<String>,
+        fix: impl Into<String>,
+    ) -> Self {
         FileError {
             path: path.to_path_buf(),
             line,
@@ -69,7 +74,11 @@ pub struct MeshPart {
 /// Loads a mesh file by its extension (`.obj`, `.ply`), computing missing
 /// normals with the given crease angle in degrees. With `materials`, an OBJ's
 /// MTL files are read too.
-pub fn load_mesh(path: &Path, crease_angle_degrees: f32, materials: bool) -> Result<Vec<MeshPart>, FileError> {
+pub fn load_mesh(
+    path: &Path,
+    crease_angle_degrees: f32,
+    materials: bool,
+) -> Result<Vec<MeshPart>, FileError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -79,12 +88,20 @@ pub fn load_mesh(path: &Path, crease_angle_degrees: f32, materials: bool) -> Res
         "obj" => {
             let text = read_text(path)?;
             let reader = |mtl: &Path| read_text(mtl);
-            load_obj(&text, path, crease_angle_degrees, materials.then_some(&reader as &obj::MtlReader))
+            load_obj(
+                &text,
+                path,
+                crease_angle_degrees,
+                materials.then_some(&reader as &obj::MtlReader),
+            )
         }
         "ply" => {
             let bytes = std::fs::read(path).map_err(|e| read_error(path, &e))?;
             Ok(vec![MeshPart {
-                name: path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+                name: path
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
                 mesh: load_ply(&bytes, path, crease_angle_degrees)?,
                 material: None,
             }])
@@ -111,7 +128,10 @@ pub(crate) fn read_text(path: &Path) -> Result<String, FileError> {
         FileError::new(
             path,
             None,
-            format!("the file is not UTF-8 text (bad byte at offset {})", e.utf8_error().valid_up_to()),
+            format!(
+                "the file is not UTF-8 text (bad byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
             "save the file as UTF-8",
         )
     })
@@ -119,7 +139,9 @@ pub(crate) fn read_text(path: &Path) -> Result<String, FileError> {
 
 fn read_error(path: &Path, e: &std::io::Error) -> FileError {
     let fix = match e.kind() {
-        std::io::ErrorKind::NotFound => "check the path; paths in a scene file are relative to the scene file",
+        std::io::ErrorKind::NotFound => {
+            "check the path; paths in a scene file are relative to the scene file"
+        }
         std::io::ErrorKind::PermissionDenied => "make the file readable",
         _ => "check that the file exists and is readable",
     };

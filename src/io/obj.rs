@@ -24,7 +24,8 @@ pub fn load_obj(
     crease_angle_degrees: f32,
     read_mtl: Option<&MtlReader>,
 ) -> Result<Vec<MeshPart>, FileError> {
-    let err = |line: usize, message: String, fix: &str| FileError::new(path, Some(line), message, fix);
+    let err =
+        |line: usize, message: String, fix: &str| FileError::new(path, Some(line), message, fix);
     let mut positions: Vec<Vec3> = Vec::new();
     let mut normals: Vec<Vec3> = Vec::new();
     let mut texcoords = 0usize;
@@ -54,10 +55,18 @@ pub fn load_obj(
                 let mut xyz = [0.0f32; 3];
                 for (k, c) in xyz.iter_mut().enumerate() {
                     let w = words.next().ok_or_else(|| {
-                        err(line_no, format!("'{keyword}' needs 3 numbers, found {k}"), "write x y z")
+                        err(
+                            line_no,
+                            format!("'{keyword}' needs 3 numbers, found {k}"),
+                            "write x y z",
+                        )
                     })?;
                     *c = parse_float(w).ok_or_else(|| {
-                        err(line_no, format!("'{w}' is not a finite number"), "write a decimal number such as 0.5")
+                        err(
+                            line_no,
+                            format!("'{w}' is not a finite number"),
+                            "write a decimal number such as 0.5",
+                        )
                     })?;
                 }
                 if keyword == "v" {
@@ -74,26 +83,40 @@ pub fn load_obj(
                 let mut count = 0;
                 for w in words {
                     let mut fields = w.split('/');
-                    let resolve = |field: Option<&str>, len: usize, what: &str| -> Result<Option<u32>, FileError> {
+                    let resolve = |field: Option<&str>,
+                                   len: usize,
+                                   what: &str|
+                     -> Result<Option<u32>, FileError> {
                         let Some(f) = field.filter(|f| !f.is_empty()) else {
                             return Ok(None);
                         };
                         let i: i64 = f.parse().map_err(|_| {
-                            err(line_no, format!("'{w}' is not a valid face vertex"), "write v, v/vt, v//vn or v/vt/vn with integer indices")
+                            err(
+                                line_no,
+                                format!("'{w}' is not a valid face vertex"),
+                                "write v, v/vt, v//vn or v/vt/vn with integer indices",
+                            )
                         })?;
                         let resolved = if i > 0 { i - 1 } else { len as i64 + i };
                         if i == 0 || resolved < 0 || resolved >= len as i64 {
                             return Err(err(
                                 line_no,
-                                format!("{what} index {i} is out of range: {len} {what}s are defined before this line"),
+                                format!(
+                                    "{what} index {i} is out of range: {len} {what}s are defined before this line"
+                                ),
                                 "refer only to earlier vertices (1-based, or negative counting back)",
                             ));
                         }
                         Ok(Some(resolved as u32))
                     };
-                    let p = resolve(fields.next(), positions.len(), "vertex")?.ok_or_else(|| {
-                        err(line_no, format!("'{w}' has no vertex index"), "write v, v/vt, v//vn or v/vt/vn")
-                    })?;
+                    let p =
+                        resolve(fields.next(), positions.len(), "vertex")?.ok_or_else(|| {
+                            err(
+                                line_no,
+                                format!("'{w}' has no vertex index"),
+                                "write v, v/vt, v//vn or v/vt/vn",
+                            )
+                        })?;
                     resolve(fields.next(), texcoords, "texture coordinate")?;
                     let n = resolve(fields.next(), normals.len(), "normal")?;
                     corners.push((p, n.unwrap_or(u32::MAX)));
@@ -113,7 +136,11 @@ pub fn load_obj(
                     0
                 } else {
                     w.parse().map_err(|_| {
-                        err(line_no, format!("smoothing group '{w}' is not a number"), "write 's N' or 's off'")
+                        err(
+                            line_no,
+                            format!("smoothing group '{w}' is not a number"),
+                            "write 's N' or 's off'",
+                        )
                     })?
                 };
             }
@@ -181,7 +208,8 @@ pub fn load_obj(
                 }
             }
             builder.add_polygon(
-                face.iter().map(|&(p, n)| (remap[p as usize], (n != u32::MAX).then_some(n))),
+                face.iter()
+                    .map(|&(p, n)| (remap[p as usize], (n != u32::MAX).then_some(n))),
                 face_smoothing[f],
             );
         }
@@ -190,7 +218,11 @@ pub fn load_obj(
         }
         let (mesh, _) = builder.build(crease_angle_degrees);
         parts.push(MeshPart {
-            name: if name.is_empty() { "default".into() } else { name.clone() },
+            name: if name.is_empty() {
+                "default".into()
+            } else {
+                name.clone()
+            },
             mesh,
             material: materials.get(name).cloned(),
         });
@@ -207,7 +239,11 @@ fn parse_float(w: &str) -> Option<f32> {
 /// `illum 0` is colour only (the surface shows Kd, unlit); `1` has no
 /// highlight; `2` has one; `3` to `7` add mirror reflection with k_r = Ks.
 /// A missing Ka is 0.2 · Kd.
-fn parse_mtl(text: &str, path: &Path, materials: &mut HashMap<String, Material>) -> Result<(), FileError> {
+fn parse_mtl(
+    text: &str,
+    path: &Path,
+    materials: &mut HashMap<String, Material>,
+) -> Result<(), FileError> {
     struct Raw {
         name: String,
         ka: Option<Rgb>,
@@ -225,7 +261,11 @@ fn parse_mtl(text: &str, path: &Path, materials: &mut HashMap<String, Material>)
             kd,
             ks: if r.illum == 1 { Rgb::ZERO } else { ks },
             shininess: r.ns.unwrap_or(32.0),
-            mirror: if (3..=7).contains(&r.illum) { ks } else { Rgb::ZERO },
+            mirror: if (3..=7).contains(&r.illum) {
+                ks
+            } else {
+                Rgb::ZERO
+            },
             specular: None,
             unlit: r.illum == 0,
         }
@@ -236,7 +276,9 @@ fn parse_mtl(text: &str, path: &Path, materials: &mut HashMap<String, Material>)
         let err = |message: String, fix: &str| FileError::new(path, Some(line_no), message, fix);
         let line = raw.split('#').next().unwrap_or("").trim();
         let mut words = line.split_ascii_whitespace();
-        let Some(keyword) = words.next() else { continue };
+        let Some(keyword) = words.next() else {
+            continue;
+        };
         if keyword == "newmtl" {
             if let Some(done) = current.take() {
                 materials.insert(done.name.clone(), finish(done));
@@ -253,7 +295,10 @@ fn parse_mtl(text: &str, path: &Path, materials: &mut HashMap<String, Material>)
         }
         let Some(m) = current.as_mut() else {
             if matches!(keyword, "Ka" | "Kd" | "Ks" | "Ns" | "illum") {
-                return Err(err(format!("'{keyword}' comes before any 'newmtl'"), "start the material with 'newmtl NAME'"));
+                return Err(err(
+                    format!("'{keyword}' comes before any 'newmtl'"),
+                    "start the material with 'newmtl NAME'",
+                ));
             }
             continue;
         };
@@ -263,7 +308,12 @@ fn parse_mtl(text: &str, path: &Path, materials: &mut HashMap<String, Material>)
                 let c = match values.as_slice() {
                     [v] => Rgb::splat(*v),
                     [r, g, b, ..] => Rgb::new(*r, *g, *b),
-                    _ => return Err(err(format!("'{keyword}' needs 1 or 3 numbers"), "write e.g. 'Kd 0.8 0.2 0.2'")),
+                    _ => {
+                        return Err(err(
+                            format!("'{keyword}' needs 1 or 3 numbers"),
+                            "write e.g. 'Kd 0.8 0.2 0.2'",
+                        ));
+                    }
                 };
                 if c.min_element() < 0.0 || c.max_element() > 1.0 {
                     return Err(err(
@@ -279,11 +329,22 @@ fn parse_mtl(text: &str, path: &Path, materials: &mut HashMap<String, Material>)
             }
             "Ns" => {
                 let v = words.next().and_then(parse_float).filter(|v| *v >= 0.0);
-                m.ns = Some(v.ok_or_else(|| err("'Ns' needs a number ≥ 0".into(), "write e.g. 'Ns 32'"))?);
+                m.ns =
+                    Some(v.ok_or_else(|| {
+                        err("'Ns' needs a number ≥ 0".into(), "write e.g. 'Ns 32'")
+                    })?);
             }
             "illum" => {
-                let v = words.next().and_then(|w| w.parse::<u32>().ok()).filter(|v| *v <= 10);
-                m.illum = v.ok_or_else(|| err("'illum' needs an integer 0 to 10".into(), "write e.g. 'illum 2'"))?;
+                let v = words
+                    .next()
+                    .and_then(|w| w.parse::<u32>().ok())
+                    .filter(|v| *v <= 10);
+                m.illum = v.ok_or_else(|| {
+                    err(
+                        "'illum' needs an integer 0 to 10".into(),
+                        "write e.g. 'illum 2'",
+                    )
+                })?;
             }
             _ => {} // Ke, Ni, d, Tr, Tf, map_*: not part of this model
         }
@@ -333,7 +394,15 @@ mod tests {
         let parts = load_obj(text, Path::new("m.obj"), 60.0, Some(&read)).unwrap();
         assert_eq!(parts.len(), 3);
         let red = parts[0].material.as_ref().unwrap();
-        assert_eq!((red.ka, red.kd, red.ks, red.shininess), (Rgb::new(0.1, 0.0, 0.0), Rgb::new(0.8, 0.1, 0.1), Rgb::splat(0.5), 40.0));
+        assert_eq!(
+            (red.ka, red.kd, red.ks, red.shininess),
+            (
+                Rgb::new(0.1, 0.0, 0.0),
+                Rgb::new(0.8, 0.1, 0.1),
+                Rgb::splat(0.5),
+                40.0
+            )
+        );
         let flat = parts[1].material.as_ref().unwrap();
         assert!(flat.unlit && flat.kd == Rgb::new(0.2, 0.4, 0.6));
         let mirror = parts[2].material.as_ref().unwrap();
@@ -343,7 +412,13 @@ mod tests {
     #[test]
     fn unknown_material_and_bad_numbers_are_errors() {
         let read = |_: &Path| Ok("newmtl a\nKd 1 1 1\n".to_string());
-        let e = load_obj("mtllib m.mtl\nusemtl b\n", Path::new("m.obj"), 60.0, Some(&read)).unwrap_err();
+        let e = load_obj(
+            "mtllib m.mtl\nusemtl b\n",
+            Path::new("m.obj"),
+            60.0,
+            Some(&read),
+        )
+        .unwrap_err();
         assert_eq!(e.line, Some(2));
         let e = load_obj("v 0 nan 0\n", Path::new("m.obj"), 60.0, None).unwrap_err();
         assert_eq!(e.line, Some(1));

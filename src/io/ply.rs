@@ -74,7 +74,8 @@ enum Format {
 /// Parses a PLY file's bytes into a mesh, computing normals with the crease
 /// angle (degrees) when the file has none.
 pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<Mesh, FileError> {
-    let err = |line: Option<usize>, message: String, fix: &str| FileError::new(path, line, message, fix);
+    let err =
+        |line: Option<usize>, message: String, fix: &str| FileError::new(path, line, message, fix);
     // Header.
     let mut pos = 0;
     let mut line_no = 0;
@@ -82,14 +83,24 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
     let mut elements: Vec<Element> = Vec::new();
     loop {
         let Some(end) = bytes[pos..].iter().position(|&b| b == b'\n') else {
-            return Err(err(None, "the header has no 'end_header' line".into(), "check that this is a complete PLY file"));
+            return Err(err(
+                None,
+                "the header has no 'end_header' line".into(),
+                "check that this is a complete PLY file",
+            ));
         };
-        let line = String::from_utf8_lossy(&bytes[pos..pos + end]).trim().to_string();
+        let line = String::from_utf8_lossy(&bytes[pos..pos + end])
+            .trim()
+            .to_string();
         pos += end + 1;
         line_no += 1;
         if line_no == 1 {
             if line != "ply" {
-                return Err(err(Some(1), "the file does not start with 'ply'".into(), "give a PLY file"));
+                return Err(err(
+                    Some(1),
+                    "the file does not start with 'ply'".into(),
+                    "give a PLY file",
+                ));
             }
             continue;
         }
@@ -101,48 +112,125 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
                     "binary_little_endian" => Format::BinaryLittle,
                     "binary_big_endian" => Format::BinaryBig,
                     _ => {
-                        return Err(err(Some(line_no), format!("unknown PLY format '{f}'"), "use ascii, binary_little_endian or binary_big_endian"));
+                        return Err(err(
+                            Some(line_no),
+                            format!("unknown PLY format '{f}'"),
+                            "use ascii, binary_little_endian or binary_big_endian",
+                        ));
                     }
                 })
             }
             ["element", name, count] => elements.push(Element {
                 name: name.to_string(),
-                count: count
-                    .parse()
-                    .map_err(|_| err(Some(line_no), format!("element count '{count}' is not a number"), "write 'element NAME COUNT'"))?,
+                count: count.parse().map_err(|_| {
+                    err(
+                        Some(line_no),
+                        format!("element count '{count}' is not a number"),
+                        "write 'element NAME COUNT'",
+                    )
+                })?,
                 properties: Vec::new(),
                 line: line_no,
             }),
             ["property", "list", count, item, name] => {
                 let (Some(c), Some(i)) = (Scalar::parse(count), Scalar::parse(item)) else {
-                    return Err(err(Some(line_no), format!("unknown list types '{count} {item}'"), "use PLY scalar types such as uchar and int"));
+                    return Err(err(
+                        Some(line_no),
+                        format!("unknown list types '{count} {item}'"),
+                        "use PLY scalar types such as uchar and int",
+                    ));
                 };
-                push_property(&mut elements, Property { name: name.to_string(), list: Some(c), item: i })
-                    .ok_or_else(|| err(Some(line_no), "a property comes before any element".into(), "declare 'element' first"))?;
+                push_property(
+                    &mut elements,
+                    Property {
+                        name: name.to_string(),
+                        list: Some(c),
+                        item: i,
+                    },
+                )
+                .ok_or_else(|| {
+                    err(
+                        Some(line_no),
+                        "a property comes before any element".into(),
+                        "declare 'element' first",
+                    )
+                })?;
             }
             ["property", ty, name] => {
-                let t = Scalar::parse(ty)
-                    .ok_or_else(|| err(Some(line_no), format!("unknown property type '{ty}'"), "use a PLY scalar type such as float"))?;
-                push_property(&mut elements, Property { name: name.to_string(), list: None, item: t })
-                    .ok_or_else(|| err(Some(line_no), "a property comes before any element".into(), "declare 'element' first"))?;
+                let t = Scalar::parse(ty).ok_or_else(|| {
+                    err(
+                        Some(line_no),
+                        format!("unknown property type '{ty}'"),
+                        "use a PLY scalar type such as float",
+                    )
+                })?;
+                push_property(
+                    &mut elements,
+                    Property {
+                        name: name.to_string(),
+                        list: None,
+                        item: t,
+                    },
+                )
+                .ok_or_else(|| {
+                    err(
+                        Some(line_no),
+                        "a property comes before any element".into(),
+                        "declare 'element' first",
+                    )
+                })?;
             }
             ["end_header"] => break,
             ["comment", ..] | ["obj_info", ..] | [] => {}
-            _ => return Err(err(Some(line_no), format!("unexpected header line '{line}'"), "check the PLY header")),
+            _ => {
+                return Err(err(
+                    Some(line_no),
+                    format!("unexpected header line '{line}'"),
+                    "check the PLY header",
+                ));
+            }
         }
     }
-    let format = format.ok_or_else(|| err(None, "the header has no 'format' line".into(), "add 'format ascii 1.0'"))?;
+    let format = format.ok_or_else(|| {
+        err(
+            None,
+            "the header has no 'format' line".into(),
+            "add 'format ascii 1.0'",
+        )
+    })?;
     let vertex = elements
         .iter()
         .position(|e| e.name == "vertex")
-        .ok_or_else(|| err(None, "the file has no 'vertex' element".into(), "give a PLY mesh with vertices and faces"))?;
+        .ok_or_else(|| {
+            err(
+                None,
+                "the file has no 'vertex' element".into(),
+                "give a PLY mesh with vertices and faces",
+            )
+        })?;
     let face = elements
         .iter()
         .position(|e| e.name == "face")
-        .ok_or_else(|| err(None, "the file has no 'face' element".into(), "give a PLY mesh with faces (a point cloud cannot be drawn)"))?;
-    let find = |e: usize, name: &str| elements[e].properties.iter().position(|p| p.name == name && p.list.is_none());
-    let (Some(px), Some(py), Some(pz)) = (find(vertex, "x"), find(vertex, "y"), find(vertex, "z")) else {
-        return Err(err(Some(elements[vertex].line), "the vertex element lacks x, y or z".into(), "declare float x, y and z"));
+        .ok_or_else(|| {
+            err(
+                None,
+                "the file has no 'face' element".into(),
+                "give a PLY mesh with faces (a point cloud cannot be drawn)",
+            )
+        })?;
+    let find = |e: usize, name: &str| {
+        elements[e]
+            .properties
+            .iter()
+            .position(|p| p.name == name && p.list.is_none())
+    };
+    let (Some(px), Some(py), Some(pz)) = (find(vertex, "x"), find(vertex, "y"), find(vertex, "z"))
+    else {
+        return Err(err(
+            Some(elements[vertex].line),
+            "the vertex element lacks x, y or z".into(),
+            "declare float x, y and z",
+        ));
     };
     let normal_props = match (find(vertex, "nx"), find(vertex, "ny"), find(vertex, "nz")) {
         (Some(a), Some(b), Some(c)) => Some([a, b, c]),
@@ -153,7 +241,11 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
         .iter()
         .position(|p| p.list.is_some() && (p.name == "vertex_indices" || p.name == "vertex_index"))
     else {
-        return Err(err(Some(elements[face].line), "the face element has no 'vertex_indices' list".into(), "declare 'property list uchar int vertex_indices'"));
+        return Err(err(
+            Some(elements[face].line),
+            "the face element has no 'vertex_indices' list".into(),
+            "declare 'property list uchar int vertex_indices'",
+        ));
     };
 
     let mut builder = MeshBuilder::new();
@@ -170,11 +262,23 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
     for (ei, element) in elements.iter().enumerate() {
         for record in 0..element.count {
             let here = reader.location(&element.name, record);
-            reader.begin_record().map_err(|m| err(here.0, format!("{}: {m}", here.1), "check that the file is complete and matches its header"))?;
+            reader.begin_record().map_err(|m| {
+                err(
+                    here.0,
+                    format!("{}: {m}", here.1),
+                    "check that the file is complete and matches its header",
+                )
+            })?;
             values.clear();
             list.clear();
             for (pi, p) in element.properties.iter().enumerate() {
-                let bad = |m: String| err(here.0, format!("{}: {m}", here.1), "check that the file is complete and matches its header");
+                let bad = |m: String| {
+                    err(
+                        here.0,
+                        format!("{}: {m}", here.1),
+                        "check that the file is complete and matches its header",
+                    )
+                };
                 match p.list {
                     None => values.push(reader.scalar(p.item).map_err(bad)?),
                     Some(count_type) => {
@@ -190,36 +294,69 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
                     }
                 }
             }
-            reader.end_record().map_err(|m| err(here.0, format!("{}: {m}", here.1), "give each record on its own line, as the header declares"))?;
+            reader.end_record().map_err(|m| {
+                err(
+                    here.0,
+                    format!("{}: {m}", here.1),
+                    "give each record on its own line, as the header declares",
+                )
+            })?;
             if ei == vertex {
                 let p = Vec3::new(values[px] as f32, values[py] as f32, values[pz] as f32);
                 if !p.is_finite() {
-                    return Err(err(here.0, format!("{}: the position is not finite", here.1), "replace NaN or infinite coordinates"));
+                    return Err(err(
+                        here.0,
+                        format!("{}: the position is not finite", here.1),
+                        "replace NaN or infinite coordinates",
+                    ));
                 }
                 builder.positions.push(p);
                 if let Some([a, b, c]) = normal_props {
-                    builder.normals.push(Vec3::new(values[a] as f32, values[b] as f32, values[c] as f32));
+                    builder.normals.push(Vec3::new(
+                        values[a] as f32,
+                        values[b] as f32,
+                        values[c] as f32,
+                    ));
                 }
             } else if ei == face {
                 if list.len() < 3 {
-                    return Err(err(here.0, format!("{}: a face needs at least 3 vertices, this one has {}", here.1, list.len()), "remove the face"));
+                    return Err(err(
+                        here.0,
+                        format!(
+                            "{}: a face needs at least 3 vertices, this one has {}",
+                            here.1,
+                            list.len()
+                        ),
+                        "remove the face",
+                    ));
                 }
                 for &i in &list {
                     if i < 0.0 || i as usize >= n_vertices || i.fract() != 0.0 {
                         return Err(err(
                             here.0,
-                            format!("{}: vertex index {i} is out of range (the file has {n_vertices} vertices)", here.1),
+                            format!(
+                                "{}: vertex index {i} is out of range (the file has {n_vertices} vertices)",
+                                here.1
+                            ),
                             "indices count from 0 and must be below the vertex count",
                         ));
                     }
                 }
                 let with_normals = normal_props.is_some();
-                builder.add_polygon(list.iter().map(|&i| (i as u32, with_normals.then_some(i as u32))), 0);
+                builder.add_polygon(
+                    list.iter()
+                        .map(|&i| (i as u32, with_normals.then_some(i as u32))),
+                    0,
+                );
             }
         }
     }
     if builder.polygon_count() == 0 {
-        return Err(err(None, "the file has no faces".into(), "give a PLY mesh with faces"));
+        return Err(err(
+            None,
+            "the file has no faces".into(),
+            "give a PLY mesh with faces",
+        ));
     }
     Ok(builder.build(crease_angle_degrees).0)
 }
@@ -280,7 +417,11 @@ impl Reader<'_> {
     fn scalar(&mut self, t: Scalar) -> Result<f64, String> {
         match self.format {
             Format::Ascii => {
-                while self.pos < self.bytes.len() && (self.bytes[self.pos] == b' ' || self.bytes[self.pos] == b'\t' || self.bytes[self.pos] == b'\r') {
+                while self.pos < self.bytes.len()
+                    && (self.bytes[self.pos] == b' '
+                        || self.bytes[self.pos] == b'\t'
+                        || self.bytes[self.pos] == b'\r')
+                {
                     self.pos += 1;
                 }
                 let start = self.pos;
@@ -290,8 +431,11 @@ impl Reader<'_> {
                 if start == self.pos {
                     return Err("the line has fewer values than the header declares".into());
                 }
-                let word = std::str::from_utf8(&self.bytes[start..self.pos]).map_err(|_| "a value is not text".to_string())?;
-                let v: f64 = word.parse().map_err(|_| format!("'{word}' is not a number"))?;
+                let word = std::str::from_utf8(&self.bytes[start..self.pos])
+                    .map_err(|_| "a value is not text".to_string())?;
+                let v: f64 = word
+                    .parse()
+                    .map_err(|_| format!("'{word}' is not a number"))?;
                 if !v.is_finite() {
                     return Err(format!("'{word}' is not a finite number"));
                 }
@@ -350,15 +494,27 @@ mod tests {
                 for (k, c) in p.iter().enumerate() {
                     if k == 2 {
                         let v = *c as f64;
-                        bytes.extend(if little { v.to_le_bytes() } else { v.to_be_bytes() });
+                        bytes.extend(if little {
+                            v.to_le_bytes()
+                        } else {
+                            v.to_be_bytes()
+                        });
                     } else {
-                        bytes.extend(if little { c.to_le_bytes() } else { c.to_be_bytes() });
+                        bytes.extend(if little {
+                            c.to_le_bytes()
+                        } else {
+                            c.to_be_bytes()
+                        });
                     }
                 }
             }
             bytes.push(3);
             for i in 0u32..3 {
-                bytes.extend(if little { i.to_le_bytes() } else { i.to_be_bytes() });
+                bytes.extend(if little {
+                    i.to_le_bytes()
+                } else {
+                    i.to_be_bytes()
+                });
             }
             let m = load_ply(&bytes, Path::new("b.ply"), 60.0).unwrap();
             assert_eq!(m.triangles.len(), 1);

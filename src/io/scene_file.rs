@@ -8,8 +8,9 @@
 use super::{FileError, MeshPart, load_mesh, load_obj};
 use crate::math::{Rgb, Transform};
 use crate::scene::{
-    Ambient, AmbientField, Attenuation, Backend, Camera, DepthCue, DepthCueCurve, Encoding, ImageSettings, Light,
-    Material, MaterialId, Object, Projection, RenderSettings, Scene, Shading, Shape, SpecularModel, Terms,
+    Ambient, AmbientField, Attenuation, Backend, Camera, DepthCue, DepthCueCurve, Encoding,
+    ImageSettings, Light, Material, MaterialId, Object, Projection, RenderSettings, Scene, Shading,
+    Shape, SpecularModel, Terms,
 };
 use glam::Vec3;
 use serde::Deserialize;
@@ -271,7 +272,11 @@ pub fn load_scene(path: &Path) -> Result<Scene, FileError> {
 /// without, only the embedded meshes (`teapot.obj`) can be named, as in the
 /// embedded default scene.
 pub fn parse_scene(text: &str, name: &Path, dir: Option<&Path>) -> Result<Scene, FileError> {
-    build(text, name, dir.map_or(MeshSource::Embedded, MeshSource::Dir))
+    build(
+        text,
+        name,
+        dir.map_or(MeshSource::Embedded, MeshSource::Dir),
+    )
 }
 
 struct Ctx<'a> {
@@ -281,17 +286,30 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn line(&self, span: &Range<usize>) -> usize {
-        self.text[..span.start.min(self.text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+        self.text[..span.start.min(self.text.len())]
+            .bytes()
+            .filter(|&b| b == b'\n')
+            .count()
+            + 1
     }
 
-    fn err(&self, span: &Range<usize>, message: impl Into<String>, fix: impl Into<String>) -> FileError {
+    fn err(
+        &self,
+        span: &Range<usize>,
+        message: impl Into<String>,
+        fix: impl Into<String>,
+    ) -> FileError {
         FileError::new(self.path, Some(self.line(span)), message, fix)
     }
 
     fn finite3(&self, v: &S<[f32; 3]>, what: &str) -> Result<Vec3, FileError> {
         let a = Vec3::from(*v.get_ref());
         if !a.is_finite() {
-            return Err(self.err(&v.span(), format!("{what} has a NaN or infinite component"), "use finite numbers"));
+            return Err(self.err(
+                &v.span(),
+                format!("{what} has a NaN or infinite component"),
+                "use finite numbers",
+            ));
         }
         Ok(a)
     }
@@ -304,19 +322,35 @@ impl Ctx<'_> {
     fn coef(&self, v: &S<RawCoef>, what: &str, max: Option<f32>) -> Result<Rgb, FileError> {
         let c = v.get_ref().rgb();
         if !c.is_finite() {
-            return Err(self.err(&v.span(), format!("{what} is NaN or infinite"), "use finite numbers"));
+            return Err(self.err(
+                &v.span(),
+                format!("{what} is NaN or infinite"),
+                "use finite numbers",
+            ));
         }
         self.check_range(c, &v.span(), what, max)
     }
 
-    fn check_range(&self, c: Rgb, span: &Range<usize>, what: &str, max: Option<f32>) -> Result<Rgb, FileError> {
+    fn check_range(
+        &self,
+        c: Rgb,
+        span: &Range<usize>,
+        what: &str,
+        max: Option<f32>,
+    ) -> Result<Rgb, FileError> {
         if c.min_element() < 0.0 {
-            return Err(self.err(span, format!("{what} is negative ({} {} {})", c.x, c.y, c.z), "intensities and coefficients must be ≥ 0"));
+            return Err(self.err(
+                span,
+                format!("{what} is negative ({} {} {})", c.x, c.y, c.z),
+                "intensities and coefficients must be ≥ 0",
+            ));
         }
-        if let Some(m) = max {
-            if c.max_element() > m {
-                return Err(self.err(span, format!("{what} ({} {} {}) is above {m}", c.x, c.y, c.z), format!("{what} must lie in [0, {m}]")));
-            }
+        if let Some(m) = max.filter(|&m| c.max_element() > m) {
+            return Err(self.err(
+                span,
+                format!("{what} ({} {} {}) is above {m}", c.x, c.y, c.z),
+                format!("{what} must lie in [0, {m}]"),
+            ));
         }
         Ok(c)
     }
@@ -324,7 +358,11 @@ impl Ctx<'_> {
     fn positive(&self, v: &S<f32>, what: &str) -> Result<f32, FileError> {
         let x = *v.get_ref();
         if !(x.is_finite() && x > 0.0) {
-            return Err(self.err(&v.span(), format!("{what} must be a finite number > 0, not {x}"), format!("give {what} a positive value")));
+            return Err(self.err(
+                &v.span(),
+                format!("{what} must be a finite number > 0, not {x}"),
+                format!("give {what} a positive value"),
+            ));
         }
         Ok(x)
     }
@@ -332,7 +370,11 @@ impl Ctx<'_> {
     fn unit(&self, v: &S<f32>, what: &str) -> Result<f32, FileError> {
         let x = *v.get_ref();
         if !(0.0..=1.0).contains(&x) {
-            return Err(self.err(&v.span(), format!("{what} must lie in [0, 1], not {x}"), format!("give {what} a value between 0 and 1")));
+            return Err(self.err(
+                &v.span(),
+                format!("{what} must lie in [0, 1], not {x}"),
+                format!("give {what} a value between 0 and 1"),
+            ));
         }
         Ok(x)
     }
@@ -340,7 +382,11 @@ impl Ctx<'_> {
     fn int_in(&self, v: &S<i64>, what: &str, lo: i64, hi: i64) -> Result<u32, FileError> {
         let x = *v.get_ref();
         if !(lo..=hi).contains(&x) {
-            return Err(self.err(&v.span(), format!("{what} must be an integer from {lo} to {hi}, not {x}"), format!("set {what} within {lo}..={hi}")));
+            return Err(self.err(
+                &v.span(),
+                format!("{what} must be an integer from {lo} to {hi}, not {x}"),
+                format!("set {what} within {lo}..={hi}"),
+            ));
         }
         Ok(x as u32)
     }
@@ -400,14 +446,22 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
         if let Some(v) = &c.up {
             camera.up = ctx.finite3(v, "up")?;
             if camera.up.length_squared() == 0.0 {
-                return Err(ctx.err(&v.span(), "the up vector has zero length", "give a direction such as [0, 1, 0]"));
+                return Err(ctx.err(
+                    &v.span(),
+                    "the up vector has zero length",
+                    "give a direction such as [0, 1, 0]",
+                ));
             }
             camera_span = v.span();
         }
         if let Some(v) = &c.fov {
             let f = *v.get_ref();
             if !(f > 0.0 && f < 180.0) {
-                return Err(ctx.err(&v.span(), format!("fov must lie strictly between 0 and 180 degrees, not {f}"), "use e.g. fov = 45.0"));
+                return Err(ctx.err(
+                    &v.span(),
+                    format!("fov must lie strictly between 0 and 180 degrees, not {f}"),
+                    "use e.g. fov = 45.0",
+                ));
             }
             camera.fov_y_degrees = f;
         }
@@ -417,16 +471,35 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
         if let Some(v) = &c.far {
             camera.far = ctx.positive(v, "far")?;
             if camera.near >= camera.far {
-                return Err(ctx.err(&v.span(), format!("near ({}) must be less than far ({})", camera.near, camera.far), "make near smaller than far"));
+                return Err(ctx.err(
+                    &v.span(),
+                    format!(
+                        "near ({}) must be less than far ({})",
+                        camera.near, camera.far
+                    ),
+                    "make near smaller than far",
+                ));
             }
         }
         if camera.near >= camera.far {
             let span = c.near.as_ref().map(|n| n.span()).unwrap_or(0..0);
-            return Err(ctx.err(&span, format!("near ({}) must be less than far ({})", camera.near, camera.far), "make near smaller than far"));
+            return Err(ctx.err(
+                &span,
+                format!(
+                    "near ({}) must be less than far ({})",
+                    camera.near, camera.far
+                ),
+                "make near smaller than far",
+            ));
         }
         if c.projection == Some(RawProjection::Orthographic) {
             let Some(h) = &c.view_height else {
-                return Err(FileError::new(path, None, "an orthographic camera needs `view_height`", "add view_height = <world units> to [camera]"));
+                return Err(FileError::new(
+                    path,
+                    None,
+                    "an orthographic camera needs `view_height`",
+                    "add view_height = <world units> to [camera]",
+                ));
             };
             camera.projection = Projection::Orthographic {
                 view_height: ctx.positive(h, "view_height")?,
@@ -483,9 +556,15 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
     if let Some(a) = &raw.ambient {
         match (&a.intensity, &a.field) {
             (Some(_), Some(f)) => {
-                return Err(ctx.err(&f.span(), "[ambient] has both `intensity` and `field`", "keep one of them"));
+                return Err(ctx.err(
+                    &f.span(),
+                    "[ambient] has both `intensity` and `field`",
+                    "keep one of them",
+                ));
             }
-            (Some(i), None) => ambient = Ambient::Constant(ctx.coef(i, "ambient intensity", None)?),
+            (Some(i), None) => {
+                ambient = Ambient::Constant(ctx.coef(i, "ambient intensity", None)?)
+            }
             (None, Some(f)) => ambient = Ambient::Field(ambient_field(&ctx, f)?),
             (None, None) => {}
         }
@@ -499,14 +578,33 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
             let front = *r.front.get_ref();
             let back = *r.back.get_ref();
             if !front.is_finite() || !back.is_finite() || front >= back {
-                return Err(ctx.err(&r.back.span(), format!("depth cue front ({front}) must be less than back ({back})"), "make front < back (distances from the eye along the view axis)"));
+                return Err(ctx.err(
+                    &r.back.span(),
+                    format!("depth cue front ({front}) must be less than back ({back})"),
+                    "make front < back (distances from the eye along the view axis)",
+                ));
             }
             Some(DepthCue {
-                color: r.color.as_ref().map(|c| ctx.colour(c, "depth cue color", None)).transpose()?.unwrap_or(Rgb::ZERO),
+                color: r
+                    .color
+                    .as_ref()
+                    .map(|c| ctx.colour(c, "depth cue color", None))
+                    .transpose()?
+                    .unwrap_or(Rgb::ZERO),
                 front,
                 back,
-                front_scale: r.front_scale.as_ref().map(|v| ctx.unit(v, "front_scale")).transpose()?.unwrap_or(1.0),
-                back_scale: r.back_scale.as_ref().map(|v| ctx.unit(v, "back_scale")).transpose()?.unwrap_or(0.0),
+                front_scale: r
+                    .front_scale
+                    .as_ref()
+                    .map(|v| ctx.unit(v, "front_scale"))
+                    .transpose()?
+                    .unwrap_or(1.0),
+                back_scale: r
+                    .back_scale
+                    .as_ref()
+                    .map(|v| ctx.unit(v, "back_scale"))
+                    .transpose()?
+                    .unwrap_or(0.0),
                 curve: match r.curve {
                     Some(RawCurve::Sigmoid) => DepthCueCurve::Sigmoid,
                     _ => DepthCueCurve::Linear,
@@ -519,30 +617,59 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
     let mut lights = Vec::new();
     for l in &raw.lights {
         let r = l.get_ref();
-        let intensity = r.intensity.as_ref().map(|i| ctx.coef(i, "light intensity", None)).transpose()?.unwrap_or(Rgb::ONE);
+        let intensity = r
+            .intensity
+            .as_ref()
+            .map(|i| ctx.coef(i, "light intensity", None))
+            .transpose()?
+            .unwrap_or(Rgb::ONE);
         let kind = r.kind.unwrap_or(RawLightKind::Point);
         lights.push(match kind {
             RawLightKind::Point => {
                 let Some(p) = &r.position else {
-                    return Err(ctx.err(&l.span(), "a point light needs `position`", "add position = [x, y, z], or kind = \"directional\" with a direction"));
+                    return Err(ctx.err(
+                        &l.span(),
+                        "a point light needs `position`",
+                        "add position = [x, y, z], or kind = \"directional\" with a direction",
+                    ));
                 };
                 Light::Point {
                     position: ctx.finite3(p, "light position")?,
                     intensity,
-                    attenuation: r.attenuation.as_ref().map(|a| attenuation(&ctx, a)).transpose()?.unwrap_or_default(),
+                    attenuation: r
+                        .attenuation
+                        .as_ref()
+                        .map(|a| attenuation(&ctx, a))
+                        .transpose()?
+                        .unwrap_or_default(),
                 }
             }
             RawLightKind::Directional => {
                 let Some(d) = &r.direction else {
-                    return Err(ctx.err(&l.span(), "a directional light needs `direction`", "add direction = [x, y, z], the way the light travels"));
+                    return Err(ctx.err(
+                        &l.span(),
+                        "a directional light needs `direction`",
+                        "add direction = [x, y, z], the way the light travels",
+                    ));
                 };
                 let Some(direction) = ctx.finite3(d, "light direction")?.try_normalize() else {
-                    return Err(ctx.err(&d.span(), "the light direction has zero length", "give a direction such as [0, -1, 0]"));
+                    return Err(ctx.err(
+                        &d.span(),
+                        "the light direction has zero length",
+                        "give a direction such as [0, -1, 0]",
+                    ));
                 };
                 if let Some(a) = &r.attenuation {
-                    return Err(ctx.err(&a.span(), "a directional light has no attenuation (f_att = 1)", "remove `attenuation` or use a point light"));
+                    return Err(ctx.err(
+                        &a.span(),
+                        "a directional light has no attenuation (f_att = 1)",
+                        "remove `attenuation` or use a point light",
+                    ));
                 }
-                Light::Directional { direction, intensity }
+                Light::Directional {
+                    direction,
+                    intensity,
+                }
             }
         });
     }
@@ -552,17 +679,34 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
     let mut material_ids: HashMap<String, MaterialId> = HashMap::new();
     for (name, m) in &raw.materials {
         let r = m.get_ref();
-        let color = r.color.as_ref().map(|c| ctx.colour(c, "color", Some(1.0))).transpose()?.unwrap_or(Rgb::ONE);
-        let specular_color = r.specular_color.as_ref().map(|c| ctx.colour(c, "specular_color", Some(1.0))).transpose()?.unwrap_or(Rgb::ONE);
+        let color = r
+            .color
+            .as_ref()
+            .map(|c| ctx.colour(c, "color", Some(1.0)))
+            .transpose()?
+            .unwrap_or(Rgb::ONE);
+        let specular_color = r
+            .specular_color
+            .as_ref()
+            .map(|c| ctx.colour(c, "specular_color", Some(1.0)))
+            .transpose()?
+            .unwrap_or(Rgb::ONE);
         let d = Material::default();
         let coef = |v: &Option<S<RawCoef>>, what: &str, default: Rgb| -> Result<Rgb, FileError> {
-            Ok(v.as_ref().map(|c| ctx.coef(c, what, Some(1.0))).transpose()?.unwrap_or(default))
+            Ok(v.as_ref()
+                .map(|c| ctx.coef(c, what, Some(1.0)))
+                .transpose()?
+                .unwrap_or(default))
         };
         let shininess = match &r.shininess {
             Some(s) => {
                 let n = *s.get_ref();
                 if !(n.is_finite() && n >= 0.0) {
-                    return Err(ctx.err(&s.span(), format!("shininess must be a finite number ≥ 0, not {n}"), "use e.g. shininess = 40.0"));
+                    return Err(ctx.err(
+                        &s.span(),
+                        format!("shininess must be a finite number ≥ 0, not {n}"),
+                        "use e.g. shininess = 40.0",
+                    ));
                 }
                 n
             }
@@ -585,7 +729,10 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
     let mut objects = Vec::new();
     for (index, o) in raw.objects.iter().enumerate() {
         let r = o.get_ref();
-        let name = r.name.clone().unwrap_or_else(|| format!("object {}", index + 1));
+        let name = r
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("object {}", index + 1));
         let material = match &r.material {
             Some(m) => Some(*material_ids.get(m.get_ref()).ok_or_else(|| {
                 let mut known: Vec<&str> = material_ids.keys().map(|s| s.as_str()).collect();
@@ -596,7 +743,11 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
                     if known.is_empty() {
                         "define it in a [materials.NAME] table".to_string()
                     } else {
-                        format!("define [materials.{}] or use one of: {}", m.get_ref(), known.join(", "))
+                        format!(
+                            "define [materials.{}] or use one of: {}",
+                            m.get_ref(),
+                            known.join(", ")
+                        )
                     },
                 )
             })?),
@@ -608,30 +759,59 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
                 let scale = tr.scale.map(RawCoef::rgb).unwrap_or(Vec3::ONE);
                 let transform = Transform {
                     translate: Vec3::from(tr.translate.unwrap_or([0.0; 3])),
-                    rotate_degrees: Vec3::new(tr.rotate_x.unwrap_or(0.0), tr.rotate_y.unwrap_or(0.0), tr.rotate_z.unwrap_or(0.0)),
+                    rotate_degrees: Vec3::new(
+                        tr.rotate_x.unwrap_or(0.0),
+                        tr.rotate_y.unwrap_or(0.0),
+                        tr.rotate_z.unwrap_or(0.0),
+                    ),
                     scale,
                 };
-                if !(transform.translate.is_finite() && transform.rotate_degrees.is_finite() && scale.is_finite()) || scale.abs().min_element() == 0.0 {
-                    return Err(ctx.err(&t.span(), "the transform has a NaN, infinite or zero-scale component", "use finite numbers and a non-zero scale"));
+                if !(transform.translate.is_finite()
+                    && transform.rotate_degrees.is_finite()
+                    && scale.is_finite())
+                    || scale.abs().min_element() == 0.0
+                {
+                    return Err(ctx.err(
+                        &t.span(),
+                        "the transform has a NaN, infinite or zero-scale component",
+                        "use finite numbers and a non-zero scale",
+                    ));
                 }
                 transform
             }
             None => Transform::default(),
         };
-        let shapes = [r.sphere.is_some(), r.plane.is_some(), r.mesh.is_some()].iter().filter(|&&b| b).count();
+        let shapes = [r.sphere.is_some(), r.plane.is_some(), r.mesh.is_some()]
+            .iter()
+            .filter(|&&b| b)
+            .count();
         if shapes != 1 {
-            return Err(ctx.err(&o.span(), format!("{name} must have exactly one of `sphere`, `plane` or `mesh` (it has {shapes})"), "give each [[objects]] entry one shape"));
+            return Err(ctx.err(
+                &o.span(),
+                format!(
+                    "{name} must have exactly one of `sphere`, `plane` or `mesh` (it has {shapes})"
+                ),
+                "give each [[objects]] entry one shape",
+            ));
         }
         let m = transform.to_world_from_object();
         if let Some(s) = &r.sphere {
             let raw_s = s.get_ref();
             let center = Vec3::from(raw_s.center);
-            if !center.is_finite() || !(raw_s.radius.is_finite() && raw_s.radius > 0.0) {
-                return Err(ctx.err(&s.span(), "a sphere needs a finite center and a radius > 0", "e.g. sphere = { center = [0, 1, 0], radius = 0.5 }"));
+            if !(center.is_finite() && raw_s.radius.is_finite() && raw_s.radius > 0.0) {
+                return Err(ctx.err(
+                    &s.span(),
+                    "a sphere needs a finite center and a radius > 0",
+                    "e.g. sphere = { center = [0, 1, 0], radius = 0.5 }",
+                ));
             }
             let sc = transform.scale.abs();
             if sc.max_element() - sc.min_element() > 1e-6 * sc.max_element() {
-                return Err(ctx.err(&s.span(), "a sphere cannot be scaled unevenly", "use one scale factor, or a mesh for an ellipsoid"));
+                return Err(ctx.err(
+                    &s.span(),
+                    "a sphere cannot be scaled unevenly",
+                    "use one scale factor, or a mesh for an ellipsoid",
+                ));
             }
             objects.push(Object {
                 name,
@@ -646,7 +826,11 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
             let point = Vec3::from(raw_p.point);
             let normal = Vec3::from(raw_p.normal);
             let Some(normal) = normal.try_normalize().filter(|_| point.is_finite()) else {
-                return Err(ctx.err(&p.span(), "a plane needs a finite point and a non-zero normal", "e.g. plane = { point = [0, 0, 0], normal = [0, 1, 0] }"));
+                return Err(ctx.err(
+                    &p.span(),
+                    "a plane needs a finite point and a non-zero normal",
+                    "e.g. plane = { point = [0, 0, 0], normal = [0, 1, 0] }",
+                ));
             };
             objects.push(Object {
                 name,
@@ -661,7 +845,11 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
                 Some(c) => {
                     let a = *c.get_ref();
                     if !(0.0..=180.0).contains(&a) {
-                        return Err(ctx.err(&c.span(), format!("crease_angle must lie in [0, 180] degrees, not {a}"), "use e.g. crease_angle = 60.0"));
+                        return Err(ctx.err(
+                            &c.span(),
+                            format!("crease_angle must lie in [0, 180] degrees, not {a}"),
+                            "use e.g. crease_angle = 60.0",
+                        ));
                     }
                     a
                 }
@@ -669,7 +857,11 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
             };
             let parts = load_object_mesh(&ctx, mesh_path, &meshes, crease, material.is_none())?;
             for part in parts {
-                let MeshPart { name: part_name, mut mesh, material: file_material } = part;
+                let MeshPart {
+                    name: part_name,
+                    mut mesh,
+                    material: file_material,
+                } = part;
                 mesh.transform(&transform);
                 let id = match (material, file_material) {
                     (Some(id), _) => id,
@@ -681,7 +873,11 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
                     (None, None) => 0,
                 };
                 objects.push(Object {
-                    name: if part_name == "default" { name.clone() } else { format!("{name}/{part_name}") },
+                    name: if part_name == "default" {
+                        name.clone()
+                    } else {
+                        format!("{name}/{part_name}")
+                    },
                     shape: Shape::Mesh(mesh),
                     material: id,
                 });
@@ -714,7 +910,11 @@ fn attenuation(ctx: &Ctx, a: &S<RawAttenuation>) -> Result<Attenuation, FileErro
             "none" => Ok(Attenuation::None),
             "inverse" => Ok(Attenuation::Inverse),
             "inverse-square" => Ok(Attenuation::InverseSquare),
-            other => Err(ctx.err(&a.span(), format!("unknown attenuation '{other}'"), "use \"none\", \"inverse\", \"inverse-square\" or { c1 = 1.0, c2 = 0.0, c3 = 0.0 }")),
+            other => Err(ctx.err(
+                &a.span(),
+                format!("unknown attenuation '{other}'"),
+                "use \"none\", \"inverse\", \"inverse-square\" or { c1 = 1.0, c2 = 0.0, c3 = 0.0 }",
+            )),
         },
         RawAttenuation::Coefficients { c1, c2, c3 } => {
             let (c1, c2, c3) = (c1.unwrap_or(1.0), c2.unwrap_or(0.0), c3.unwrap_or(0.0));
@@ -737,14 +937,26 @@ fn ambient_field(ctx: &Ctx, f: &S<RawField>) -> Result<AmbientField, FileError> 
         ));
     }
     let (Some(cr), Some(cg), Some(cb)) = (&r.r, &r.g, &r.b) else {
-        return Err(ctx.err(&f.span(), "an ambient field needs coefficient lists r, g and b", "field = { r = [c0, cx, cy, cz], g = [...], b = [...] }"));
+        return Err(ctx.err(
+            &f.span(),
+            "an ambient field needs coefficient lists r, g and b",
+            "field = { r = [c0, cx, cy, cz], g = [...], b = [...] }",
+        ));
     };
     let len = cr.len();
     if cg.len() != len || cb.len() != len || !(len == 4 || len == 10) {
-        return Err(ctx.err(&f.span(), "r, g and b must each have 4 (linear) or 10 (quadratic) coefficients", "linear: [c0, cx, cy, cz]; quadratic adds [cxx, cyy, czz, cxy, cyz, czx]"));
+        return Err(ctx.err(
+            &f.span(),
+            "r, g and b must each have 4 (linear) or 10 (quadratic) coefficients",
+            "linear: [c0, cx, cy, cz]; quadratic adds [cxx, cyy, czz, cxy, cyz, czx]",
+        ));
     }
     if cr.iter().chain(cg).chain(cb).any(|c| !c.is_finite()) {
-        return Err(ctx.err(&f.span(), "an ambient field coefficient is NaN or infinite", "use finite numbers"));
+        return Err(ctx.err(
+            &f.span(),
+            "an ambient field coefficient is NaN or infinite",
+            "use finite numbers",
+        ));
     }
     Ok(if len == 4 {
         AmbientField::Linear([cr, cg, cb].map(|c| [c[0], c[1], c[2], c[3]]))
@@ -753,12 +965,23 @@ fn ambient_field(ctx: &Ctx, f: &S<RawField>) -> Result<AmbientField, FileError> 
     })
 }
 
-fn load_object_mesh(ctx: &Ctx, mesh_path: &S<String>, source: &MeshSource, crease: f32, materials: bool) -> Result<Vec<MeshPart>, FileError> {
+fn load_object_mesh(
+    ctx: &Ctx,
+    mesh_path: &S<String>,
+    source: &MeshSource,
+    crease: f32,
+    materials: bool,
+) -> Result<Vec<MeshPart>, FileError> {
     let rel = PathBuf::from(mesh_path.get_ref());
     let wrap = |e: FileError| {
         // Keep the mesh file's own location, and say which scene line asked for it.
         FileError {
-            fix: format!("{} (the mesh is named at {}:{})", e.fix, ctx.path.display(), ctx.line(&mesh_path.span())),
+            fix: format!(
+                "{} (the mesh is named at {}:{})",
+                e.fix,
+                ctx.path.display(),
+                ctx.line(&mesh_path.span())
+            ),
             ..e
         }
     };
@@ -768,7 +991,11 @@ fn load_object_mesh(ctx: &Ctx, mesh_path: &S<String>, source: &MeshSource, creas
             if !full.is_file() {
                 return Err(ctx.err(
                     &mesh_path.span(),
-                    format!("mesh file '{}' does not exist (looked for {})", rel.display(), full.display()),
+                    format!(
+                        "mesh file '{}' does not exist (looked for {})",
+                        rel.display(),
+                        full.display()
+                    ),
                     "check the path; it is relative to the scene file",
                 ));
             }
@@ -778,7 +1005,11 @@ fn load_object_mesh(ctx: &Ctx, mesh_path: &S<String>, source: &MeshSource, creas
             if rel.file_name().and_then(|n| n.to_str()) == Some("teapot.obj") {
                 load_obj(TEAPOT_OBJ, Path::new("<embedded teapot.obj>"), crease, None).map_err(wrap)
             } else {
-                Err(ctx.err(&mesh_path.span(), format!("'{}' is not an embedded mesh", rel.display()), "the embedded scene can only use teapot.obj"))
+                Err(ctx.err(
+                    &mesh_path.span(),
+                    format!("'{}' is not an embedded mesh", rel.display()),
+                    "the embedded scene can only use teapot.obj",
+                ))
             }
         }
     }
@@ -797,7 +1028,11 @@ mod tests {
         let s = parse(DEFAULT_SCENE).unwrap();
         assert!(s.lights.len() >= 2);
         assert!(s.objects.iter().any(|o| matches!(o.shape, Shape::Mesh(_))));
-        assert!(s.objects.iter().any(|o| matches!(o.shape, Shape::Plane { .. })));
+        assert!(
+            s.objects
+                .iter()
+                .any(|o| matches!(o.shape, Shape::Plane { .. }))
+        );
     }
 
     #[test]
@@ -815,14 +1050,30 @@ mod tests {
             ("[camera]\nnear = 10.0\nfar = 1.0\n", 3, "less than far"),
             ("[camera]\nup = [0, 0, 0]\n", 2, "zero length"),
             ("\n[materials.a]\nkd = 1.5\n", 3, "above 1"),
-            ("[[lights]]\nposition = [0, 0, 0]\nintensity = [-1, 0, 0]\n", 3, "negative"),
+            (
+                "[[lights]]\nposition = [0, 0, 0]\nintensity = [-1, 0, 0]\n",
+                3,
+                "negative",
+            ),
             ("[image]\nwidth = 0\n", 2, "width"),
             ("[image]\nwidht = 3\n", 2, "unknown field"),
             ("[render]\nbackend = \"rays\"\n", 2, "unknown variant"),
-            ("[[objects]]\nsphere = { center = [0, 0, 0], radius = 1 }\nmaterial = \"nope\"\n", 3, "not defined"),
+            (
+                "[[objects]]\nsphere = { center = [0, 0, 0], radius = 1 }\nmaterial = \"nope\"\n",
+                3,
+                "not defined",
+            ),
             ("[camera]\nfov = nan\n", 2, "fov"),
-            ("[camera]\neye = [0, 0, 0]\ntarget = [0, 0, 0]\n", 2, "degenerate"),
-            ("[depth_cue]\nfront = 5.0\nback = 1.0\n", 3, "less than back"),
+            (
+                "[camera]\neye = [0, 0, 0]\ntarget = [0, 0, 0]\n",
+                2,
+                "degenerate",
+            ),
+            (
+                "[depth_cue]\nfront = 5.0\nback = 1.0\n",
+                3,
+                "less than back",
+            ),
         ];
         for (text, line, needle) in cases {
             let e = parse(text).unwrap_err();

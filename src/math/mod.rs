@@ -75,14 +75,25 @@ impl Ray {
 
     /// The nearest hit with triangle `p` with `t` in `(t_min, t_max)`, as `(t, u, v)`.
     #[inline]
-    pub fn intersect_triangle(&self, p: &[Vec3; 3], t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
+    pub fn intersect_triangle(
+        &self,
+        p: &[Vec3; 3],
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<(f32, f32, f32)> {
         let (t, u, v) = self.triangle_plane_hit(p)?;
         (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > t_min && t < t_max).then_some((t, u, v))
     }
 
     /// The nearest `t` in `(t_min, t_max)` where the ray meets the sphere.
     #[inline]
-    pub fn intersect_sphere(&self, center: Vec3, radius: f32, t_min: f32, t_max: f32) -> Option<f32> {
+    pub fn intersect_sphere(
+        &self,
+        center: Vec3,
+        radius: f32,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<f32> {
         // Solve |o + t·d − c|² = r² with |d| = 1, in the numerically stable form
         // (the discriminant from the perpendicular distance, Hearn & Baker / RTG ch. 7).
         let oc = self.origin - center;
@@ -107,7 +118,13 @@ impl Ray {
     /// The `t` in `(t_min, t_max)` where the ray meets the plane through
     /// `point` with normal `normal`.
     #[inline]
-    pub fn intersect_plane(&self, point: Vec3, normal: Vec3, t_min: f32, t_max: f32) -> Option<f32> {
+    pub fn intersect_plane(
+        &self,
+        point: Vec3,
+        normal: Vec3,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<f32> {
         let denom = normal.dot(self.direction);
         if denom == 0.0 {
             return None;
@@ -225,14 +242,17 @@ impl Transform {
     /// The matrix `world_from_object`.
     pub fn to_world_from_object(&self) -> Mat4 {
         let r = self.rotate_degrees * (std::f32::consts::PI / 180.0);
-        let rotation = Quat::from_rotation_z(r.z) * Quat::from_rotation_y(r.y) * Quat::from_rotation_x(r.x);
+        let rotation =
+            Quat::from_rotation_z(r.z) * Quat::from_rotation_y(r.y) * Quat::from_rotation_x(r.x);
         Mat4::from_scale_rotation_translation(self.scale, rotation, self.translate)
     }
 
     /// The matrix that carries object-space normals to world space
     /// (the inverse transpose of the linear part).
     pub fn to_normal_matrix(&self) -> Mat3 {
-        Mat3::from_mat4(self.to_world_from_object()).inverse().transpose()
+        Mat3::from_mat4(self.to_world_from_object())
+            .inverse()
+            .transpose()
     }
 
     /// Whether this is the identity.
@@ -285,7 +305,10 @@ mod tests {
         let s = Ray::new(Vec3::new(0.0, 0.0, 10.0), -Vec3::Z);
         assert!((s.intersect_sphere(Vec3::ZERO, 2.0, 0.0, 100.0).unwrap() - 8.0).abs() < 1e-5);
         assert!((s.intersect_sphere(Vec3::ZERO, 2.0, 9.0, 100.0).unwrap() - 12.0).abs() < 1e-5);
-        assert!(s.intersect_sphere(Vec3::new(3.0, 0.0, 0.0), 2.0, 0.0, 100.0).is_none());
+        assert!(
+            s.intersect_sphere(Vec3::new(3.0, 0.0, 0.0), 2.0, 0.0, 100.0)
+                .is_none()
+        );
         assert!((s.intersect_plane(Vec3::ZERO, Vec3::Z, 0.0, 100.0).unwrap() - 10.0).abs() < 1e-6);
     }
 

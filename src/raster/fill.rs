@@ -123,7 +123,10 @@ mod tests {
             cull_backfaces: cull,
             pattern: &pattern,
         };
-        let clip: Vec<Vec4> = ndc.iter().map(|p| Vec4::new(p[0], p[1], 0.5, 1.0)).collect();
+        let clip: Vec<Vec4> = ndc
+            .iter()
+            .map(|p| Vec4::new(p[0], p[1], 0.5, 1.0))
+            .collect();
         let bins = setup_chunk(&clip, tris, 0, &target);
         let mut tile = TileBuffer::new(0, 0, 1);
         for t in &bins.tris {
@@ -166,7 +169,11 @@ mod tests {
             .collect();
         // Left and top edges (x = 16.5, y = 16.5 in raster) are in; right and bottom out.
         assert_eq!(covered.len(), 16 * 16);
-        assert!(covered.iter().all(|&(x, y)| (16..32).contains(&x) && (16..32).contains(&y)));
+        assert!(
+            covered
+                .iter()
+                .all(|&(x, y)| (16..32).contains(&x) && (16..32).contains(&y))
+        );
     }
 
     #[test]
@@ -194,8 +201,8 @@ mod tests {
             let mut counts = vec![0u32; 64 * 64];
             for t in &tris {
                 let (tile, _) = raster(&v, std::slice::from_ref(t), false);
-                for i in 0..counts.len() {
-                    counts[i] += (tile.id[i] != EMPTY) as u32;
+                for (count, id) in counts.iter_mut().zip(&tile.id) {
+                    *count += (*id != EMPTY) as u32;
                 }
             }
             prop_assert!(counts.iter().all(|&c| c <= 1));

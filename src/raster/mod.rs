@@ -3,7 +3,7 @@
 //! triangle id per sample), then a resolve pass that shades each visible
 //! sample once.
 //!
-//! Shading modes choose *where* [`illumination::shade`] runs: flat once per
+//! Shading modes choose *where* [`shade`](crate::illumination::shade) runs: flat once per
 //! polygon (at its centroid), Gouraud once per vertex (the intensities are
 //! interpolated with perspective-correct weights), Phong once per sample (with
 //! the perspective-correctly interpolated normal; spheres and planes use their
@@ -111,7 +111,12 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
     // Vertex stage: clip positions, and the intensities of flat and Gouraud shading.
     let two_sided = !settings.cull_backfaces;
     for part in &mut parts {
-        part.clip = part.mesh.positions.par_iter().map(|&p| view.to_clip(p)).collect();
+        part.clip = part
+            .mesh
+            .positions
+            .par_iter()
+            .map(|&p| view.to_clip(p))
+            .collect();
         let shade_at = |position: Vec3, normal: Vec3| {
             let s = SurfaceSample {
                 position,
@@ -157,14 +162,23 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
     let jobs: Vec<(usize, usize)> = parts
         .iter()
         .enumerate()
-        .flat_map(|(i, p)| (0..p.mesh.triangles.len()).step_by(CHUNK).map(move |s| (i, s)))
+        .flat_map(|(i, p)| {
+            (0..p.mesh.triangles.len())
+                .step_by(CHUNK)
+                .map(move |s| (i, s))
+        })
         .collect();
     let bins: Vec<Bins> = jobs
         .par_iter()
         .map(|&(i, start)| {
             let p = &parts[i];
             let end = (start + CHUNK).min(p.mesh.triangles.len());
-            setup_chunk(&p.clip, &p.mesh.triangles[start..end], p.first_id + start as u32, &target)
+            setup_chunk(
+                &p.clip,
+                &p.mesh.triangles[start..end],
+                p.first_id + start as u32,
+                &target,
+            )
         })
         .collect();
     for b in &bins {
@@ -238,7 +252,11 @@ impl Resolver<'_> {
                         self.background
                     } else {
                         let (ox, oy) = self.pattern.offset_px(s);
-                        self.shade_sample(id, (buffer.x0 + col) as f32 + ox, (buffer.y0 + row) as f32 + oy)
+                        self.shade_sample(
+                            id,
+                            (buffer.x0 + col) as f32 + ox,
+                            (buffer.y0 + row) as f32 + oy,
+                        )
                     };
                 }
                 out.push(sum / samples as f32);
@@ -274,7 +292,11 @@ impl Resolver<'_> {
             }
             Shading::Gouraud => {
                 let table = if back { &part.back } else { &part.front };
-                lerp(table[tri[0] as usize], table[tri[1] as usize], table[tri[2] as usize])
+                lerp(
+                    table[tri[0] as usize],
+                    table[tri[1] as usize],
+                    table[tri[2] as usize],
+                )
             }
             Shading::Phong => {
                 let mut normal = match part.exact {
@@ -288,7 +310,9 @@ impl Resolver<'_> {
                         if let Some(t) = ray.intersect_sphere(center, radius, 0.0, f32::INFINITY) {
                             position = ray.at(t);
                         }
-                        ((position - center) / radius).try_normalize().unwrap_or(Vec3::Y)
+                        ((position - center) / radius)
+                            .try_normalize()
+                            .unwrap_or(Vec3::Y)
                     }
                     Exact::Plane { point, normal } => {
                         if let Some(t) = ray.intersect_plane(point, normal, 0.0, f32::INFINITY) {
@@ -309,6 +333,7 @@ impl Resolver<'_> {
                 shade(&sample, self.lighting, &AlwaysVisible)
             }
         };
-        self.lighting.depth_cue(intensity, self.view.depth(position))
+        self.lighting
+            .depth_cue(intensity, self.view.depth(position))
     }
 }

@@ -47,10 +47,19 @@ impl SamplePattern {
     pub fn new(samples: u32) -> Self {
         let offsets: Vec<(i64, i64)> = crate::film::sample_offsets(samples)
             .iter()
-            .map(|o| ((o.x * ONE as f32).round() as i64, (o.y * ONE as f32).round() as i64))
+            .map(|o| {
+                (
+                    (o.x * ONE as f32).round() as i64,
+                    (o.y * ONE as f32).round() as i64,
+                )
+            })
             .collect();
-        let min = offsets.iter().fold((i64::MAX, i64::MAX), |m, o| (m.0.min(o.0), m.1.min(o.1)));
-        let max = offsets.iter().fold((i64::MIN, i64::MIN), |m, o| (m.0.max(o.0), m.1.max(o.1)));
+        let min = offsets
+            .iter()
+            .fold((i64::MAX, i64::MAX), |m, o| (m.0.min(o.0), m.1.min(o.1)));
+        let max = offsets
+            .iter()
+            .fold((i64::MIN, i64::MIN), |m, o| (m.0.max(o.0), m.1.max(o.1)));
         SamplePattern { offsets, min, max }
     }
 
@@ -170,8 +179,16 @@ pub fn setup_chunk(clip: &[Vec4], triangles: &[[u32; 3]], first_id: u32, target:
     };
     for (k, t) in triangles.iter().enumerate() {
         let id = first_id + k as u32;
-        let v = [clip[t[0] as usize], clip[t[1] as usize], clip[t[2] as usize]];
-        let codes = [outcode(v[0], guard), outcode(v[1], guard), outcode(v[2], guard)];
+        let v = [
+            clip[t[0] as usize],
+            clip[t[1] as usize],
+            clip[t[2] as usize],
+        ];
+        let codes = [
+            outcode(v[0], guard),
+            outcode(v[1], guard),
+            outcode(v[2], guard),
+        ];
         if codes[0] & codes[1] & codes[2] & OUT_VIEW != 0 {
             stats.outside += 1;
             continue;
@@ -274,12 +291,22 @@ fn emit(p: [Vec3; 3], id: u32, target: &Target, out: &mut Vec<RasterTri>, stats:
         z.swap(1, 2);
     }
     let pat = target.pattern;
-    let (min_x, max_x) = (*x.iter().min().unwrap() as i64, *x.iter().max().unwrap() as i64);
-    let (min_y, max_y) = (*y.iter().min().unwrap() as i64, *y.iter().max().unwrap() as i64);
+    let (min_x, max_x) = (
+        *x.iter().min().unwrap() as i64,
+        *x.iter().max().unwrap() as i64,
+    );
+    let (min_y, max_y) = (
+        *y.iter().min().unwrap() as i64,
+        *y.iter().max().unwrap() as i64,
+    );
     let px0 = (min_x - pat.max.0 + ONE - 1).div_euclid(ONE).max(0);
     let py0 = (min_y - pat.max.1 + ONE - 1).div_euclid(ONE).max(0);
-    let px1 = (max_x - pat.min.0).div_euclid(ONE).min(target.width as i64 - 1);
-    let py1 = (max_y - pat.min.1).div_euclid(ONE).min(target.height as i64 - 1);
+    let px1 = (max_x - pat.min.0)
+        .div_euclid(ONE)
+        .min(target.width as i64 - 1);
+    let py1 = (max_y - pat.min.1)
+        .div_euclid(ONE)
+        .min(target.height as i64 - 1);
     if px0 > px1 || py0 > py1 {
         stats.empty += 1;
         return;

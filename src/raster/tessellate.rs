@@ -1,7 +1,8 @@
 //! Spheres and infinite planes as triangle meshes for the rasterizer.
 //!
 //! A sphere is cut finely enough for its projected size: the chord error of
-//! the silhouette stays under a quarter of a pixel. A plane becomes a grid
+//! the silhouette stays under a twentieth of a pixel (so that the rasterizer and
+//! the ray tracer, which intersects the exact sphere, agree on silhouettes). A plane becomes a grid
 //! centred under the eye that reaches past the far plane, so the clipper cuts
 //! it to the view volume and a floor reaches the horizon.
 
@@ -11,7 +12,7 @@ use glam::Vec3;
 use std::f32::consts::PI;
 
 /// The largest silhouette error, in pixels, that sphere tessellation allows.
-const SILHOUETTE_TOLERANCE_PX: f32 = 0.25;
+const SILHOUETTE_TOLERANCE_PX: f32 = 0.05;
 
 /// Cells along each side of a plane's grid.
 const PLANE_CELLS: u32 = 32;
@@ -21,20 +22,32 @@ pub fn sphere_slices(center: Vec3, radius: f32, view: &View) -> u32 {
     let radius_px = radius * view.pixels_per_unit(view.depth(center) - radius);
     // A chord of angle 2π/slices deviates r·(1 − cos(π/slices)) from the circle.
     let c = 1.0 - SILHOUETTE_TOLERANCE_PX / radius_px.max(1.0);
-    let slices = if c <= 0.0 { 12.0 } else { (PI / c.acos()).ceil() };
+    let slices = if c <= 0.0 {
+        12.0
+    } else {
+        (PI / c.acos()).ceil()
+    };
     (slices as u32).clamp(12, 1024)
 }
 
 /// A UV sphere with `slices` around the y axis and `slices / 2` stacks, with
-/// exact normals; its vertices lie on the sphere.
+/// exact normals. Its vertices lie slightly outside the sphere, by the factor
+/// that gives a regular `slices`-gon the area of its circle, so that the
+/// tessellated silhouette neither shrinks nor grows the sphere on average.
 pub fn sphere(center: Vec3, radius: f32, slices: u32) -> Mesh {
     let stacks = (slices / 2).max(6);
+    let step = 2.0 * PI / slices as f32;
+    let radius = radius * (step / step.sin()).sqrt();
     let mut mesh = Mesh::default();
     for i in 0..=stacks {
         let theta = PI * i as f32 / stacks as f32;
         for j in 0..=slices {
             let phi = 2.0 * PI * j as f32 / slices as f32;
-            let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+            let n = Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                -theta.sin() * phi.sin(),
+            );
             mesh.positions.push(center + radius * n);
             mesh.normals.push(n);
         }
@@ -115,7 +128,7 @@ mod tests {
                 0.5 * (b - a).cross(d - a).length()
             })
             .sum();
-        assert!((area / (4.0 * PI * 4.0) - 1.0).abs() < 0.02, "{area}");
+        assert!((area / (4.0 * PI * 4.0) - 1.0).abs() < 0.03, "{area}");
     }
 
     #[test]

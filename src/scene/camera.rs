@@ -96,7 +96,11 @@ impl Camera {
             Projection::Orthographic { view_height } => {
                 let h = 0.5 * view_height;
                 let w = h * aspect;
-                (h, true, directx::orthographic(-w, w, -h, h, self.near, self.far))
+                (
+                    h,
+                    true,
+                    directx::orthographic(-w, w, -h, h, self.near, self.far),
+                )
             }
         };
         View {
@@ -126,7 +130,8 @@ impl View {
     pub fn primary_ray(&self, x: f32, y: f32) -> (Ray, f32) {
         let ndc_x = 2.0 * x / self.width - 1.0;
         let ndc_y = 1.0 - 2.0 * y / self.height;
-        let offset = self.frame.right * (ndc_x * self.half_width) + self.frame.up * (ndc_y * self.half_height);
+        let offset = self.frame.right * (ndc_x * self.half_width)
+            + self.frame.up * (ndc_y * self.half_height);
         if self.orthographic {
             (Ray::new(self.eye + offset, self.frame.forward), 1.0)
         } else {
@@ -151,7 +156,9 @@ impl View {
         if self.orthographic {
             -self.frame.forward
         } else {
-            (self.eye - p).try_normalize().unwrap_or(-self.frame.forward)
+            (self.eye - p)
+                .try_normalize()
+                .unwrap_or(-self.frame.forward)
         }
     }
 
@@ -196,13 +203,19 @@ mod tests {
 
     #[test]
     fn rays_and_projection_agree() {
-        for projection in [Projection::Perspective, Projection::Orthographic { view_height: 3.0 }] {
+        for projection in [
+            Projection::Perspective,
+            Projection::Orthographic { view_height: 3.0 },
+        ] {
             let v = view(projection);
             for &(x, y) in &[(0.5, 0.5), (160.0, 100.0), (300.25, 17.75)] {
                 let (ray, depth_per_t) = v.primary_ray(x, y);
                 let p = ray.at(4.0);
                 let r = v.clip_to_raster(v.to_clip(p));
-                assert!((r.x - x).abs() < 1e-3 && (r.y - y).abs() < 1e-3, "{projection:?} {r} vs {x},{y}");
+                assert!(
+                    (r.x - x).abs() < 1e-3 && (r.y - y).abs() < 1e-3,
+                    "{projection:?} {r} vs {x},{y}"
+                );
                 assert!((v.depth(p) - 4.0 * depth_per_t).abs() < 1e-4);
             }
         }
@@ -221,6 +234,9 @@ mod tests {
         let v = view(Projection::Perspective);
         let near = v.clip_to_raster(v.to_clip(v.eye + v.frame.forward * v.near));
         let far = v.clip_to_raster(v.to_clip(v.eye + v.frame.forward * v.far));
-        assert!(near.z.abs() < 1e-5 && (far.z - 1.0).abs() < 1e-4, "{near} {far}");
+        assert!(
+            near.z.abs() < 1e-5 && (far.z - 1.0).abs() < 1e-4,
+            "{near} {far}"
+        );
     }
 }

@@ -69,7 +69,11 @@ impl MeshBuilder {
     /// non-zero group makes the builder honour smoothing groups).
     ///
     /// Indices must be in range of `positions` and `normals` (loaders check).
-    pub fn add_polygon(&mut self, corners: impl IntoIterator<Item = (u32, Option<u32>)>, smoothing: u32) {
+    pub fn add_polygon(
+        &mut self,
+        corners: impl IntoIterator<Item = (u32, Option<u32>)>,
+        smoothing: u32,
+    ) {
         self.polygon_start.push(self.corner_position.len() as u32);
         for (p, n) in corners {
             debug_assert!((p as usize) < self.positions.len());
@@ -97,7 +101,8 @@ impl MeshBuilder {
             }
         };
         // Triangles as corner-index triples.
-        let mut tri_corners: Vec<[u32; 3]> = Vec::with_capacity(self.corner_position.len().saturating_sub(2 * n_poly));
+        let mut tri_corners: Vec<[u32; 3]> =
+            Vec::with_capacity(self.corner_position.len().saturating_sub(2 * n_poly));
         let mut tri_polygon: Vec<u32> = Vec::with_capacity(tri_corners.capacity());
         let mut any_polygon = false;
         for p in 0..n_poly {
@@ -109,7 +114,8 @@ impl MeshBuilder {
                 tri_polygon.push(p as u32);
             }
         }
-        let all_have_normals = self.corner_normal.iter().all(|&n| n != NO_NORMAL) && !self.corner_normal.is_empty();
+        let all_have_normals =
+            self.corner_normal.iter().all(|&n| n != NO_NORMAL) && !self.corner_normal.is_empty();
 
         let (corner_normal_vec, source): (Vec<Vec3>, NormalSource) = if all_have_normals {
             let fallback = face_normals(&self.positions, &self.corner_position, &tri_corners);
@@ -117,7 +123,9 @@ impl MeshBuilder {
             for (t, tc) in tri_corners.iter().enumerate() {
                 for &c in tc {
                     let n = self.normals[self.corner_normal[c as usize] as usize];
-                    out[c as usize] = n.try_normalize().unwrap_or(fallback[t].try_normalize().unwrap_or(Vec3::Y));
+                    out[c as usize] = n
+                        .try_normalize()
+                        .unwrap_or(fallback[t].try_normalize().unwrap_or(Vec3::Y));
                 }
             }
             (out, NormalSource::File)
@@ -127,7 +135,10 @@ impl MeshBuilder {
             } else {
                 NormalSource::CreaseAngle
             };
-            let tri_smoothing: Vec<u32> = tri_polygon.iter().map(|&p| self.polygon_smoothing[p as usize]).collect();
+            let tri_smoothing: Vec<u32> = tri_polygon
+                .iter()
+                .map(|&p| self.polygon_smoothing[p as usize])
+                .collect();
             let normals = computed_corner_normals(
                 &self.positions,
                 &self.corner_position,
@@ -166,7 +177,13 @@ impl MeshBuilder {
         }
         let triangles = tri_corners
             .iter()
-            .map(|t| [corner_vertex[t[0] as usize], corner_vertex[t[1] as usize], corner_vertex[t[2] as usize]])
+            .map(|t| {
+                [
+                    corner_vertex[t[0] as usize],
+                    corner_vertex[t[1] as usize],
+                    corner_vertex[t[2] as usize],
+                ]
+            })
             .collect();
         let mesh = Mesh {
             positions,
@@ -257,7 +274,13 @@ fn computed_corner_normals(
                 }
                 normals[k] = sum
                     .try_normalize()
-                    .or_else(|| neighbours.iter().map(|&g| cross[g as usize]).sum::<Vec3>().try_normalize())
+                    .or_else(|| {
+                        neighbours
+                            .iter()
+                            .map(|&g| cross[g as usize])
+                            .sum::<Vec3>()
+                            .try_normalize()
+                    })
                     .unwrap_or(Vec3::Y);
             }
             normals
@@ -285,7 +308,9 @@ impl Mesh {
         }
         let m = transform.to_world_from_object();
         let n = transform.to_normal_matrix();
-        self.positions.par_iter_mut().for_each(|p| *p = m.transform_point3(*p));
+        self.positions
+            .par_iter_mut()
+            .for_each(|p| *p = m.transform_point3(*p));
         self.normals
             .par_iter_mut()
             .for_each(|v| *v = (n * *v).try_normalize().unwrap_or(Vec3::Y));
@@ -298,7 +323,11 @@ impl Mesh {
     #[inline]
     pub fn triangle_positions(&self, t: usize) -> [Vec3; 3] {
         let [a, b, c] = self.triangles[t];
-        [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
+        [
+            self.positions[a as usize],
+            self.positions[b as usize],
+            self.positions[c as usize],
+        ]
     }
 
     /// For each triangle, the point and unit normal at which flat shading
@@ -319,7 +348,12 @@ impl Mesh {
                 })
                 .collect();
         }
-        let n_poly = self.polygons.iter().copied().max().map_or(0, |m| m as usize + 1);
+        let n_poly = self
+            .polygons
+            .iter()
+            .copied()
+            .max()
+            .map_or(0, |m| m as usize + 1);
         let mut acc = vec![(Vec3::ZERO, Vec3::ZERO, 0.0f32, Vec3::ZERO, 0u32); n_poly];
         for t in 0..self.triangles.len() {
             let (cross, centroid) = tri_data(t);
@@ -335,7 +369,11 @@ impl Mesh {
             .iter()
             .map(|&p| {
                 let (cross, weighted, area, plain, count) = acc[p as usize];
-                let centroid = if area > 0.0 { weighted / area } else { plain / count as f32 };
+                let centroid = if area > 0.0 {
+                    weighted / area
+                } else {
+                    plain / count as f32
+                };
                 (centroid, cross.try_normalize().unwrap_or(Vec3::Y))
             })
             .collect()
@@ -350,7 +388,11 @@ mod tests {
     fn cube() -> MeshBuilder {
         let mut b = MeshBuilder::new();
         for i in 0..8 {
-            b.positions.push(Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32));
+            b.positions.push(Vec3::new(
+                (i & 1) as f32,
+                ((i >> 1) & 1) as f32,
+                ((i >> 2) & 1) as f32,
+            ));
         }
         let quads = [
             [0, 2, 3, 1],
@@ -416,6 +458,10 @@ mod tests {
         b.positions = vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
         b.add_polygon([(0, None), (1, None), (2, None)], 0);
         let (mesh, _) = b.build(60.0);
-        assert!(mesh.normals.iter().all(|n| n.is_finite() && (n.length() - 1.0).abs() < 1e-5));
+        assert!(
+            mesh.normals
+                .iter()
+                .all(|n| n.is_finite() && (n.length() - 1.0).abs() < 1e-5)
+        );
     }
 }

@@ -58,15 +58,29 @@ impl Bvh {
     /// `(t_min, t_max)`. `hit(primitive, &mut t_max)` tests one primitive and
     /// may shrink `t_max`; returning `true` from it stops the walk (any-hit).
     #[inline]
-    pub fn traverse(&self, ray: &Ray, t_min: f32, t_max: f32, mut hit: impl FnMut(u32, &mut f32) -> bool) {
+    pub fn traverse(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        mut hit: impl FnMut(u32, &mut f32) -> bool,
+    ) {
         let mut t_max = t_max;
-        self.traverse_positions(ray, t_min, &mut t_max, |k, t| hit(self.order[k as usize], t));
+        self.traverse_positions(ray, t_min, &mut t_max, |k, t| {
+            hit(self.order[k as usize], t)
+        });
     }
 
     /// Like [`Bvh::traverse`], but hands out positions in [`Bvh::order`]
     /// (for callers that store their primitives in leaf order).
     #[inline]
-    pub fn traverse_positions(&self, ray: &Ray, t_min: f32, t_max: &mut f32, mut hit: impl FnMut(u32, &mut f32) -> bool) {
+    pub fn traverse_positions(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: &mut f32,
+        mut hit: impl FnMut(u32, &mut f32) -> bool,
+    ) {
         if self.nodes.is_empty() {
             return;
         }
@@ -97,7 +111,11 @@ impl Bvh {
                 let (a, b) = (current + 1, node.index);
                 let ta = enter(&self.nodes[a as usize], *t_max);
                 let tb = enter(&self.nodes[b as usize], *t_max);
-                let (near, far, tn, tf) = if ta <= tb { (a, b, ta, tb) } else { (b, a, tb, ta) };
+                let (near, far, tn, tf) = if ta <= tb {
+                    (a, b, ta, tb)
+                } else {
+                    (b, a, tb, ta)
+                };
                 if tn != f32::INFINITY {
                     if tf != f32::INFINITY {
                         stack[top] = far;
@@ -130,9 +148,13 @@ impl Bvh {
             return Err("a primitive is missing".into());
         }
         let contains = |outer: &Node, inner: Aabb| {
-            Vec3::from(outer.min).cmple(inner.min + 1e-5).all() && Vec3::from(outer.max).cmpge(inner.max - 1e-5).all()
+            Vec3::from(outer.min).cmple(inner.min + 1e-5).all()
+                && Vec3::from(outer.max).cmpge(inner.max - 1e-5).all()
         };
-        let as_box = |n: &Node| Aabb { min: n.min.into(), max: n.max.into() };
+        let as_box = |n: &Node| Aabb {
+            min: n.min.into(),
+            max: n.max.into(),
+        };
         for (i, n) in self.nodes.iter().enumerate() {
             if n.count > 0 {
                 for &p in &self.order[n.index as usize..(n.index + n.count) as usize] {
@@ -224,7 +246,8 @@ fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[V
         }
         // Relative costs: traversing a node ~ one primitive test.
         let leaf_cost = node_box.half_area() * n as f32;
-        if best.0 == f32::INFINITY || (n <= MAX_LEAF && best.0 + node_box.half_area() >= leaf_cost) {
+        if best.0 == f32::INFINITY || (n <= MAX_LEAF && best.0 + node_box.half_area() >= leaf_cost)
+        {
             if n <= MAX_LEAF {
                 return leaf(node_box);
             }
@@ -245,7 +268,9 @@ fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[V
         }
     };
     if split == n / 2 && extent[axis] > 0.0 {
-        order.select_nth_unstable_by(split, |&a, &b| centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis]));
+        order.select_nth_unstable_by(split, |&a, &b| {
+            centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
+        });
     }
     let (left_order, right_order) = order.split_at_mut(split);
     let (left, right) = if n > PARALLEL_THRESHOLD {
@@ -286,7 +311,11 @@ mod tests {
     fn boxes(points: &[(f32, f32, f32)]) -> Vec<Aabb> {
         points
             .iter()
-            .map(|&(x, y, z)| Aabb::EMPTY.grow(Vec3::new(x, y, z)).grow(Vec3::new(x + 0.3, y + 0.2, z + 0.1)))
+            .map(|&(x, y, z)| {
+                Aabb::EMPTY
+                    .grow(Vec3::new(x, y, z))
+                    .grow(Vec3::new(x + 0.3, y + 0.2, z + 0.1))
+            })
             .collect()
     }
 

@@ -4,7 +4,7 @@
 //! recursion.
 //!
 //! Every hit is reduced to a [`SurfaceSample`] and lit by
-//! [`illumination::shade_terms`]; shadows enter through [`Visibility`], answered
+//! [`shade_terms`](crate::illumination::shade_terms); shadows enter through [`Visibility`], answered
 //! here with shadow rays. Shading methods map as follows: `phong` and
 //! `gouraud` use the interpolated vertex normal at the hit (a ray tracer has
 //! no vertices to light, so Gouraud cannot be reproduced per hit), `flat` uses
@@ -17,7 +17,9 @@
 pub mod bvh;
 
 use crate::film::{Film, Progress, sample_offsets};
-use crate::illumination::{AlwaysVisible, LightSample, Lighting, SurfaceSample, Visibility, reflect, shade_terms};
+use crate::illumination::{
+    AlwaysVisible, LightSample, Lighting, SurfaceSample, Visibility, reflect, shade_terms,
+};
 use crate::math::{Aabb, Ray, Rgb};
 use crate::scene::{Material, Mesh, Scene, Shading, Shape, View};
 use bvh::Bvh;
@@ -149,7 +151,13 @@ impl<'a> Tracer<'a> {
     }
 
     /// The nearest hit in `(t_min, t_max)`; with `cull`, back faces are passed through.
-    pub fn closest_hit(&self, ray: &Ray, t_min: f32, t_max: f32, cull: bool) -> Option<(f32, HitRef)> {
+    pub fn closest_hit(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        cull: bool,
+    ) -> Option<(f32, HitRef)> {
         let mut best: Option<(f32, Hit)> = None;
         let mut t_best = t_max;
         let d = ray.direction;
@@ -190,17 +198,25 @@ impl<'a> Tracer<'a> {
     /// Tests triangles leaf by leaf; `accept(k, t, u, v)` is called for each
     /// geometric hit closer than `t_best` and returns whether to keep it.
     #[inline]
-    fn traverse_triangles(&self, ray: &Ray, t_min: f32, t_best: &mut f32, mut accept: impl FnMut(u32, f32, f32, f32) -> bool) {
+    fn traverse_triangles(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_best: &mut f32,
+        mut accept: impl FnMut(u32, f32, f32, f32) -> bool,
+    ) {
         let mut limit = *t_best;
-        self.triangle_bvh.traverse_positions(ray, t_min, &mut limit, |k, limit| {
-            let tri = &self.triangles[k as usize];
-            if let Some((t, u, v)) = intersect(tri, ray, t_min, *limit) {
-                if accept(k, t, u, v) {
+        self.triangle_bvh
+            .traverse_positions(ray, t_min, &mut limit, |k, limit| {
+                let tri = &self.triangles[k as usize];
+                if let Some((t, u, v)) =
+                    intersect(tri, ray, t_min, *limit).filter(|&(t, u, v)| accept(k, t, u, v))
+                {
+                    let _ = (u, v);
                     *limit = t;
                 }
-            }
-            false
-        });
+                false
+            });
         *t_best = limit;
     }
 
@@ -208,10 +224,11 @@ impl<'a> Tracer<'a> {
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         let mut blocked = false;
         let mut limit = t_max;
-        self.triangle_bvh.traverse_positions(ray, 0.0, &mut limit, |k, limit| {
-            blocked = intersect(&self.triangles[k as usize], ray, 0.0, *limit).is_some();
-            blocked
-        });
+        self.triangle_bvh
+            .traverse_positions(ray, 0.0, &mut limit, |k, limit| {
+                blocked = intersect(&self.triangles[k as usize], ray, 0.0, *limit).is_some();
+                blocked
+            });
         if blocked {
             return true;
         }
@@ -229,7 +246,7 @@ impl<'a> Tracer<'a> {
     }
 }
 
-/// An opaque reference to a hit, resolved by [`Tracer::surface`].
+/// An opaque reference to a hit, resolved by the tracer when shading.
 #[derive(Clone, Copy, Debug)]
 pub struct HitRef(Hit);
 
@@ -331,7 +348,11 @@ struct ShadowRays<'a> {
 #[inline]
 fn offset_origin(p: Vec3, geometric: Vec3, towards: Vec3) -> Vec3 {
     let eps = 1e-4 * (1.0 + p.abs().max_element());
-    let side = if geometric.dot(towards) >= 0.0 { geometric } else { -geometric };
+    let side = if geometric.dot(towards) >= 0.0 {
+        geometric
+    } else {
+        -geometric
+    };
     p + side * eps
 }
 
@@ -422,7 +443,9 @@ impl Context<'_> {
         let t_min = self.view.near / depth_per_t;
         let t_max = self.view.far / depth_per_t;
         match self.radiance(&ray, t_min, t_max, 0) {
-            Some((intensity, position)) => self.lighting.depth_cue(intensity, self.view.depth(position)),
+            Some((intensity, position)) => self
+                .lighting
+                .depth_cue(intensity, self.view.depth(position)),
             None => self.tracer.scene.image.background,
         }
     }
@@ -431,7 +454,9 @@ impl Context<'_> {
     fn radiance(&self, ray: &Ray, t_min: f32, t_max: f32, depth: u32) -> Option<(Rgb, Vec3)> {
         let scene = self.tracer.scene;
         let settings = &scene.render;
-        let (t, hit) = self.tracer.closest_hit(ray, t_min, t_max, self.tracer.cull_backfaces)?;
+        let (t, hit) = self
+            .tracer
+            .closest_hit(ray, t_min, t_max, self.tracer.cull_backfaces)?;
         let s = self.tracer.surface(ray, t, hit, settings.shading);
         let sample = SurfaceSample {
             position: s.position,
@@ -454,7 +479,8 @@ impl Context<'_> {
             if depth < settings.max_depth {
                 self.counters[1].fetch_add(1, Ordering::Relaxed);
                 let direction = reflect(-ray.direction, s.normal).normalize();
-                let reflected = Ray::new(offset_origin(s.position, s.geometric, direction), direction);
+                let reflected =
+                    Ray::new(offset_origin(s.position, s.geometric, direction), direction);
                 let seen = self
                     .radiance(&reflected, 0.0, f32::INFINITY, depth + 1)
                     .map_or(scene.image.background, |(i, _)| i);

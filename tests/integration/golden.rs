@@ -1,0 +1,91 @@
+//! Golden images, one per shading method, in `tests/images/shading/`.
+//!
+//! Tolerance: a pixel differs when any channel is more than 2 codes off; at
+//! most 0.5 % of pixels may differ (edges move with floating-point details
+//! across compilers and CPUs, interiors must not). On failure the actual image
+//! and a diff (differing pixels in red) are written under
+//! `target/golden/`. Regenerate with `UPDATE_GOLDEN=1 cargo test golden`.
+
+use super::*;
+use illume::film::Film;
+use illume::io::{ImageFormat, read_png, write_image};
+use illume::scene::Shading;
+
+const CHANNEL_TOLERANCE: u8 = 2;
+const MAX_DIFFERING: f64 = 0.005;
+
+fn check(name: &str, film: &Film) {
+    let golden = repo().join("tests/images").join(format!("{name}.png"));
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
+        write_image(film, &golden, ImageFormat::Png, Encoding::Linear).unwrap();
+        return;
+    }
+    let (w, h, expected) = read_png(&golden).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e} (run with UPDATE_GOLDEN=1 to create it)",
+            golden.display()
+        )
+    });
+    assert_eq!((w, h), (film.width, film.height), "{name}: size changed");
+    let actual = film.to_rgb8(Encoding::Linear);
+    let mut diff = Film::new(w, h, Vec3::ZERO);
+    let mut differing = 0;
+    for i in 0..(w * h) as usize {
+        let bad =
+            (0..3).any(|c| actual[3 * i + c].abs_diff(expected[3 * i + c]) > CHANNEL_TOLERANCE);
+        if bad {
+            differing += 1;
+            diff.pixels[i] = Vec3::X;
+        } else {
+            diff.pixels[i] = Vec3::splat(actual[3 * i] as f32 / 255.0 * 0.3);
+        }
+    }
+    let fraction = differing as f64 / (w * h) as f64;
+    if fraction > MAX_DIFFERING {
+        let out = repo().join("target/golden");
+        std::fs::create_dir_all(&out).unwrap();
+        let stem = name.replace('/', "-");
+        write_image(
+            film,
+            &out.join(format!("{stem}-actual.png")),
+            ImageFormat::Png,
+            Encoding::Linear,
+        )
+        .unwrap();
+        write_image(
+            &diff,
+            &out.join(format!("{stem}-diff.png")),
+            ImageFormat::Png,
+            Encoding::Linear,
+        )
+        .unwrap();
+        panic!(
+            "{name}: {differing} pixels ({:.2} %) differ by more than {CHANNEL_TOLERANCE}; see target/golden/{stem}-actual.png and -diff.png",
+            fraction * 100.0
+        );
+    }
+}
+
+fn shading_scene(shading: Shading) -> Film {
+    let mut s = illume::io::load_scene(&repo().join("scenes/shading.toml")).unwrap();
+    s.image.width = 160;
+    s.image.height = 120;
+    s.render.shading = shading;
+    render(&s, Backend::Raster)
+}
+
+#[test]
+fn golden_flat() {
+    check("shading/flat", &shading_scene(Shading::Flat));
+}
+
+#[test]
+fn golden_gouraud() {
+    check("shading/gouraud", &shading_scene(Shading::Gouraud));
+}
+
+#[test]
+fn golden_phong() {
+    check("shading/phong", &shading_scene(Shading::Phong));
+}

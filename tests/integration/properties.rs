@@ -1,0 +1,99 @@
+//! Properties that hold for every scene: intensities are finite and never
+//! negative, whatever the lights, materials and geometry.
+
+use super::*;
+use proptest::prelude::*;
+
+fn random_scene(seed: &[f32]) -> String {
+    let v = |i: usize| seed[i % seed.len()];
+    let att = [
+        "\"none\"",
+        "\"inverse\"",
+        "\"inverse-square\"",
+        "{ c1 = 0.5, c2 = 0.3, c3 = 0.2 }",
+    ][(v(0) * 3.99) as usize];
+    let curve = if v(1) > 0.5 { "sigmoid" } else { "linear" };
+    format!(
+        r#"
+[image]
+width = 24
+height = 18
+samples = {samples}
+[camera]
+eye = [{ex}, {ey}, 4.0]
+target = [0.0, 0.0, 0.0]
+[render]
+cull_backfaces = {cull}
+specular = "{spec}"
+[ambient]
+intensity = [{a}, {a}, {a}]
+[depth_cue]
+color = [0.3, 0.3, 0.3]
+front = 2.0
+back = 9.0
+front_scale = {sf}
+back_scale = {sb}
+curve = "{curve}"
+[[lights]]
+position = [{lx}, {ly}, {lz}]
+intensity = [{i}, 1.0, 0.5]
+attenuation = {att}
+[[lights]]
+kind = "directional"
+direction = [{lx}, -1.0, 0.2]
+intensity = 0.7
+[materials.m]
+color = [{c}, 0.5, 1.0]
+ka = {ka}
+kd = {kd}
+ks = {ks}
+shininess = {n}
+[[objects]]
+sphere = {{ center = [0.0, 0.0, 0.0], radius = {r} }}
+material = "m"
+[[objects]]
+plane = {{ point = [0.0, -1.0, 0.0], normal = [{lx}, 1.0, 0.1] }}
+material = "m"
+[[objects]]
+mesh = "models/coarse_sphere.obj"
+material = "m"
+transform = {{ translate = [1.0, 0.5, 0.5], scale = 0.5 }}
+"#,
+        samples = 1 + (v(2) * 3.0) as u32,
+        ex = v(3) * 4.0 - 2.0,
+        ey = v(4) * 4.0 - 2.0,
+        cull = v(5) > 0.5,
+        spec = if v(6) > 0.5 { "blinn" } else { "phong" },
+        a = v(7),
+        sf = v(8),
+        sb = v(9),
+        lx = v(10) * 6.0 - 3.0,
+        ly = v(11) * 6.0 - 3.0,
+        lz = v(12) * 6.0 - 3.0,
+        i = v(13) * 3.0,
+        c = v(14),
+        ka = v(15),
+        kd = v(16),
+        ks = v(17),
+        n = v(18) * 200.0,
+        r = 0.2 + v(19),
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    #[test]
+    fn intensities_are_finite_and_never_negative(seed in proptest::collection::vec(0.0f32..1.0, 20)) {
+        let s = scene(&random_scene(&seed));
+        for shading in [illume::scene::Shading::Flat, illume::scene::Shading::Gouraud, illume::scene::Shading::Phong] {
+            let mut t = s.clone();
+            t.render.shading = shading;
+            for backend in [Backend::Raster, Backend::Trace] {
+                let film = render(&t, backend);
+                for p in &film.pixels {
+                    prop_assert!(p.is_finite() && p.min_element() >= 0.0, "{:?} {:?}: {}", shading, backend, p);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,48 @@
+//! Every example scene under `scenes/` loads and renders with both backends.
+
+use super::*;
+
+#[test]
+fn every_example_scene_renders_with_both_backends() {
+    let mut count = 0;
+    for entry in std::fs::read_dir(repo().join("scenes")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            continue;
+        }
+        let mut s = illume::io::load_scene(&path).unwrap_or_else(|e| panic!("{e}"));
+        s.image.width = 96;
+        s.image.height = 64;
+        s.image.samples = 1;
+        for backend in [Backend::Raster, Backend::Trace] {
+            let film = render(&s, backend);
+            let lit = film
+                .pixels
+                .iter()
+                .filter(|p| **p != s.image.background)
+                .count();
+            assert!(
+                lit > 96 * 64 / 20,
+                "{}: only {lit} pixels differ from the background with {backend:?}",
+                path.display()
+            );
+            assert!(
+                film.pixels
+                    .iter()
+                    .all(|p| p.is_finite() && p.min_element() >= 0.0)
+            );
+        }
+        count += 1;
+    }
+    assert!(count >= 6, "expected the example scenes, found {count}");
+}
+
+#[test]
+fn embedded_default_matches_scenes_default_toml() {
+    let embedded =
+        illume::io::parse_scene(illume::io::DEFAULT_SCENE, Path::new("embedded"), None).unwrap();
+    let file = illume::io::load_scene(&repo().join("scenes/default.toml")).unwrap();
+    assert_eq!(embedded.triangle_count(), file.triangle_count());
+    assert_eq!(embedded.lights, file.lights);
+    assert_eq!(embedded.materials, file.materials);
+}
