@@ -3,7 +3,7 @@
 //! triangle id per sample), then a resolve pass that shades each visible
 //! sample once.
 //!
-//! Shading modes choose *where* [`shade`](crate::illumination::shade) runs: flat once per
+//! Shading modes choose *where* [`shade`] runs: flat once per
 //! polygon (at its centroid), Gouraud once per vertex (the intensities are
 //! interpolated with perspective-correct weights), Phong once per sample (with
 //! the perspective-correctly interpolated normal; spheres and planes use their

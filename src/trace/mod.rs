@@ -4,7 +4,7 @@
 //! recursion.
 //!
 //! Every hit is reduced to a [`SurfaceSample`] and lit by
-//! [`shade_terms`](crate::illumination::shade_terms); shadows enter through [`Visibility`], answered
+//! [`shade_terms`]; shadows enter through [`Visibility`], answered
 //! here with shadow rays. Shading methods map as follows: `phong` and
 //! `gouraud` use the interpolated vertex normal at the hit (a ray tracer has
 //! no vertices to light, so Gouraud cannot be reproduced per hit), `flat` uses
