@@ -17,7 +17,8 @@ fn load(path: &str) -> Scene {
 }
 
 fn dragon() -> Option<Scene> {
-    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/models/stanford-dragon/dragon_vrip_res2.ply");
+    let model = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/models/stanford-dragon/dragon_vrip_res2.ply");
     if !model.exists() {
         eprintln!("skipping dragon benchmarks: ../shared is absent");
         return None;
@@ -35,12 +36,16 @@ fn rasterize(c: &mut Criterion) {
     let mut grid = load("scenes/spheres.toml");
     for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
         grid.render.shading = shading;
-        group.bench_with_input(BenchmarkId::new("sphere_grid", format!("{shading:?}")), &grid, |b, s| {
-            b.iter(|| illume::render(black_box(s), &NoProgress))
-        });
+        group.bench_with_input(
+            BenchmarkId::new("sphere_grid", format!("{shading:?}")),
+            &grid,
+            |b, s| b.iter(|| illume::render(black_box(s), &NoProgress)),
+        );
     }
     if let Some(d) = dragon() {
-        group.bench_function("dragon_res2_gouraud_1080p", |b| b.iter(|| illume::render(black_box(&d), &NoProgress)));
+        group.bench_function("dragon_res2_gouraud_1080p", |b| {
+            b.iter(|| illume::render(black_box(&d), &NoProgress))
+        });
     }
     group.finish();
 }
@@ -50,10 +55,14 @@ fn trace(c: &mut Criterion) {
     group.sample_size(10);
     let mut grid = load("scenes/spheres.toml");
     grid.render.backend = Backend::Trace;
-    group.bench_function("sphere_grid", |b| b.iter(|| illume::render(black_box(&grid), &NoProgress)));
+    group.bench_function("sphere_grid", |b| {
+        b.iter(|| illume::render(black_box(&grid), &NoProgress))
+    });
     let mut mirror = load("scenes/mirror.toml");
     mirror.image.samples = 1;
-    group.bench_function("mirror_shadows", |b| b.iter(|| illume::render(black_box(&mirror), &NoProgress)));
+    group.bench_function("mirror_shadows", |b| {
+        b.iter(|| illume::render(black_box(&mirror), &NoProgress))
+    });
     group.finish();
 }
 
@@ -80,16 +89,25 @@ fn bvh(c: &mut Criterion) {
     let mut group = c.benchmark_group("bvh");
     group.sample_size(10);
     let tris = soup(200_000);
-    let bounds: Vec<Aabb> = tris.iter().map(|t| Aabb::EMPTY.grow(t[0]).grow(t[1]).grow(t[2])).collect();
+    let bounds: Vec<Aabb> = tris
+        .iter()
+        .map(|t| Aabb::EMPTY.grow(t[0]).grow(t[1]).grow(t[2]))
+        .collect();
     group.bench_function("build_200k", |b| b.iter(|| Bvh::build(black_box(&bounds))));
 
     let small = soup(2_000);
-    let small_bounds: Vec<Aabb> = small.iter().map(|t| Aabb::EMPTY.grow(t[0]).grow(t[1]).grow(t[2])).collect();
+    let small_bounds: Vec<Aabb> = small
+        .iter()
+        .map(|t| Aabb::EMPTY.grow(t[0]).grow(t[1]).grow(t[2]))
+        .collect();
     let tree = Bvh::build(&small_bounds);
     let rays: Vec<Ray> = (0..256)
         .map(|i| {
             let a = i as f32 * 0.1;
-            Ray::new(Vec3::new(0.5, 0.5, -2.0), Vec3::new(a.sin() * 0.2, a.cos() * 0.2, 1.0).normalize())
+            Ray::new(
+                Vec3::new(0.5, 0.5, -2.0),
+                Vec3::new(a.sin() * 0.2, a.cos() * 0.2, 1.0).normalize(),
+            )
         })
         .collect();
     group.bench_function("closest_hit_2k_bvh", |b| {

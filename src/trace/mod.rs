@@ -492,3 +492,138 @@ impl Context<'_> {
         Some((intensity, s.position))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Camera, ImageSettings, Object, RenderSettings};
+    use proptest::prelude::*;
+
+    fn scene_of(meshes: Vec<Mesh>) -> Scene {
+        Scene {
+            image: ImageSettings::default(),
+            camera: Camera::default(),
+            render: RenderSettings::default(),
+            ambient: Default::default(),
+            depth_cue: None,
+            lights: Vec::new(),
+            materials: vec![Material::default()],
+            objects: meshes
+                .into_iter()
+                .map(|m| Object {
+                    name: "m".into(),
+                    shape: Shape::Mesh(m),
+                    material: 0,
+                })
+                .collect(),
+        }
+    }
+
+    fn soup(coords: &[f32]) -> Mesh {
+        let positions: Vec<Vec3> = coords
+            .chunks_exact(3)
+            .map(|c| Vec3::new(c[0], c[1], c[2]))
+            .collect();
+        let triangles = (0..positions.len() as u32 / 3)
+            .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+            .collect();
+        Mesh {
+            normals: vec![Vec3::Y; positions.len()],
+            positions,
+            triangles,
+            polygons: Vec::new(),
+        }
+    }
+
+    proptest! {
+        /// The BVH's closest hit equals a brute-force scan over every triangle.
+        #[test]
+        fn bvh_closest_hit_equals_brute_force(
+            coords in proptest::collection::vec(-5.0f32..5.0, 9..900),
+            rays in proptest::collection::vec((-6.0f32..6.0, -6.0f32..6.0, -6.0f32..6.0, -1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0), 1..40),
+        ) {
+            let n = coords.len() / 9 * 9;
+            let scene = scene_of(vec![soup(&coords[..n]), soup(&coords[..n.min(90)])]);
+            let tracer = Tracer::new(&scene);
+            prop_assert_eq!(tracer.triangle_bvh.check_consistent(
+                &tracer.triangles.iter().zip(&tracer.triangle_bvh.order).fold(vec![Aabb::EMPTY; tracer.triangles.len()], |mut b, (t, &i)| {
+                    b[i as usize] = Aabb::EMPTY.grow(t.p0).grow(t.p0 + t.e1).grow(t.p0 + t.e2);
+                    b
+                })), Ok(()));
+            for (ox, oy, oz, dx, dy, dz) in rays {
+                let Some(dir) = Vec3::new(dx, dy, dz).try_normalize() else { continue };
+                let ray = Ray::new(Vec3::new(ox, oy, oz), dir);
+                let brute = tracer.triangles.iter().filter_map(|t| intersect(t, &ray, 0.0, f32::INFINITY)).map(|h| h.0).fold(f32::INFINITY, f32::min);
+                let bvh = tracer.closest_hit(&ray, 0.0, f32::INFINITY, false).map_or(f32::INFINITY, |h| h.0);
+                prop_assert_eq!(bvh, brute);
+                prop_assert_eq!(tracer.occluded(&ray, f32::INFINITY), brute.is_finite());
+            }
+        }
+    }
+
+    #[test]
+    fn rays_from_inside_a_closed_mesh_always_hit() {
+        // A closed icosphere-like UV sphere with shared vertices (built by the mesh builder).
+        let mut b = crate::scene::MeshBuilder::new();
+        let (slices, stacks) = (37u32, 19u32);
+        b.positions.push(Vec3::Y);
+        for i in 1..stacks {
+            let theta = std::f32::consts::PI * i as f32 / stacks as f32;
+            for j in 0..slices {
+                let phi = std::f32::consts::TAU * j as f32 / slices as f32;
+                b.positions.push(Vec3::new(
+                    theta.sin() * phi.cos(),
+                    theta.cos(),
+                    theta.sin() * phi.sin(),
+                ));
+            }
+        }
+        b.positions.push(-Vec3::Y);
+        let south = b.positions.len() as u32 - 1;
+        let ring = |i: u32, j: u32| 1 + (i - 1) * slices + j % slices;
+        for j in 0..slices {
+            b.add_polygon([(0, None), (ring(1, j + 1), None), (ring(1, j), None)], 0);
+            b.add_polygon(
+                [
+                    (south, None),
+                    (ring(stacks - 1, j), None),
+                    (ring(stacks - 1, j + 1), None),
+                ],
+                0,
+            );
+        }
+        for i in 1..stacks - 1 {
+            for j in 0..slices {
+                b.add_polygon(
+                    [
+                        (ring(i, j), None),
+                        (ring(i, j + 1), None),
+                        (ring(i + 1, j + 1), None),
+                        (ring(i + 1, j), None),
+                    ],
+                    0,
+                );
+            }
+        }
+        let scene = scene_of(vec![b.build(60.0).0]);
+        let tracer = Tracer::new(&scene);
+        let mut state = 12345u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1u32 << 24) as f32 * 2.0 - 1.0
+        };
+        for _ in 0..20_000 {
+            let origin = Vec3::new(next(), next(), next()) * 0.3;
+            let Some(dir) = Vec3::new(next(), next(), next()).try_normalize() else {
+                continue;
+            };
+            let ray = Ray::new(origin, dir);
+            assert!(
+                tracer
+                    .closest_hit(&ray, 0.0, f32::INFINITY, false)
+                    .is_some(),
+                "ray {ray:?} escaped"
+            );
+        }
+    }
+}

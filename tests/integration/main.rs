@@ -7,6 +7,7 @@ mod golden;
 mod models;
 mod properties;
 mod scenes;
+mod trace;
 
 use glam::Vec3;
 use illume::film::{Film, NoProgress, encode};
