@@ -250,7 +250,8 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
 
     let mut builder = MeshBuilder::new();
     let n_vertices = elements[vertex].count;
-    builder.positions.reserve(n_vertices);
+    // The header's count is not trusted for allocation: a record takes at least one byte.
+    builder.positions.reserve(n_vertices.min(bytes.len()));
     let mut reader = Reader {
         bytes,
         pos,
