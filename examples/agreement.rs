@@ -9,22 +9,37 @@ use std::path::PathBuf;
 
 fn psnr(a: &Film, b: &Film) -> f64 {
     let (x, y) = (a.to_rgb8(Encoding::Linear), b.to_rgb8(Encoding::Linear));
-    let mse = x.iter().zip(&y).map(|(&p, &q)| (p as f64 - q as f64).powi(2)).sum::<f64>() / x.len() as f64;
-    if mse == 0.0 { f64::INFINITY } else { 10.0 * (255.0f64.powi(2) / mse).log10() }
+    let mse = x
+        .iter()
+        .zip(&y)
+        .map(|(&p, &q)| (p as f64 - q as f64).powi(2))
+        .sum::<f64>()
+        / x.len() as f64;
+    if mse == 0.0 {
+        f64::INFINITY
+    } else {
+        10.0 * (255.0f64.powi(2) / mse).log10()
+    }
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut paths: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
     if paths.is_empty() {
         let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes");
-        paths = std::fs::read_dir(dir)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+        paths = std::fs::read_dir(dir)?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
         paths.sort();
     }
     for path in paths {
         let mut scene = illume::io::load_scene(&path)?;
         let has_mirror = scene.materials.iter().any(|m| m.mirror != glam::Vec3::ZERO);
         if has_mirror || scene.render.shadows {
-            println!("{:<28} skipped (mirrors or shadows: the rasterizer has neither)", path.file_name().unwrap().to_string_lossy());
+            println!(
+                "{:<28} skipped (mirrors or shadows: the rasterizer has neither)",
+                path.file_name().unwrap().to_string_lossy()
+            );
             continue;
         }
         scene.render.shading = Shading::Phong;
