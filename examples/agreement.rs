@@ -3,24 +3,9 @@
 //!
 //! `cargo run --release --example agreement [SCENE ...]`
 
-use illume::film::{Film, NoProgress};
-use illume::scene::{Backend, Encoding, Shading};
+use illume::film::NoProgress;
+use illume::scene::{Backend, Shading};
 use std::path::PathBuf;
-
-fn psnr(a: &Film, b: &Film) -> f64 {
-    let (x, y) = (a.to_rgb8(Encoding::Linear), b.to_rgb8(Encoding::Linear));
-    let mse = x
-        .iter()
-        .zip(&y)
-        .map(|(&p, &q)| (p as f64 - q as f64).powi(2))
-        .sum::<f64>()
-        / x.len() as f64;
-    if mse == 0.0 {
-        f64::INFINITY
-    } else {
-        10.0 * (255.0f64.powi(2) / mse).log10()
-    }
-}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut paths: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
@@ -53,7 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             scene.image.width,
             scene.image.height,
             scene.image.samples,
-            psnr(&raster, &trace)
+            raster.psnr(&trace)
         );
     }
     Ok(())

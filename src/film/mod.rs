@@ -31,6 +31,39 @@ impl Film {
         self.pixels[y as usize * self.width as usize + x as usize]
     }
 
+    /// The peak signal-to-noise ratio in dB between the 8-bit encodings
+    /// (direct mapping) of two films of the same size; infinite when equal.
+    ///
+    /// # Formula
+    /// ```text
+    /// PSNR = 10·log10(255² / MSE),  MSE over every channel of every pixel
+    /// ```
+    ///
+    /// # Panics
+    /// If the films differ in size.
+    pub fn psnr(&self, other: &Film) -> f64 {
+        assert_eq!(
+            (self.width, self.height),
+            (other.width, other.height),
+            "films differ in size"
+        );
+        let (a, b) = (
+            self.to_rgb8(crate::scene::Encoding::Linear),
+            other.to_rgb8(crate::scene::Encoding::Linear),
+        );
+        let mse = a
+            .iter()
+            .zip(&b)
+            .map(|(&p, &q)| (p as f64 - q as f64).powi(2))
+            .sum::<f64>()
+            / a.len() as f64;
+        if mse == 0.0 {
+            f64::INFINITY
+        } else {
+            10.0 * (255.0f64 * 255.0 / mse).log10()
+        }
+    }
+
     /// 8-bit RGB bytes, row-major, each channel clamped to [0, 1] and encoded.
     pub fn to_rgb8(&self, encoding: crate::scene::Encoding) -> Vec<u8> {
         let mut out = Vec::with_capacity(self.pixels.len() * 3);
@@ -109,6 +142,15 @@ mod tests {
         assert_eq!(encode(-1.0, Encoding::Linear), 0);
         assert_eq!(encode(f32::NAN, Encoding::Linear), 0);
         assert_eq!(encode(0.2, Encoding::Linear), 51);
+    }
+
+    #[test]
+    fn psnr_of_one_code_everywhere() {
+        let a = Film::new(4, 4, Rgb::splat(0.5));
+        let b = Film::new(4, 4, Rgb::splat(129.0 / 255.0));
+        assert_eq!(a.psnr(&a), f64::INFINITY);
+        // 0.5 → 128, 129/255 → 129: MSE 1, PSNR = 20·log10(255).
+        assert!((a.psnr(&b) - 20.0 * 255f64.log10()).abs() < 1e-9);
     }
 
     #[test]

@@ -105,6 +105,13 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
             continue;
         }
         let words: Vec<&str> = line.split_ascii_whitespace().collect();
+        let orphan = || {
+            err(
+                Some(line_no),
+                "a property comes before any element".into(),
+                "declare 'element' first",
+            )
+        };
         match words.as_slice() {
             ["format", f, _] => {
                 format = Some(match *f {
@@ -148,13 +155,7 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
                         item: i,
                     },
                 )
-                .ok_or_else(|| {
-                    err(
-                        Some(line_no),
-                        "a property comes before any element".into(),
-                        "declare 'element' first",
-                    )
-                })?;
+                .ok_or_else(orphan)?;
             }
             ["property", ty, name] => {
                 let t = Scalar::parse(ty).ok_or_else(|| {
@@ -172,13 +173,7 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
                         item: t,
                     },
                 )
-                .ok_or_else(|| {
-                    err(
-                        Some(line_no),
-                        "a property comes before any element".into(),
-                        "declare 'element' first",
-                    )
-                })?;
+                .ok_or_else(orphan)?;
             }
             ["end_header"] => break,
             ["comment", ..] | ["obj_info", ..] | [] => {}

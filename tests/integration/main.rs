@@ -51,19 +51,7 @@ pub fn assert_close8(actual: [u8; 3], expected: [u8; 3], tol: u8, what: &str) {
 
 /// PSNR in dB between two films after 8-bit encoding.
 pub fn psnr(a: &Film, b: &Film) -> f64 {
-    let (x, y) = (a.to_rgb8(Encoding::Linear), b.to_rgb8(Encoding::Linear));
-    assert_eq!(x.len(), y.len());
-    let mse: f64 = x
-        .iter()
-        .zip(&y)
-        .map(|(&p, &q)| (p as f64 - q as f64).powi(2))
-        .sum::<f64>()
-        / x.len() as f64;
-    if mse == 0.0 {
-        f64::INFINITY
-    } else {
-        10.0 * (255.0f64 * 255.0 / mse).log10()
-    }
+    a.psnr(b)
 }
 
 /// The repository root.
