@@ -277,46 +277,91 @@ fn print_stats(
     all: &[Duration],
     write: Duration,
 ) {
+    let mut out_text = String::new();
+    // Written in one piece at the end, ignoring a closed pipe (`illume … --stats | head`).
+    macro_rules! outln {
+        ($buf:expr, $($arg:tt)*) => {{
+            use std::fmt::Write as _;
+            let _ = writeln!($buf, $($arg)*);
+        }};
+    }
     let img = &scene.image;
-    println!("illume statistics");
-    println!("  load      {:10.1} ms  (scene and meshes)", ms(load));
+    outln!(out_text, "illume statistics");
+    outln!(
+        out_text,
+        "  load      {:10.1} ms  (scene and meshes)",
+        ms(load)
+    );
     match scene.render.backend {
         Backend::Raster => {
             let s = &out.raster.setup;
-            println!(
-                "  render    {:10.1} ms  (raster: transform, set-up, fill, shade)",
+            let r = &out.raster;
+            outln!(
+                out_text,
+                "  render    {:10.1} ms  (raster), of which",
                 ms(render)
             );
-            println!(
+            outln!(
+                out_text,
+                "            {:10.1} ms  vertex stage: tessellation, transform, vertex lighting",
+                r.vertex_seconds * 1e3
+            );
+            outln!(
+                out_text,
+                "            {:10.1} ms  set-up: clip, cull, bin",
+                r.setup_seconds * 1e3
+            );
+            outln!(
+                out_text,
+                "            {:10.1} ms  tiles: scan conversion, shading",
+                r.tile_seconds * 1e3
+            );
+            outln!(
+                out_text,
                 "  triangles {:10}     submitted ({} mesh, {} tessellated spheres/planes)",
                 s.submitted,
                 s.submitted - out.raster.tessellated,
                 out.raster.tessellated
             );
-            println!("            {:10}     outside the view volume", s.outside);
-            println!("            {:10}     back faces culled", s.culled);
-            println!("            {:10}     clipped", s.clipped);
-            println!("            {:10}     covering no sample", s.empty);
-            println!("            {:10}     rasterized", s.binned);
+            outln!(
+                out_text,
+                "            {:10}     outside the view volume",
+                s.outside
+            );
+            outln!(
+                out_text,
+                "            {:10}     back faces culled",
+                s.culled
+            );
+            outln!(out_text, "            {:10}     clipped", s.clipped);
+            outln!(
+                out_text,
+                "            {:10}     covering no sample",
+                s.empty
+            );
+            outln!(out_text, "            {:10}     rasterized", s.binned);
         }
         Backend::Trace => {
             let t = &out.trace;
-            println!(
+            outln!(
+                out_text,
                 "  build     {:10.1} ms  (BVH over {} triangles, {} nodes)",
                 t.build_seconds * 1000.0,
                 t.triangles,
                 t.nodes
             );
-            println!(
+            outln!(
+                out_text,
                 "  render    {:10.1} ms  (trace, build included)",
                 ms(render)
             );
-            println!("  rays      {:10}     primary", t.primary_rays);
-            println!("            {:10}     shadow", t.shadow_rays);
-            println!("            {:10}     mirror", t.mirror_rays);
+            outln!(out_text, "  rays      {:10}     primary", t.primary_rays);
+            outln!(out_text, "            {:10}     shadow", t.shadow_rays);
+            outln!(out_text, "            {:10}     mirror", t.mirror_rays);
             let secs = render.as_secs_f64() - t.build_seconds;
             if secs > 0.0 {
-                println!(
+                outln!(
+                    out_text,
                     "            {:10.2}     Mrays/s (all rays, after the build)",
                     (t.primary_rays + t.shadow_rays + t.mirror_rays) as f64 / secs / 1e6
                 );
@@ -324,7 +369,8 @@ fn print_stats(
         }
     }
     if all.len() > 1 {
-        println!(
+        outln!(
+            out_text,
             "  renders   {:10}     min {:.1} ms, median {:.1} ms, max {:.1} ms",
             all.len(),
             ms(all[0]),
@@ -332,18 +378,21 @@ fn print_stats(
             ms(*all.last().unwrap())
         );
     }
-    println!("  write     {:10.1} ms", ms(write));
-    println!(
+    outln!(out_text, "  write     {:10.1} ms", ms(write));
+    outln!(
+        out_text,
         "  pixels    {:10}     ({} × {}, {} samples each)",
         img.width as u64 * img.height as u64,
         img.width,
         img.height,
         img.samples
     );
-    println!("  threads   {:10}", rayon::current_num_threads());
+    outln!(out_text, "  threads   {:10}", rayon::current_num_threads());
     if let Some(kb) = peak_memory_kb() {
-        println!("  peak mem  {:10.1} MiB", kb as f64 / 1024.0);
+        outln!(out_text, "  peak mem  {:10.1} MiB", kb as f64 / 1024.0);
     }
+    use std::io::Write as _;
+    let _ = std::io::stdout().write_all(out_text.as_bytes());
 }
 
 /// Peak resident set size from /proc (Linux); `None` elsewhere.

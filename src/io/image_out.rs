@@ -109,3 +109,47 @@ pub fn read_png(path: &Path) -> std::io::Result<(u32, u32, Vec<u8>)> {
     };
     Ok((info.width, info.height, rgb))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Rgb;
+
+    #[test]
+    fn pfm_keeps_unclamped_values_bottom_row_first() {
+        let mut film = Film::new(2, 2, Rgb::ZERO);
+        film.pixels[0] = Rgb::new(3.5, -0.25, 0.5); // top-left
+        let bytes = encode_pfm(&film);
+        let header = b"PF\n2 2\n-1.0\n";
+        assert_eq!(&bytes[..header.len()], header);
+        // The top row is stored last: pixel (0, 0) starts the second stored row.
+        let at = header.len() + 2 * 12;
+        let value =
+            |k: usize| f32::from_le_bytes(bytes[at + 4 * k..at + 4 * k + 4].try_into().unwrap());
+        assert_eq!((value(0), value(1), value(2)), (3.5, -0.25, 0.5));
+    }
+
+    #[test]
+    fn png_round_trips_and_no_partial_file_is_left() {
+        let dir = std::env::temp_dir().join(format!("illume-png-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let film = Film::new(3, 2, Rgb::new(0.5, 0.0, 1.0));
+        let path = dir.join("a.png");
+        write_image(&film, &path, ImageFormat::Png, Encoding::Linear).unwrap();
+        let (w, h, rgb) = read_png(&path).unwrap();
+        assert_eq!((w, h), (3, 2));
+        assert_eq!(&rgb[..3], &[128, 0, 255]);
+        // Writing into a missing folder fails and leaves nothing behind.
+        assert!(
+            write_image(
+                &film,
+                &dir.join("missing/b.png"),
+                ImageFormat::Png,
+                Encoding::Linear
+            )
+            .is_err()
+        );
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -36,6 +36,7 @@ pub fn load_obj(
     let mut part_of: HashMap<String, u16> = HashMap::from([(String::new(), 0)]);
     let mut current_part = 0u16;
     let mut smoothing = 0u32;
+    let mut has_smoothing_groups = false;
     // Faces, flat.
     let mut face_part: Vec<u16> = Vec::new();
     let mut face_smoothing: Vec<u32> = Vec::new();
@@ -131,6 +132,7 @@ pub fn load_obj(
                 }
             }
             "s" => {
+                has_smoothing_groups = true;
                 let w = words.next().unwrap_or("off");
                 smoothing = if w == "off" {
                     0
@@ -194,6 +196,9 @@ pub fn load_obj(
     for (pid, name) in part_names.iter().enumerate() {
         let mut builder = MeshBuilder::new();
         builder.normals = normals.clone();
+        if has_smoothing_groups {
+            builder.honour_smoothing_groups();
+        }
         remap.iter_mut().for_each(|r| *r = u32::MAX);
         for f in 0..face_start.len() {
             if face_part[f] as usize != pid {
@@ -368,6 +373,37 @@ mod tests {
         assert_eq!(m.triangles.len(), 2);
         assert_eq!(m.polygons, vec![0, 0]);
         assert!(m.normals.iter().all(|n| n.distance(Vec3::Z) < 1e-6));
+    }
+
+    #[test]
+    fn smoothing_groups_decide_computed_normals() {
+        let cube = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n";
+        let faces = "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 4 8 7 3\nf 1 5 8 4\nf 2 3 7 6\n";
+        // No smoothing groups: the 60° crease keeps the cube sharp (24 vertices).
+        let sharp = load_obj(&format!("{cube}{faces}"), Path::new("c.obj"), 60.0, None).unwrap();
+        assert_eq!(sharp[0].mesh.positions.len(), 24);
+        // One smoothing group over all faces: smooth despite the crease angle (8 vertices).
+        let smooth = load_obj(
+            &format!("{cube}s 1\n{faces}"),
+            Path::new("c.obj"),
+            60.0,
+            None,
+        )
+        .unwrap();
+        assert_eq!(smooth[0].mesh.positions.len(), 8);
+        // 's off' for all faces: sharp, even with a crease angle that would smooth.
+        let off = load_obj(
+            &format!("{cube}s 1\ns off\n{faces}"),
+            Path::new("c.obj"),
+            120.0,
+            None,
+        )
+        .unwrap();
+        assert_eq!(
+            off[0].mesh.positions.len(),
+            8 * 3,
+            "smoothing groups are in the file, so s off means flat"
+        );
     }
 
     #[test]

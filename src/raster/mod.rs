@@ -35,13 +35,19 @@ use std::borrow::Cow;
 /// that the submission order, and so the image, never depends on it.
 const CHUNK: usize = 16 * 1024;
 
-/// What the rasterizer did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// What the rasterizer did, and how long each stage took.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RasterStats {
     /// Triangle counts through set-up (spheres and planes included, tessellated).
     pub setup: SetupStats,
     /// Triangles generated for spheres and planes.
     pub tessellated: u64,
+    /// Seconds for tessellation and the vertex stage (transform, vertex lighting).
+    pub vertex_seconds: f64,
+    /// Seconds for set-up and binning.
+    pub setup_seconds: f64,
+    /// Seconds for scan conversion, shading and assembling the film.
+    pub tile_seconds: f64,
 }
 
 /// The exact surface behind a tessellated part, for Phong shading.
@@ -72,6 +78,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
     let lighting = Lighting::from_scene(scene);
     let settings = &scene.render;
     let mut stats = RasterStats::default();
+    let clock = std::time::Instant::now();
 
     // Geometry: meshes as they are, spheres and planes tessellated for this view.
     let mut parts: Vec<Part> = Vec::with_capacity(scene.objects.len());
@@ -151,7 +158,10 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
         }
     }
 
+    stats.vertex_seconds = clock.elapsed().as_secs_f64();
+
     // Set-up and binning, in fixed-size chunks.
+    let clock = std::time::Instant::now();
     let pattern = SamplePattern::new(image.samples);
     let target = Target {
         width: image.width,
@@ -184,6 +194,8 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
     for b in &bins {
         stats.setup += b.stats;
     }
+    stats.setup_seconds = clock.elapsed().as_secs_f64();
+    let clock = std::time::Instant::now();
 
     // Tiles: scan conversion, then resolve.
     let (tiles_x, tiles_y) = (target.tiles_x(), target.tiles_y());
@@ -222,6 +234,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
             film.pixels[start..start + w].copy_from_slice(chunk);
         }
     }
+    stats.tile_seconds = clock.elapsed().as_secs_f64();
     (film, stats)
 }
 

@@ -84,6 +84,12 @@ impl MeshBuilder {
         self.has_smoothing |= smoothing != 0;
     }
 
+    /// Honours smoothing groups even if every polygon is in group 0 (the file
+    /// said `s off`): such polygons are then flat, whatever the crease angle.
+    pub fn honour_smoothing_groups(&mut self) {
+        self.has_smoothing = true;
+    }
+
     /// The number of polygons added.
     pub fn polygon_count(&self) -> usize {
         self.polygon_start.len()
