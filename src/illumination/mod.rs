@@ -229,7 +229,10 @@ pub fn sample_light(light: &Light, point: Vec3, attenuation_on: bool) -> Option<
         } => {
             let offset = position - point;
             let distance = offset.length();
-            let to_light = (offset / distance).try_normalize()?;
+            if !(distance > 0.0 && distance.is_finite()) {
+                return None;
+            }
+            let to_light = offset / distance;
             let f = if attenuation_on {
                 attenuation(att, distance)
             } else {

@@ -97,3 +97,48 @@ proptest! {
         }
     }
 }
+
+/// Applies byte edits (position, replacement) to a valid text, keeping it UTF-8.
+fn mutate(valid: &str, edits: &[(usize, u8)]) -> Vec<u8> {
+    let mut bytes = valid.as_bytes().to_vec();
+    for &(at, b) in edits {
+        if bytes.is_empty() {
+            break;
+        }
+        let i = at % bytes.len();
+        match b % 4 {
+            0 => {
+                bytes.remove(i);
+            }
+            1 => bytes.insert(i, b" -.0123456789e/\n[]{}=\"#nanif"[b as usize % 28]),
+            _ => bytes[i] = b" -.0123456789e/\n[]{}=\"#nanif"[b as usize % 28],
+        }
+    }
+    bytes
+}
+
+const OBJ: &str = "mtllib x.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0 0 1\nvt 0 0\ns 1\nusemtl a\nf 1/1/1 2/1/1 3/1/1 4/1/1\nf -1 -2 -3\n";
+const PLY: &str = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n4 0 1 2 3\n";
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    /// Damaged scene files, OBJ and PLY files give errors, never panics.
+    #[test]
+    fn damaged_inputs_never_panic(edits in proptest::collection::vec((0usize..10_000, 0u8..=255), 1..12)) {
+        let scene_text = String::from_utf8_lossy(&mutate(illume::io::DEFAULT_SCENE, &edits)).into_owned();
+        let _ = illume::io::parse_scene(&scene_text, Path::new("fuzz.toml"), None);
+        let obj = String::from_utf8_lossy(&mutate(OBJ, &edits)).into_owned();
+        let mtl = |_: &Path| Ok("newmtl a\nKd 0.5 0.5 0.5\nNs 10\nillum 3\n".to_string());
+        let _ = illume::io::load_obj(&obj, Path::new("fuzz.obj"), 60.0, Some(&mtl));
+        let _ = illume::io::load_ply(&mutate(PLY, &edits), Path::new("fuzz.ply"), 60.0);
+    }
+
+    /// Binary PLY bodies of any bytes give errors, never panics.
+    #[test]
+    fn random_binary_ply_bodies_never_panic(body in proptest::collection::vec(0u8..=255, 0..200)) {
+        let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
+        bytes.extend(body);
+        let _ = illume::io::load_ply(&bytes, Path::new("fuzz.ply"), 60.0);
+    }
+}
