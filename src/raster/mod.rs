@@ -30,6 +30,7 @@ use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 use setup::{BACK_FACE, Bins, SamplePattern, TILE, Target, setup_chunk};
 use std::borrow::Cow;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Triangles per set-up task. Fixed (not derived from the thread count) so
 /// that the submission order, and so the image, never depends on it.
@@ -115,7 +116,8 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
         next_id += n;
     }
 
-    // Vertex stage: clip positions, and the intensities of flat and Gouraud shading.
+    // Vertex stage: clip positions. (The intensities of flat and Gouraud shading
+    // come after set-up, for the vertices and polygons that visible triangles use.)
     let two_sided = !settings.cull_backfaces;
     for part in &mut parts {
         part.clip = part
@@ -124,38 +126,6 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
             .par_iter()
             .map(|&p| view.to_clip(p))
             .collect();
-        let shade_at = |position: Vec3, normal: Vec3| {
-            let s = SurfaceSample {
-                position,
-                normal,
-                to_viewer: view.to_viewer(position),
-                material: part.material,
-            };
-            shade(&s, &lighting, &AlwaysVisible)
-        };
-        match settings.shading {
-            Shading::Gouraud => {
-                let m = &part.mesh;
-                part.front = (0..m.positions.len())
-                    .into_par_iter()
-                    .map(|v| shade_at(m.positions[v], m.normals[v]))
-                    .collect();
-                if two_sided {
-                    part.back = (0..m.positions.len())
-                        .into_par_iter()
-                        .map(|v| shade_at(m.positions[v], -m.normals[v]))
-                        .collect();
-                }
-            }
-            Shading::Flat => {
-                let anchors = part.mesh.flat_anchors();
-                part.front = anchors.par_iter().map(|&(p, n)| shade_at(p, n)).collect();
-                if two_sided {
-                    part.back = anchors.par_iter().map(|&(p, n)| shade_at(p, -n)).collect();
-                }
-            }
-            Shading::Phong => {}
-        }
     }
 
     stats.vertex_seconds = clock.elapsed().as_secs_f64();
@@ -195,6 +165,19 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
         stats.setup += b.stats;
     }
     stats.setup_seconds = clock.elapsed().as_secs_f64();
+    let clock = std::time::Instant::now();
+    if settings.shading != Shading::Phong {
+        light_vertices(
+            &mut parts,
+            &bins,
+            &jobs,
+            settings.shading,
+            two_sided,
+            &view,
+            &lighting,
+        );
+    }
+    stats.vertex_seconds += clock.elapsed().as_secs_f64();
     let clock = std::time::Instant::now();
 
     // Tiles: scan conversion, then resolve.
@@ -236,6 +219,112 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
     }
     stats.tile_seconds = clock.elapsed().as_secs_f64();
     (film, stats)
+}
+
+/// A set of indices, filled from many threads.
+struct Mask(Vec<AtomicU64>);
+
+impl Mask {
+    fn new(n: usize) -> Self {
+        Mask((0..n.div_ceil(64)).map(|_| AtomicU64::new(0)).collect())
+    }
+
+    #[inline]
+    fn insert(&self, i: usize) {
+        self.0[i / 64].fetch_or(1 << (i % 64), Ordering::Relaxed);
+    }
+
+    #[inline]
+    fn contains(&self, i: usize) -> bool {
+        self.0[i / 64].load(Ordering::Relaxed) & (1 << (i % 64)) != 0
+    }
+}
+
+/// Evaluates the model where flat and Gouraud shading need it: once per vertex
+/// (Gouraud) or per polygon (flat, at its centroid), for the front and, with
+/// culling off, the back side, but only for the vertices and polygons of
+/// triangles that reached the tiles. The rest are never looked up.
+fn light_vertices(
+    parts: &mut [Part],
+    bins: &[Bins],
+    jobs: &[(usize, usize)],
+    shading: Shading,
+    two_sided: bool,
+    view: &View,
+    lighting: &Lighting,
+) {
+    let per_vertex = shading == Shading::Gouraud;
+    let size = |p: &Part| {
+        if per_vertex {
+            p.mesh.positions.len()
+        } else {
+            p.mesh.triangles.len()
+        }
+    };
+    let masks: Vec<[Mask; 2]> = parts
+        .iter()
+        .map(|p| [Mask::new(size(p)), Mask::new(size(p))])
+        .collect();
+    bins.par_iter().zip(jobs).for_each(|(b, &(i, _))| {
+        let (p, m) = (&parts[i], &masks[i]);
+        for t in &b.tris {
+            let side = &m[(t.id & BACK_FACE != 0) as usize];
+            let local = ((t.id & !BACK_FACE) - p.first_id) as usize;
+            if per_vertex {
+                p.mesh.triangles[local]
+                    .iter()
+                    .for_each(|&v| side.insert(v as usize));
+            } else {
+                side.insert(local);
+            }
+        }
+    });
+    for (part, [front, back]) in parts.iter_mut().zip(&masks) {
+        let material = part.material;
+        let shade_at = |position: Vec3, normal: Vec3| {
+            let s = SurfaceSample {
+                position,
+                normal,
+                to_viewer: view.to_viewer(position),
+                material,
+            };
+            shade(&s, lighting, &AlwaysVisible)
+        };
+        let mesh = &part.mesh;
+        let points: Vec<(Vec3, Vec3)> = if per_vertex {
+            Vec::new()
+        } else {
+            mesh.flat_anchors()
+        };
+        let point = |i: usize| {
+            if per_vertex {
+                (mesh.positions[i], mesh.normals[i])
+            } else {
+                points[i]
+            }
+        };
+        let table = |mask: &Mask, sign: f32| -> Vec<Rgb> {
+            (0..size(part))
+                .into_par_iter()
+                .map(|i| {
+                    if mask.contains(i) {
+                        let (p, n) = point(i);
+                        shade_at(p, sign * n)
+                    } else {
+                        Rgb::ZERO
+                    }
+                })
+                .collect()
+        };
+        let f = table(front, 1.0);
+        let b = if two_sided {
+            table(back, -1.0)
+        } else {
+            Vec::new()
+        };
+        part.front = f;
+        part.back = b;
+    }
 }
 
 /// Shades the visible samples of a tile.

@@ -269,7 +269,13 @@ pub fn setup_chunk(clip: &[Vec4], triangles: &[[u32; 3]], first_id: u32, target:
 /// Snaps, culls and bounds one raster-space triangle.
 #[inline]
 fn emit(p: [Vec3; 3], id: u32, target: &Target, out: &mut Vec<RasterTri>, stats: &mut SetupStats) {
-    let snap = |v: f32| (v * ONE as f32).round() as i32;
+    // Round half away from zero by truncation: `f32::round` is a libm call on
+    // the baseline x86-64 target and showed up at 4 % of a dragon frame. Exact
+    // here because |v · 256| < 2²³ inside the guard band.
+    let snap = |v: f32| {
+        let t = v * ONE as f32;
+        (t + 0.5f32.copysign(t)) as i32
+    };
     let mut x = [snap(p[0].x), snap(p[1].x), snap(p[2].x)];
     let mut y = [snap(p[0].y), snap(p[1].y), snap(p[2].y)];
     let mut z = [p[0].z, p[1].z, p[2].z];
