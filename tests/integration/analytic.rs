@@ -359,17 +359,29 @@ fn culling_halves_the_triangles_and_keeps_the_image() {
         c.binned,
         a.binned
     );
-    let differ = culled
-        .film
-        .pixels
-        .iter()
-        .zip(&all.film.pixels)
-        .filter(|(p, q)| p != q)
-        .count();
-    assert!(
-        differ <= culled.film.pixels.len() / 500,
-        "{differ} pixels changed"
-    );
+    // The image is the same (up to silhouette samples that a back face wins by the fill
+    // rule), in every shading mode.
+    for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
+        s.render.shading = shading;
+        s.render.cull_backfaces = true;
+        let culled = illume::render(&s, &NoProgress).film;
+        s.render.cull_backfaces = false;
+        let all = illume::render(&s, &NoProgress).film;
+        let differ = culled
+            .pixels
+            .iter()
+            .zip(&all.pixels)
+            .filter(|(p, q)| p != q)
+            .count();
+        assert!(
+            differ <= culled.pixels.len() / 500,
+            "{shading:?}: {differ} pixels changed"
+        );
+        assert!(
+            culled.pixels.iter().filter(|p| p.x > 0.05).count() > 3000,
+            "{shading:?}: the sphere is lit"
+        );
+    }
 }
 
 const NEAR_PLANE: &str = r#"
