@@ -53,10 +53,10 @@ fn bunny_ply_and_obj_agree() {
 
 #[test]
 fn dragon_loads_and_renders() {
-    let Some((s, film)) = render_model("stanford-dragon/dragon_vrip_res2.ply", Some("m")) else {
+    let Some((s, film)) = render_model("stanford-dragon/dragon_vrip.ply", Some("m")) else {
         return;
     };
-    assert_eq!(s.triangle_count(), 202_520);
+    assert_eq!(s.triangle_count(), 871_414);
     assert!(coverage(&film) > 0.1);
 }
 
