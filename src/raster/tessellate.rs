@@ -1,10 +1,13 @@
 //! Spheres and infinite planes as triangle meshes for the rasterizer.
 //!
 //! A sphere is cut finely enough for its projected size: the chord error of
-//! the silhouette stays under a twentieth of a pixel (so that the rasterizer and
-//! the ray tracer, which intersects the exact sphere, agree on silhouettes). A plane becomes a grid
-//! centred under the eye that reaches past the far plane, so the clipper cuts
-//! it to the view volume and a floor reaches the horizon.
+//! the silhouette stays under a twentieth of a pixel, so that the rasterizer
+//! and the ray tracer (which intersects the exact sphere) agree on
+//! silhouettes. A plane becomes a grid centred under the eye that reaches past
+//! the far plane, so the clipper cuts it to the view volume and a floor
+//! reaches the horizon; its cells grow quadratically away from the eye, small
+//! where Gouraud shading can see them. The whole plane is one polygon: flat
+//! shading gives it one intensity, evaluated at the point under the eye.
 
 use crate::scene::Mesh;
 use crate::scene::View;
@@ -15,7 +18,7 @@ use std::f32::consts::PI;
 const SILHOUETTE_TOLERANCE_PX: f32 = 0.05;
 
 /// Cells along each side of a plane's grid.
-const PLANE_CELLS: u32 = 32;
+const PLANE_CELLS: u32 = 64;
 
 /// The number of slices (around the axis) for a sphere of `radius` at `center`.
 pub fn sphere_slices(center: Vec3, radius: f32, view: &View) -> u32 {
@@ -52,16 +55,21 @@ pub fn sphere(center: Vec3, radius: f32, slices: u32) -> Mesh {
             mesh.normals.push(n);
         }
     }
+    // Each quad of the grid (a triangle at the poles) is one polygon, so flat
+    // shading colours quads, not half-quads.
     let row = slices + 1;
     for i in 0..stacks {
         for j in 0..slices {
             let a = i * row + j;
             let (b, c, d) = (a + 1, a + row, a + row + 1);
+            let polygon = i * slices + j;
             if i != 0 {
                 mesh.triangles.push([a, c, b]);
+                mesh.polygons.push(polygon);
             }
             if i != stacks - 1 {
                 mesh.triangles.push([b, c, d]);
+                mesh.polygons.push(polygon);
             }
         }
     }
@@ -70,17 +78,20 @@ pub fn sphere(center: Vec3, radius: f32, slices: u32) -> Mesh {
 }
 
 /// A square grid on the plane through `point` with unit `normal`, centred at
-/// the eye's foot, reaching `reach` from it.
+/// the eye's foot, reaching `reach` from it, with cell edges at
+/// `±reach·(k/half)²` (the nearest cells are `reach/half²` wide).
 pub fn plane(point: Vec3, normal: Vec3, eye: Vec3, reach: f32) -> Mesh {
     let (u, v) = normal.any_orthonormal_pair();
     let foot = eye - normal * (eye - point).dot(normal);
     let mut mesh = Mesh::default();
     let n = PLANE_CELLS;
+    let coordinate = |i: u32| {
+        let k = i as f32 / n as f32 * 2.0 - 1.0;
+        k * k.abs() * reach
+    };
     for i in 0..=n {
         for j in 0..=n {
-            let s = (i as f32 / n as f32 * 2.0 - 1.0) * reach;
-            let t = (j as f32 / n as f32 * 2.0 - 1.0) * reach;
-            mesh.positions.push(foot + s * u + t * v);
+            mesh.positions.push(foot + coordinate(i) * u + coordinate(j) * v);
             mesh.normals.push(normal);
         }
     }
@@ -92,6 +103,7 @@ pub fn plane(point: Vec3, normal: Vec3, eye: Vec3, reach: f32) -> Mesh {
             mesh.triangles.push([b, c, d]);
         }
     }
+    mesh.polygons = vec![0; mesh.triangles.len()];
     fix_winding(&mut mesh, |_| normal);
     mesh
 }
