@@ -1,5 +1,5 @@
 //! A bounding volume hierarchy over boxes, built with the binned surface area
-//! heuristic, stored flat in depth-first order in 32-byte nodes.
+//! heuristic, stored flat in 32-byte nodes whose two children are adjacent.
 //!
 //! The hierarchy knows only boxes; what the primitives are is the caller's
 //! business, through the closure passed to [`Bvh::traverse`]. Primitives are
@@ -15,10 +15,12 @@ const BINS: usize = 16;
 const PARALLEL_THRESHOLD: usize = 8 * 1024;
 /// Leaves hold at most this many primitives.
 const MAX_LEAF: usize = 8;
+/// Ranges this small always become leaves.
+const MIN_LEAF: usize = 4;
 
 /// One node: its box and either two children or a run of primitives.
 ///
-/// An interior node's first child is the next node; `index` is the second.
+/// An interior node's children are `index` and `index + 1`.
 /// A leaf (`count > 0`) holds `order[index .. index + count]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
@@ -108,7 +110,7 @@ impl Bvh {
                     }
                 }
             } else {
-                let (a, b) = (current + 1, node.index);
+                let (a, b) = (node.index, node.index + 1);
                 let ta = enter(&self.nodes[a as usize], *t_max);
                 let tb = enter(&self.nodes[b as usize], *t_max);
                 let (near, far, tn, tf) = if ta <= tb {
@@ -163,7 +165,7 @@ impl Bvh {
                     }
                 }
             } else {
-                for c in [i + 1, n.index as usize] {
+                for c in [n.index as usize, n.index as usize + 1] {
                     if c >= self.nodes.len() || c <= i || !contains(n, as_box(&self.nodes[c])) {
                         return Err(format!("node {i} does not hold child {c}"));
                     }
@@ -193,7 +195,7 @@ fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[V
             count: n as u32,
         }]
     };
-    if n <= 2 {
+    if n <= MIN_LEAF {
         return leaf(node_box);
     }
     let extent = centre_box.extent();
@@ -284,11 +286,12 @@ fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[V
             build_range(right_order, offset + split, bounds, centroids),
         )
     };
+    // Layout [root, left root, right root, rest of left, rest of right]: the two
+    // children of every node are adjacent, so one fetch brings both boxes.
     let mut nodes = Vec::with_capacity(1 + left.len() + right.len());
-    let right_root = 1 + left.len() as u32;
     nodes.push(Node {
         min: node_box.min.into(),
-        index: right_root,
+        index: 1,
         max: node_box.max.into(),
         count: 0,
     });
@@ -298,8 +301,12 @@ fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[V
         }
         node
     };
-    nodes.extend(left.into_iter().map(|nd| shift(nd, 1)));
-    nodes.extend(right.into_iter().map(|nd| shift(nd, right_root)));
+    // Subtree-local index k ≥ 1 moves to k + 2 (left) or k + |left| + 1 (right).
+    let (left_shift, right_shift) = (2, left.len() as u32 + 1);
+    nodes.push(shift(left[0], left_shift));
+    nodes.push(shift(right[0], right_shift));
+    nodes.extend(left[1..].iter().map(|&nd| shift(nd, left_shift)));
+    nodes.extend(right[1..].iter().map(|&nd| shift(nd, right_shift)));
     nodes
 }
 
