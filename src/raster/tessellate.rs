@@ -91,7 +91,8 @@ pub fn plane(point: Vec3, normal: Vec3, eye: Vec3, reach: f32) -> Mesh {
     };
     for i in 0..=n {
         for j in 0..=n {
-            mesh.positions.push(foot + coordinate(i) * u + coordinate(j) * v);
+            mesh.positions
+                .push(foot + coordinate(i) * u + coordinate(j) * v);
             mesh.normals.push(normal);
         }
     }

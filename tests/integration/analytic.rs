@@ -494,3 +494,40 @@ material = "m"
         );
     }
 }
+
+#[test]
+fn supersampling_averages_the_samples_of_an_edge_pixel() {
+    // Orthographic, 20 × 20 pixels over [-1, 1]²: raster x = 10·(world x + 1).
+    // A unit-colour quad ends at world x = 0.05, raster x = 10.5, the middle of pixel 10.
+    let text = r#"
+[image]
+width = 20
+height = 20
+samples = 4
+[camera]
+eye = [0.0, 0.0, 5.0]
+target = [0.0, 0.0, 0.0]
+projection = "orthographic"
+view_height = 2.0
+[materials.white]
+kd = 1.0
+unlit = true
+"#;
+    let mut s = scene(text);
+    let mut b = MeshBuilder::new();
+    b.positions = vec![
+        Vec3::new(-2.0, -2.0, 0.0),
+        Vec3::new(0.05, -2.0, 0.0),
+        Vec3::new(0.05, 2.0, 0.0),
+        Vec3::new(-2.0, 2.0, 0.0),
+    ];
+    b.add_polygon((0..4).map(|i| (i, None)), 0);
+    add_mesh(&mut s, b.build(60.0).0, "white");
+    for backend in [Backend::Raster, Backend::Trace] {
+        let film = render(&s, backend);
+        // 2 × 2 grid at offsets 0.25 and 0.75: two of the four samples of pixel 10 are covered.
+        assert_eq!(film.get(9, 7).x, 1.0, "{backend:?}");
+        assert_eq!(film.get(10, 7).x, 0.5, "{backend:?}");
+        assert_eq!(film.get(11, 7).x, 0.0, "{backend:?}");
+    }
+}
