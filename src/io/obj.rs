@@ -163,21 +163,34 @@ pub fn load_obj(
             }
             "mtllib" => {
                 let Some(read_mtl) = read_mtl else { continue };
-                let name = line[keyword.len()..].trim();
-                let mtl_path = path.parent().unwrap_or(Path::new("")).join(name);
-                match read_mtl(&mtl_path) {
-                    Ok(text) => {
-                        parse_mtl(&text, &mtl_path, &mut materials)?;
-                        mtl_loaded = true;
+                // One file name (which may hold spaces), or several separated by spaces.
+                let whole = line[keyword.len()..].trim();
+                let dir = path.parent().unwrap_or(Path::new(""));
+                let texts = match read_mtl(&dir.join(whole)) {
+                    Ok(text) => vec![(whole.to_string(), text)],
+                    Err(first) => {
+                        let names: Vec<&str> = whole.split_ascii_whitespace().collect();
+                        let each: Result<Vec<_>, FileError> = if names.len() > 1 {
+                            names
+                                .iter()
+                                .map(|n| read_mtl(&dir.join(n)).map(|t| (n.to_string(), t)))
+                                .collect()
+                        } else {
+                            Err(first)
+                        };
+                        each.map_err(|e| {
+                            err(
+                                line_no,
+                                format!("mtllib '{whole}': {}: {}", e.path.display(), e.message),
+                                "put the MTL file beside the OBJ, or give the object a `material` in the scene",
+                            )
+                        })?
                     }
-                    Err(e) => {
-                        return Err(err(
-                            line_no,
-                            format!("mtllib '{name}': {}", e.message),
-                            "put the MTL file beside the OBJ, or give the object a `material` in the scene",
-                        ));
-                    }
+                };
+                for (name, text) in texts {
+                    parse_mtl(&text, &dir.join(name), &mut materials)?;
                 }
+                mtl_loaded = true;
             }
             _ => {} // o, g, l, p, vp, curves and vendor extensions carry nothing we draw
         }
@@ -443,6 +456,29 @@ mod tests {
         assert!(flat.unlit && flat.kd == Rgb::new(0.2, 0.4, 0.6));
         let mirror = parts[2].material.as_ref().unwrap();
         assert_eq!(mirror.mirror, Rgb::splat(0.9));
+    }
+
+    #[test]
+    fn mtllib_may_name_several_files() {
+        let read = |p: &Path| match p.file_name().and_then(|n| n.to_str()) {
+            Some("a.mtl") => Ok("newmtl a\nKd 1 0 0\n".to_string()),
+            Some("b.mtl") => Ok("newmtl b\nKd 0 1 0\n".to_string()),
+            _ => Err(FileError::new(p, None, "no such file", "")),
+        };
+        let text = "mtllib a.mtl b.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl b\nf 1 2 3\n";
+        let parts = load_obj(text, Path::new("m.obj"), 60.0, Some(&read)).unwrap();
+        assert_eq!(
+            parts[0].material.as_ref().unwrap().kd,
+            Rgb::new(0.0, 1.0, 0.0)
+        );
+        let e = load_obj(
+            "mtllib a.mtl c.mtl\n",
+            Path::new("m.obj"),
+            60.0,
+            Some(&read),
+        )
+        .unwrap_err();
+        assert!(e.message.contains("c.mtl") && e.line == Some(1), "{e}");
     }
 
     #[test]
