@@ -209,10 +209,9 @@ impl<'a> Tracer<'a> {
         self.triangle_bvh
             .traverse_positions(ray, t_min, &mut limit, |k, limit| {
                 let tri = &self.triangles[k as usize];
-                if let Some((t, u, v)) =
-                    intersect(tri, ray, t_min, *limit).filter(|&(t, u, v)| accept(k, t, u, v))
+                if let Some((t, u, v)) = intersect(tri, ray, t_min, *limit)
+                    && accept(k, t, u, v)
                 {
-                    let _ = (u, v);
                     *limit = t;
                 }
                 false
