@@ -25,6 +25,19 @@ impl Film {
         }
     }
 
+    /// Copies a rectangle of pixels, row-major and `width` wide, into the film
+    /// with its top-left corner at `(x0, y0)` (how both backends assemble tiles).
+    ///
+    /// # Panics
+    /// If the rectangle does not fit inside the film.
+    pub fn write_rect(&mut self, x0: u32, y0: u32, width: u32, pixels: &[Rgb]) {
+        let w = width as usize;
+        for (row, chunk) in pixels.chunks(w).enumerate() {
+            let start = (y0 as usize + row) * self.width as usize + x0 as usize;
+            self.pixels[start..start + w].copy_from_slice(chunk);
+        }
+    }
+
     /// The pixel at column `x`, row `y`.
     #[inline]
     pub fn get(&self, x: u32, y: u32) -> Rgb {
@@ -142,6 +155,18 @@ mod tests {
         assert_eq!(encode(-1.0, Encoding::Linear), 0);
         assert_eq!(encode(f32::NAN, Encoding::Linear), 0);
         assert_eq!(encode(0.2, Encoding::Linear), 51);
+    }
+
+    #[test]
+    fn rectangles_land_where_asked() {
+        let mut film = Film::new(4, 3, Rgb::ZERO);
+        film.write_rect(1, 1, 2, &[Rgb::X, Rgb::Y, Rgb::Z, Rgb::ONE]);
+        assert_eq!(film.get(1, 1), Rgb::X);
+        assert_eq!(film.get(2, 1), Rgb::Y);
+        assert_eq!(film.get(1, 2), Rgb::Z);
+        assert_eq!(film.get(2, 2), Rgb::ONE);
+        assert_eq!(film.get(0, 1), Rgb::ZERO);
+        assert_eq!(film.get(3, 2), Rgb::ZERO);
     }
 
     #[test]

@@ -58,6 +58,15 @@ pub struct LightSample {
     pub attenuation: f32,
 }
 
+impl LightSample {
+    /// The light's position, for a point light sampled at `point`
+    /// (`point + d·L`; infinitely far for a directional light).
+    #[inline]
+    pub fn position_seen_from(&self, point: Vec3) -> Vec3 {
+        point + self.to_light * self.distance
+    }
+}
+
 /// Answers whether a light reaches a point (shadows).
 pub trait Visibility {
     /// Whether nothing blocks the segment from `point` (with geometric normal

@@ -211,11 +211,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
     let mut film = Film::new(image.width, image.height, image.background);
     for (t, pixels) in tiles.iter().enumerate() {
         let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
-        let w = TILE.min(image.width - x0) as usize;
-        for (row, chunk) in pixels.chunks(w).enumerate() {
-            let start = (y0 as usize + row) * image.width as usize + x0 as usize;
-            film.pixels[start..start + w].copy_from_slice(chunk);
-        }
+        film.write_rect(x0, y0, TILE.min(image.width - x0), pixels);
     }
     stats.tile_seconds = clock.elapsed().as_secs_f64();
     (film, stats)

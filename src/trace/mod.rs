@@ -361,18 +361,11 @@ impl Visibility for ShadowRays<'_> {
         let origin = offset_origin(point, self.geometric, light.to_light);
         let ray = Ray::new(origin, light.to_light);
         let t_max = if light.distance.is_finite() {
-            (light.position_from(point) - origin).length() * (1.0 - 1e-5)
+            (light.position_seen_from(point) - origin).length() * (1.0 - 1e-5)
         } else {
             f32::INFINITY
         };
         !self.tracer.occluded(&ray, t_max)
-    }
-}
-
-impl LightSample {
-    /// The light's position, for a point light seen from `point`.
-    fn position_from(&self, point: Vec3) -> Vec3 {
-        point + self.to_light * self.distance
     }
 }
 
@@ -414,11 +407,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, TraceStats) {
         .collect();
     let mut film = Film::new(image.width, image.height, image.background);
     for (x0, y0, pixels) in tiles {
-        let w = (TILE.min(image.width - x0)) as usize;
-        for (row, chunk) in pixels.chunks(w).enumerate() {
-            let start = (y0 as usize + row) * image.width as usize + x0 as usize;
-            film.pixels[start..start + w].copy_from_slice(chunk);
-        }
+        film.write_rect(x0, y0, TILE.min(image.width - x0), &pixels);
     }
     let mut stats = tracer.stats;
     stats.primary_rays = (image.width as u64) * (image.height as u64) * offsets.len() as u64;
