@@ -1,10 +1,10 @@
 //! The `illume` command line: the only place that knows every module.
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand};
 use illume::film::Progress;
 use illume::io::{self, ImageFormat};
-use illume::scene::{Backend, Encoding, Scene, Shading, SpecularModel};
+use illume::scene::{Backend, Encoding, Overrides, Scene, Shading, SpecularModel, TermOverrides};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -41,11 +41,11 @@ struct RenderArgs {
 
     /// Visible-surface backend.
     #[arg(long, value_enum)]
-    backend: Option<BackendArg>,
+    backend: Option<Backend>,
 
     /// Shading method: once per polygon, per vertex, or per pixel.
     #[arg(long, value_enum)]
-    shading: Option<ShadingArg>,
+    shading: Option<Shading>,
 
     /// Samples per pixel (antialiasing).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
@@ -68,7 +68,7 @@ struct RenderArgs {
 
     /// Specular formula: Phong (R·V) or Blinn–Phong (N·H).
     #[arg(long, value_enum)]
-    specular: Option<SpecularArg>,
+    specular: Option<SpecularModel>,
 
     /// Cast shadow rays (ray tracer).
     #[arg(long, overrides_with = "no_shadows")]
@@ -99,6 +99,9 @@ struct RenderArgs {
     /// Switch off mirror reflection (ray tracer).
     #[arg(long)]
     no_mirror: bool,
+    /// Switch off emission (k_e).
+    #[arg(long)]
+    no_emission: bool,
 
     /// Encode the PNG with the sRGB curve instead of the direct mapping (0.5 → 128).
     #[arg(long)]
@@ -117,25 +120,6 @@ struct RenderArgs {
     quiet: bool,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
-enum BackendArg {
-    Raster,
-    Trace,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum ShadingArg {
-    Flat,
-    Gouraud,
-    Phong,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum SpecularArg {
-    Phong,
-    Blinn,
-}
-
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -147,61 +131,36 @@ fn main() {
     }
 }
 
-fn apply_overrides(scene: &mut Scene, a: &RenderArgs) {
-    let r = &mut scene.render;
-    if let Some(b) = a.backend {
-        r.backend = match b {
-            BackendArg::Raster => Backend::Raster,
-            BackendArg::Trace => Backend::Trace,
+impl RenderArgs {
+    /// The scene settings this command line changes.
+    fn overrides(&self) -> Overrides {
+        let flag = |on: bool, off: bool| match (on, off) {
+            (true, _) => Some(true),
+            (_, true) => Some(false),
+            _ => None,
         };
-    }
-    if let Some(s) = a.shading {
-        r.shading = match s {
-            ShadingArg::Flat => Shading::Flat,
-            ShadingArg::Gouraud => Shading::Gouraud,
-            ShadingArg::Phong => Shading::Phong,
-        };
-    }
-    if let Some(s) = a.specular {
-        r.specular = match s {
-            SpecularArg::Phong => SpecularModel::Phong,
-            SpecularArg::Blinn => SpecularModel::Blinn,
-        };
-    }
-    if a.cull {
-        r.cull_backfaces = true;
-    }
-    if a.no_cull {
-        r.cull_backfaces = false;
-    }
-    if a.shadows {
-        r.shadows = true;
-    }
-    if a.no_shadows {
-        r.shadows = false;
-    }
-    if let Some(d) = a.max_depth {
-        r.max_depth = d;
-    }
-    let t = &mut r.terms;
-    t.ambient &= !a.no_ambient;
-    t.diffuse &= !a.no_diffuse;
-    t.specular &= !a.no_specular;
-    t.attenuation &= !a.no_attenuation;
-    t.depth_cue &= !a.no_depth_cue;
-    t.mirror &= !a.no_mirror;
-    let image = &mut scene.image;
-    if let Some(s) = a.samples {
-        image.samples = s;
-    }
-    if let Some(w) = a.width {
-        image.width = w;
-    }
-    if let Some(h) = a.height {
-        image.height = h;
-    }
-    if a.srgb {
-        image.encoding = Encoding::Srgb;
+        let off = |no: bool| no.then_some(false);
+        Overrides {
+            width: self.width,
+            height: self.height,
+            samples: self.samples,
+            encoding: self.srgb.then_some(Encoding::Srgb),
+            backend: self.backend,
+            shading: self.shading,
+            specular: self.specular,
+            cull_backfaces: flag(self.cull, self.no_cull),
+            shadows: flag(self.shadows, self.no_shadows),
+            max_depth: self.max_depth,
+            terms: TermOverrides {
+                ambient: off(self.no_ambient),
+                diffuse: off(self.no_diffuse),
+                specular: off(self.no_specular),
+                attenuation: off(self.no_attenuation),
+                depth_cue: off(self.no_depth_cue),
+                mirror: off(self.no_mirror),
+                emission: off(self.no_emission),
+            },
+        }
     }
 }
 
@@ -234,7 +193,7 @@ fn render(args: RenderArgs) -> Result<()> {
             None,
         )?,
     };
-    apply_overrides(&mut scene, &args);
+    args.overrides().apply(&mut scene);
     let load = t_load.elapsed();
 
     let pixels = scene.image.width as u64 * scene.image.height as u64;

@@ -111,15 +111,16 @@ pub struct TermContributions {
     pub diffuse: Rgb,
     /// `Σ f_att·I_p·k_s·spec`.
     pub specular: Rgb,
-    /// The material's colour for colour-only (unlit) materials, else zero.
-    pub unlit: Rgb,
+    /// `k_e`, the light the surface emits (for colour-only, unlit materials:
+    /// their colour k_d).
+    pub emission: Rgb,
 }
 
 impl TermContributions {
     /// The intensity I: the sum of the terms.
     #[inline]
     pub fn total(&self) -> Rgb {
-        self.ambient + self.diffuse + self.specular + self.unlit
+        self.ambient + self.diffuse + self.specular + self.emission
     }
 }
 
@@ -159,14 +160,21 @@ pub fn shade_terms(
     visibility: &impl Visibility,
 ) -> TermContributions {
     let m = sample.material;
+    let terms = lighting.terms;
     if m.unlit {
         return TermContributions {
-            unlit: m.kd,
+            emission: if terms.emission { m.kd } else { Rgb::ZERO },
             ..Default::default()
         };
     }
-    let terms = lighting.terms;
-    let mut out = TermContributions::default();
+    let mut out = TermContributions {
+        emission: if terms.emission {
+            m.emission
+        } else {
+            Rgb::ZERO
+        },
+        ..Default::default()
+    };
     if terms.ambient {
         out.ambient = ambient_at(lighting.ambient, sample.position) * m.ka;
     }
@@ -320,6 +328,26 @@ impl AmbientField {
     }
 }
 
+impl DepthCueCurve {
+    /// The curve's weight w(t) ∈ [0, 1] at t = (z_b − z)/(z_b − z_f) ∈ [0, 1]
+    /// (see [`DepthCue::scale`]).
+    #[inline]
+    pub fn weight(self, t: f32) -> f32 {
+        match self {
+            DepthCueCurve::Linear => t,
+            DepthCueCurve::Sigmoid { steepness: k } => {
+                // In f64: for small k the numerator and denominator are
+                // differences of nearly equal numbers.
+                let sigma = |x: f64| 1.0 / (1.0 + (-x).exp());
+                let k = k as f64;
+                let (lo, hi) = (sigma(-0.5 * k), sigma(0.5 * k));
+                ((sigma(k * (t as f64 - 0.5)) - lo) / (hi - lo)).clamp(0.0, 1.0) as f32
+            }
+            DepthCueCurve::Smoothstep => t * t * (3.0 - 2.0 * t),
+        }
+    }
+}
+
 impl DepthCue {
     /// `s_o`, the scale factor at view depth `z`.
     ///
@@ -328,8 +356,13 @@ impl DepthCue {
     /// s_o = s_f                                     z ≤ z_f
     ///     = s_b + (s_f − s_b)·w(t),  t = (z_b − z)/(z_b − z_f)   z_f < z < z_b
     ///     = s_b                                     z ≥ z_b
-    /// w(t) = t (linear) or 3t² − 2t³ (sigmoid: smoothstep, same ends, no jump)
+    /// w(t) = t                                                (linear)
+    ///      = (σ(k(t − ½)) − σ(−k/2)) / (σ(k/2) − σ(−k/2))      (sigmoid, σ(x) = 1/(1 + e^(−x)))
+    ///      = 3t² − 2t³                                        (smoothstep)
     /// ```
+    /// The sigmoid is the lecture's "gradual exponential rise and exponential
+    /// tapering" (SPEC §1): a logistic curve normalised so that w(0) = 0 and
+    /// w(1) = 1 exactly, with no jump at z_f or z_b.
     #[inline]
     pub fn scale(&self, z: f32) -> f32 {
         if z <= self.front {
@@ -339,10 +372,7 @@ impl DepthCue {
             return self.back_scale;
         }
         let t = (self.back - z) / (self.back - self.front);
-        let w = match self.curve {
-            DepthCueCurve::Linear => t,
-            DepthCueCurve::Sigmoid => t * t * (3.0 - 2.0 * t),
-        };
+        let w = self.curve.weight(t);
         self.back_scale + (self.front_scale - self.back_scale) * w
     }
 
@@ -574,7 +604,11 @@ mod tests {
 
     #[test]
     fn depth_cue_hits_its_end_values() {
-        for curve in [DepthCueCurve::Linear, DepthCueCurve::Sigmoid] {
+        for curve in [
+            DepthCueCurve::Linear,
+            DepthCueCurve::Sigmoid { steepness: 10.0 },
+            DepthCueCurve::Smoothstep,
+        ] {
             let cue = DepthCue {
                 color: Rgb::new(0.6, 0.6, 0.7),
                 front: 2.0,
@@ -609,12 +643,37 @@ mod tests {
         };
         // s_o = s_b + (z_b − z)(s_f − s_b)/(z_b − z_f) = (10 − 4)/8.
         assert!((linear.scale(4.0) - 0.75).abs() < 1e-6);
+        let smooth = DepthCue {
+            curve: DepthCueCurve::Smoothstep,
+            ..linear.clone()
+        };
+        assert!((smooth.scale(6.0) - 0.5).abs() < 1e-6);
+        assert!(smooth.scale(4.0) > linear.scale(4.0));
+        // The logistic sigmoid at t = 3/4 (z = 4) with k = 10, by hand:
+        // σ(2.5) = 0.924142, σ(−5) = 0.006693, σ(5) = 0.993307,
+        // w = (0.924142 − 0.006693)/(0.993307 − 0.006693) = 0.929896.
         let sigmoid = DepthCue {
-            curve: DepthCueCurve::Sigmoid,
+            curve: DepthCueCurve::Sigmoid { steepness: 10.0 },
             ..linear.clone()
         };
         assert!((sigmoid.scale(6.0) - 0.5).abs() < 1e-6);
-        assert!(sigmoid.scale(4.0) > linear.scale(4.0));
+        assert!(
+            (sigmoid.scale(4.0) - 0.929896).abs() < 1e-5,
+            "{}",
+            sigmoid.scale(4.0)
+        );
+        assert!((sigmoid.scale(8.0) - (1.0 - 0.929896)).abs() < 1e-5);
+        // k = 2 at t = 3/4: σ(0.5) = 0.622459, σ(−1) = 0.268941, σ(1) = 0.731059:
+        // w = 0.353518/0.462117 = 0.764996 (flatter: closer to linear's 0.75).
+        let gentle = DepthCue {
+            curve: DepthCueCurve::Sigmoid { steepness: 2.0 },
+            ..linear.clone()
+        };
+        assert!(
+            (gentle.scale(4.0) - 0.764996).abs() < 1e-5,
+            "{}",
+            gentle.scale(4.0)
+        );
     }
 
     #[test]

@@ -285,6 +285,7 @@ fn parse_mtl(
                 Rgb::ZERO
             },
             specular: None,
+            emission: Rgb::ZERO,
             unlit: r.illum == 0,
         }
     };

@@ -122,6 +122,7 @@ struct RawTerms {
     attenuation: Option<bool>,
     depth_cue: Option<bool>,
     mirror: Option<bool>,
+    emission: Option<bool>,
 }
 
 #[derive(Deserialize)]
@@ -166,6 +167,7 @@ struct RawDepthCue {
     front_scale: Option<S<f32>>,
     back_scale: Option<S<f32>>,
     curve: Option<RawCurve>,
+    steepness: Option<S<f32>>,
 }
 
 #[derive(Deserialize, Clone, Copy)]
@@ -173,6 +175,7 @@ struct RawDepthCue {
 enum RawCurve {
     Linear,
     Sigmoid,
+    Smoothstep,
 }
 
 #[derive(Deserialize)]
@@ -214,6 +217,7 @@ struct RawMaterial {
     shininess: Option<S<f32>>,
     mirror: Option<S<RawCoef>>,
     specular: Option<RawSpecular>,
+    emission: Option<S<RawCoef>>,
     unlit: Option<bool>,
 }
 
@@ -547,6 +551,7 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
                 attenuation: t.attenuation.unwrap_or(d.attenuation),
                 depth_cue: t.depth_cue.unwrap_or(d.depth_cue),
                 mirror: t.mirror.unwrap_or(d.mirror),
+                emission: t.emission.unwrap_or(d.emission),
             };
         }
     }
@@ -605,9 +610,23 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
                     .map(|v| ctx.unit(v, "back_scale"))
                     .transpose()?
                     .unwrap_or(0.0),
-                curve: match r.curve {
-                    Some(RawCurve::Sigmoid) => DepthCueCurve::Sigmoid,
-                    _ => DepthCueCurve::Linear,
+                curve: match (r.curve, &r.steepness) {
+                    (Some(RawCurve::Sigmoid), k) => DepthCueCurve::Sigmoid {
+                        steepness: k
+                            .as_ref()
+                            .map(|k| ctx.positive(k, "steepness"))
+                            .transpose()?
+                            .unwrap_or(crate::scene::DEFAULT_SIGMOID_STEEPNESS),
+                    },
+                    (_, Some(k)) => {
+                        return Err(ctx.err(
+                            &k.span(),
+                            "`steepness` applies only to curve = \"sigmoid\"",
+                            "remove steepness, or set curve = \"sigmoid\"",
+                        ));
+                    }
+                    (Some(RawCurve::Smoothstep), None) => DepthCueCurve::Smoothstep,
+                    (Some(RawCurve::Linear) | None, None) => DepthCueCurve::Linear,
                 },
             })
         }
@@ -720,6 +739,12 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
             shininess,
             mirror: coef(&r.mirror, "mirror", d.mirror)?,
             specular: r.specular.map(specular_model),
+            emission: r
+                .emission
+                .as_ref()
+                .map(|e| ctx.coef(e, "emission", None))
+                .transpose()?
+                .unwrap_or(Rgb::ZERO),
             unlit: r.unlit.unwrap_or(false),
         });
         material_ids.insert(name.clone(), materials.len() as MaterialId - 1);

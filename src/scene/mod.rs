@@ -8,9 +8,11 @@
 
 pub(crate) mod camera;
 mod mesh;
+mod overrides;
 
 pub use camera::{Camera, Projection, View};
 pub use mesh::{Mesh, MeshBuilder, NormalSource};
+pub use overrides::{MAX_DEPTH, MAX_IMAGE_SIZE, MAX_SAMPLES, Overrides, TermOverrides};
 
 use crate::math::Rgb;
 use glam::Vec3;
@@ -53,7 +55,18 @@ impl Scene {
 }
 
 /// How the film maps linear values to 8-bit pixels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Deserialize,
+    serde::Serialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum Encoding {
     /// A value maps directly to a pixel: `round(255 · clamp(v, 0, 1))`, so 0.5 → 128.
     #[default]
@@ -90,7 +103,18 @@ impl Default for ImageSettings {
 }
 
 /// Which visible-surface algorithm renders the scene.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Deserialize,
+    serde::Serialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum Backend {
     /// The z-buffer rasterizer.
     #[default]
@@ -100,7 +124,18 @@ pub enum Backend {
 }
 
 /// Where the illumination model is evaluated.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Deserialize,
+    serde::Serialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum Shading {
     /// Once per polygon, at its centroid, with its face normal.
     Flat,
@@ -112,7 +147,18 @@ pub enum Shading {
 }
 
 /// The specular term's formula.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Deserialize,
+    serde::Serialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum SpecularModel {
     /// `max(R·V, 0)^n`.
     #[default]
@@ -136,6 +182,8 @@ pub struct Terms {
     pub depth_cue: bool,
     /// Mirror reflection `k_r · I_reflected` (ray tracer).
     pub mirror: bool,
+    /// Emission `k_e` (and the colour of unlit materials).
+    pub emission: bool,
 }
 
 impl Default for Terms {
@@ -147,6 +195,7 @@ impl Default for Terms {
             attenuation: true,
             depth_cue: true,
             mirror: true,
+            emission: true,
         }
     }
 }
@@ -209,14 +258,24 @@ impl Default for Ambient {
 }
 
 /// The shape of the depth-cue curve between the reference depths.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum DepthCueCurve {
     /// Linear in depth.
     #[default]
     Linear,
-    /// Smoothstep in depth: the same end values, zero slope at both ends.
-    Sigmoid,
+    /// The lecture's "gradual exponential rise and exponential tapering": a
+    /// logistic curve of the given steepness k (default 10), normalised so that
+    /// it meets both end values without a jump.
+    Sigmoid {
+        /// k > 0; larger is steeper in the middle and flatter at the ends.
+        steepness: f32,
+    },
+    /// Smoothstep, 3t² − 2t³: the same end values, zero slope at both ends.
+    Smoothstep,
 }
+
+/// The default steepness k of the sigmoid depth-cue curve.
+pub const DEFAULT_SIGMOID_STEEPNESS: f32 = 10.0;
 
 /// Depth cueing (atmospheric attenuation): `I' = s_o·I + (1 − s_o)·I_dc`.
 #[derive(Clone, Debug, PartialEq)]
@@ -294,6 +353,8 @@ pub struct Material {
     pub mirror: Rgb,
     /// Overrides the render setting's specular formula.
     pub specular: Option<SpecularModel>,
+    /// k_e, light the surface emits: added unlit and unattenuated, lighting nothing else.
+    pub emission: Rgb,
     /// Colour only (MTL `illum 0`): the surface shows k_d, unlit.
     pub unlit: bool,
 }
@@ -308,6 +369,7 @@ impl Default for Material {
             shininess: 32.0,
             mirror: Rgb::ZERO,
             specular: None,
+            emission: Rgb::ZERO,
             unlit: false,
         }
     }
