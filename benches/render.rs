@@ -5,10 +5,10 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::Vec3;
-use illume::film::NoProgress;
+use illume::Bvh;
+use illume::NoProgress;
 use illume::math::{Aabb, Ray};
 use illume::scene::{Backend, Scene, Shading};
-use illume::trace::bvh::Bvh;
 use std::hint::black_box;
 use std::path::Path;
 
@@ -27,7 +27,7 @@ fn dragon() -> Option<Scene> {
         "[image]\nwidth = 1920\nheight = 1080\n[camera]\neye = [-0.02, 0.17, 0.28]\ntarget = [-0.005, 0.125, 0.0]\nfov = 40.0\nnear = 0.01\nfar = 10.0\n[render]\nshading = \"gouraud\"\n[[lights]]\nposition = [1.0, 1.0, 1.0]\n[[lights]]\nposition = [-1.0, 0.5, 1.0]\nintensity = [0.3, 0.4, 0.8]\n[materials.m]\nks = 0.4\n[[objects]]\nmesh = {:?}\nmaterial = \"m\"\n",
         model.display().to_string()
     );
-    Some(illume::io::parse_scene(&text, Path::new("dragon"), None).unwrap())
+    Some(illume::io::parse_scene(&text, Path::new("dragon"), Some(Path::new("/"))).unwrap())
 }
 
 fn rasterize(c: &mut Criterion) {
@@ -116,7 +116,10 @@ fn bvh(c: &mut Criterion) {
             for r in &rays {
                 let mut best = f32::INFINITY;
                 tree.traverse(r, 0.0, f32::INFINITY, |p, t_max| {
-                    if let Some((t, _, _)) = r.intersect_triangle(&small[p as usize], 0.0, *t_max) {
+                    if let Some((t, _, _)) = {
+                        let c = &small[p as usize];
+                        r.intersect_triangle(c[0], c[1] - c[0], c[2] - c[0], 0.0, *t_max)
+                    } {
                         *t_max = t;
                         best = t;
                     }
@@ -133,7 +136,9 @@ fn bvh(c: &mut Criterion) {
             for r in &rays {
                 let mut best = f32::INFINITY;
                 for t in &small {
-                    if let Some((d, _, _)) = r.intersect_triangle(t, 0.0, best) {
+                    if let Some((d, _, _)) =
+                        r.intersect_triangle(t[0], t[1] - t[0], t[2] - t[0], 0.0, best)
+                    {
                         best = d;
                     }
                 }

@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release --example agreement [SCENE ...]`
 
-use illume::film::NoProgress;
+use illume::NoProgress;
 use illume::scene::{Backend, Shading};
 use std::path::PathBuf;
 

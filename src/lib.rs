@@ -1,19 +1,20 @@
 //! illume: a CPU renderer for the classic illumination and shading model.
 //!
 //! A [`Scene`] (camera, lights, materials, spheres, planes, meshes) goes
-//! through a visible-surface backend — the z-buffer rasterizer in [`raster`]
-//! or the ray tracer in [`trace`] — and every visible point is lit by the one
-//! illumination model in [`illumination`]: ambient, Lambert diffuse, Phong or
-//! Blinn–Phong specular, distance attenuation and depth cueing.
+//! through a visible-surface backend — a z-buffer rasterizer or a ray tracer
+//! — and every visible point is lit by the one illumination model in
+//! [`illumination`]: ambient, Lambert diffuse, Phong or Blinn–Phong specular,
+//! distance attenuation and depth cueing. [`render`] picks the backend the
+//! scene's settings name.
 //!
 //! A tour of the modules, each depending only on those above it:
 //!
 //! - [`math`]: rays, boxes, frames, transforms, colour (glam underneath).
-//! - [`scene`]: the scene as plain data; meshes and normal computation.
-//! - [`illumination`]: the model of SPEC §1, written once.
 //! - [`film`]: the linear image, the sample pattern, 8-bit encodings.
-//! - [`raster`]: clip, cull, bin, scan-convert, resolve and shade.
-//! - [`trace`]: BVH, closest hits, shadow rays, mirror recursion.
+//! - [`scene`]: the scene as plain data; meshes, normals, the surface at a hit.
+//! - [`illumination`]: the model of SPEC §1, written once.
+//! - `raster` (private): clip, cull, bin, scan-convert, resolve and shade.
+//! - `trace` (private): BVH, closest hits, shadow rays, mirror recursion.
 //! - [`io`]: scene files, OBJ/MTL, PLY in; PNG, PFM out.
 //!
 //! ```
@@ -21,7 +22,7 @@
 //! let mut small = scene.clone();
 //! small.image.width = 64;
 //! small.image.height = 36;
-//! let output = illume::render(&small, &illume::film::NoProgress);
+//! let output = illume::render(&small, &illume::NoProgress);
 //! assert_eq!(output.film.pixels.len(), 64 * 36);
 //! ```
 
@@ -31,41 +32,79 @@ pub mod film;
 pub mod illumination;
 pub mod io;
 pub mod math;
-pub mod raster;
+mod progress;
+mod raster;
 pub mod scene;
-pub mod trace;
+mod trace;
 
 pub use film::Film;
+pub use progress::{NoProgress, Progress};
+pub use raster::{RasterStats, SetupStats};
 pub use scene::Scene;
+pub use trace::TraceStats;
+pub use trace::bvh::Bvh;
 
 /// What a render produced.
 #[derive(Clone, Debug)]
 pub struct RenderOutput {
     /// The image.
     pub film: Film,
-    /// Rasterizer counters (zero for the ray tracer).
-    pub raster: raster::RasterStats,
-    /// Ray tracer counters (zero for the rasterizer).
-    pub trace: trace::TraceStats,
+    /// What the backend did, and how long it took.
+    pub stats: RenderStats,
+}
+
+/// The counters of whichever backend rendered; `Display` prints them as
+/// `--stats` shows them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RenderStats {
+    /// The rasterizer's.
+    Raster(RasterStats),
+    /// The ray tracer's.
+    Trace(TraceStats),
+}
+
+impl RenderStats {
+    /// The rasterizer's counters, if it rendered.
+    pub fn raster(&self) -> Option<&RasterStats> {
+        match self {
+            RenderStats::Raster(r) => Some(r),
+            RenderStats::Trace(_) => None,
+        }
+    }
+
+    /// The ray tracer's counters, if it rendered.
+    pub fn trace(&self) -> Option<&TraceStats> {
+        match self {
+            RenderStats::Trace(t) => Some(t),
+            RenderStats::Raster(_) => None,
+        }
+    }
+}
+
+impl std::fmt::Display for RenderStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RenderStats::Raster(r) => r.fmt(f),
+            RenderStats::Trace(t) => t.fmt(f),
+        }
+    }
 }
 
 /// Renders a scene with the backend its settings name.
-pub fn render(scene: &Scene, progress: &dyn film::Progress) -> RenderOutput {
+pub fn render(scene: &Scene, progress: &dyn Progress) -> RenderOutput {
     match scene.render.backend {
         scene::Backend::Raster => {
-            let (film, raster) = raster::render(scene, progress);
+            let (film, stats) = raster::render(scene, progress);
             RenderOutput {
                 film,
-                raster,
-                trace: Default::default(),
+                stats: RenderStats::Raster(stats),
             }
         }
         scene::Backend::Trace => {
-            let (film, trace) = trace::render(scene, progress);
+            let (film, stats) = trace::render(scene, progress);
             RenderOutput {
                 film,
-                raster: Default::default(),
-                trace,
+                stats: RenderStats::Trace(stats),
             }
         }
     }

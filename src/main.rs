@@ -2,9 +2,10 @@
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
-use illume::film::Progress;
+use illume::Progress;
+use illume::film::Encoding;
 use illume::io::{self, ImageFormat};
-use illume::scene::{Backend, Encoding, Overrides, Scene, Shading, SpecularModel, TermOverrides};
+use illume::scene::{Backend, Overrides, Scene, Shading, SpecularModel, TermOverrides};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -251,82 +252,12 @@ fn print_stats(
         "  load      {:10.1} ms  (scene and meshes)",
         ms(load)
     );
-    match scene.render.backend {
-        Backend::Raster => {
-            let s = &out.raster.setup;
-            let r = &out.raster;
-            outln!(
-                out_text,
-                "  render    {:10.1} ms  (raster), of which",
-                ms(render)
-            );
-            outln!(
-                out_text,
-                "            {:10.1} ms  vertex stage: tessellation, transform, vertex lighting",
-                r.vertex_seconds * 1e3
-            );
-            outln!(
-                out_text,
-                "            {:10.1} ms  set-up: clip, cull, bin",
-                r.setup_seconds * 1e3
-            );
-            outln!(
-                out_text,
-                "            {:10.1} ms  tiles: scan conversion, shading",
-                r.tile_seconds * 1e3
-            );
-            outln!(
-                out_text,
-                "  triangles {:10}     submitted ({} mesh, {} tessellated spheres/planes)",
-                s.submitted,
-                s.submitted - out.raster.tessellated,
-                out.raster.tessellated
-            );
-            outln!(
-                out_text,
-                "            {:10}     outside the view volume",
-                s.outside
-            );
-            outln!(
-                out_text,
-                "            {:10}     back faces culled",
-                s.culled
-            );
-            outln!(out_text, "            {:10}     clipped", s.clipped);
-            outln!(
-                out_text,
-                "            {:10}     covering no sample",
-                s.empty
-            );
-            outln!(out_text, "            {:10}     rasterized", s.binned);
-        }
-        Backend::Trace => {
-            let t = &out.trace;
-            outln!(
-                out_text,
-                "  build     {:10.1} ms  (BVH over {} triangles, {} nodes)",
-                t.build_seconds * 1000.0,
-                t.triangles,
-                t.nodes
-            );
-            outln!(
-                out_text,
-                "  render    {:10.1} ms  (trace, build included)",
-                ms(render)
-            );
-            outln!(out_text, "  rays      {:10}     primary", t.primary_rays);
-            outln!(out_text, "            {:10}     shadow", t.shadow_rays);
-            outln!(out_text, "            {:10}     mirror", t.mirror_rays);
-            let secs = render.as_secs_f64() - t.build_seconds;
-            if secs > 0.0 {
-                outln!(
-                    out_text,
-                    "            {:10.2}     Mrays/s (all rays, after the build)",
-                    (t.primary_rays + t.shadow_rays + t.mirror_rays) as f64 / secs / 1e6
-                );
-            }
-        }
-    }
+    let backend = match scene.render.backend {
+        Backend::Raster => "raster",
+        Backend::Trace => "trace",
+    };
+    outln!(out_text, "  render    {:10.1} ms  ({backend})", ms(render));
+    out_text.push_str(&out.stats.to_string());
     if all.len() > 1 {
         outln!(
             out_text,

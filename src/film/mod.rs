@@ -4,6 +4,27 @@
 use crate::math::Rgb;
 use glam::Vec2;
 
+/// How linear values map to 8-bit pixels.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Deserialize,
+    serde::Serialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Encoding {
+    /// A value maps directly to a pixel: `round(255 · clamp(v, 0, 1))`, so 0.5 → 128.
+    #[default]
+    Linear,
+    /// The sRGB transfer curve, for display on a monitor.
+    Srgb,
+}
+
 /// A linear, unclamped RGB image, row-major from the top-left corner.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Film {
@@ -61,8 +82,8 @@ impl Film {
             "films differ in size"
         );
         let (a, b) = (
-            self.to_rgb8(crate::scene::Encoding::Linear),
-            other.to_rgb8(crate::scene::Encoding::Linear),
+            self.to_rgb8(Encoding::Linear),
+            other.to_rgb8(Encoding::Linear),
         );
         let mse = a
             .iter()
@@ -78,7 +99,7 @@ impl Film {
     }
 
     /// 8-bit RGB bytes, row-major, each channel clamped to [0, 1] and encoded.
-    pub fn to_rgb8(&self, encoding: crate::scene::Encoding) -> Vec<u8> {
+    pub fn to_rgb8(&self, encoding: Encoding) -> Vec<u8> {
         let mut out = Vec::with_capacity(self.pixels.len() * 3);
         for p in &self.pixels {
             for c in p.to_array() {
@@ -92,15 +113,15 @@ impl Film {
 /// A linear value to an 8-bit code: clamp to [0, 1], apply the encoding,
 /// round to nearest (so 0.5 → 128 with the direct mapping). NaN maps to 0.
 #[inline]
-pub fn encode(value: f32, encoding: crate::scene::Encoding) -> u8 {
+pub fn encode(value: f32, encoding: Encoding) -> u8 {
     let v = if value.is_nan() {
         0.0
     } else {
         value.clamp(0.0, 1.0)
     };
     let v = match encoding {
-        crate::scene::Encoding::Linear => v,
-        crate::scene::Encoding::Srgb => {
+        Encoding::Linear => v,
+        Encoding::Srgb => {
             if v <= 0.003_130_8 {
                 12.92 * v
             } else {
@@ -144,7 +165,7 @@ pub fn sample_offsets(n: u32) -> Vec<Vec2> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Encoding;
+    use Encoding;
 
     #[test]
     fn direct_mapping_reads_the_numbers() {
@@ -200,21 +221,4 @@ mod tests {
             assert!(mean.distance(Vec2::splat(0.5)) < 0.15, "{n}: {mean}");
         }
     }
-}
-
-/// Receives the progress of a render; a progress bar implements it.
-pub trait Progress: Sync {
-    /// Called once, before any work, with the number of work units.
-    fn start(&self, total: u64);
-    /// Called as units finish, from any thread.
-    fn advance(&self, done: u64);
-}
-
-/// Reports nothing.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct NoProgress;
-
-impl Progress for NoProgress {
-    fn start(&self, _: u64) {}
-    fn advance(&self, _: u64) {}
 }

@@ -69,9 +69,10 @@ impl LightSample {
 
 /// Answers whether a light reaches a point (shadows).
 pub trait Visibility {
-    /// Whether nothing blocks the segment from `point` (with geometric normal
-    /// `normal`, for offsetting) towards `light`.
-    fn is_unoccluded(&self, point: Vec3, normal: Vec3, light: &LightSample) -> bool;
+    /// Whether nothing blocks the segment from the surface point `point`
+    /// towards `light`. An implementation that casts rays knows the surface
+    /// it was made for (its geometric normal, to offset the ray's origin).
+    fn is_unoccluded(&self, point: Vec3, light: &LightSample) -> bool;
 }
 
 /// Every light reaches every point: the classic model, without shadows.
@@ -80,7 +81,7 @@ pub struct AlwaysVisible;
 
 impl Visibility for AlwaysVisible {
     #[inline]
-    fn is_unoccluded(&self, _: Vec3, _: Vec3, _: &LightSample) -> bool {
+    fn is_unoccluded(&self, _: Vec3, _: &LightSample) -> bool {
         true
     }
 }
@@ -189,7 +190,7 @@ pub fn shade_terms(
             continue;
         };
         let n_dot_l = n.dot(ls.to_light);
-        if n_dot_l <= 0.0 || !visibility.is_unoccluded(sample.position, n, &ls) {
+        if n_dot_l <= 0.0 || !visibility.is_unoccluded(sample.position, &ls) {
             continue;
         }
         if terms.diffuse {

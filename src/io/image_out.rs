@@ -3,8 +3,7 @@
 //! a temporary file beside the target, which is renamed over it only once
 //! complete.
 
-use crate::film::Film;
-use crate::scene::Encoding;
+use crate::film::{Encoding, Film};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

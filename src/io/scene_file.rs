@@ -6,11 +6,12 @@
 //! and turns it into a [`Scene`], reporting the line of the offending value.
 
 use super::{FileError, MeshPart, load_mesh, load_obj};
+use crate::film::Encoding;
 use crate::math::{Rgb, Transform};
 use crate::scene::{
-    Ambient, AmbientField, Attenuation, Backend, Camera, DepthCue, DepthCueCurve, Encoding,
-    ImageSettings, Light, Material, MaterialId, Object, Projection, RenderSettings, Scene, Shading,
-    Shape, SpecularModel, Terms,
+    Ambient, AmbientField, Attenuation, Backend, Camera, DepthCue, DepthCueCurve, ImageSettings,
+    Light, Material, MaterialId, Object, Projection, RenderSettings, Scene, Shading, Shape,
+    SpecularModel, Terms,
 };
 use glam::Vec3;
 use serde::Deserialize;

@@ -26,6 +26,19 @@ use glam::{Mat3, Mat4, Quat, Vec3};
 /// A linear RGB triple. Channels are unbounded until output clamps them.
 pub type Rgb = Vec3;
 
+/// The ray–triangle determinant `e1 · (d × e2)` below which (in magnitude) a
+/// ray counts as parallel to the triangle's plane, for every ray–triangle test.
+///
+/// Only exact parallels and denormal determinants are refused: a relative
+/// threshold would cost a length per test in the tracer's inner loop, and the
+/// barycentric range tests already reject the ill-conditioned rest.
+pub const MIN_TRIANGLE_DETERMINANT: f32 = f32::MIN_POSITIVE * 1e6;
+
+#[inline]
+fn is_usable_determinant(det: f32) -> bool {
+    det.abs() >= MIN_TRIANGLE_DETERMINANT && det.is_finite()
+}
+
 /// A half-line `origin + t · direction`, `t` in `[t_min, t_max]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {
@@ -48,24 +61,24 @@ impl Ray {
         self.origin + t * self.direction
     }
 
-    /// Where the ray meets the plane of triangle `p`: `(t, u, v)` with the point
+    /// Where the ray meets the plane of the triangle with corner `p0` and edges
+    /// `e1 = p1 − p0`, `e2 = p2 − p0`: `(t, u, v)` with the point
     /// `(1 − u − v)·p0 + u·p1 + v·p2`, whether or not it lies inside the
-    /// triangle; `None` when the ray is parallel to the plane.
+    /// triangle; `None` when the ray is parallel to the plane (see
+    /// [`MIN_TRIANGLE_DETERMINANT`]).
     ///
     /// # Formula
     /// Möller and Trumbore, "Fast, minimum storage ray/triangle intersection"
     /// (JGT 1997), without the culling and range tests.
     #[inline]
-    pub fn triangle_plane_hit(&self, p: &[Vec3; 3]) -> Option<(f32, f32, f32)> {
-        let e1 = p[1] - p[0];
-        let e2 = p[2] - p[0];
+    pub fn triangle_plane_hit(&self, p0: Vec3, e1: Vec3, e2: Vec3) -> Option<(f32, f32, f32)> {
         let pv = self.direction.cross(e2);
         let det = e1.dot(pv);
-        if det.abs() < f32::MIN_POSITIVE * 1e6 || !det.is_finite() {
+        if !is_usable_determinant(det) {
             return None;
         }
         let inv = 1.0 / det;
-        let tv = self.origin - p[0];
+        let tv = self.origin - p0;
         let u = tv.dot(pv) * inv;
         let qv = tv.cross(e1);
         let v = self.direction.dot(qv) * inv;
@@ -73,16 +86,37 @@ impl Ray {
         Some((t, u, v))
     }
 
-    /// The nearest hit with triangle `p` with `t` in `(t_min, t_max)`, as `(t, u, v)`.
+    /// The hit with the triangle (corner `p0`, edges `e1`, `e2`) inside it and
+    /// with `t` in `(t_min, t_max)`, as `(t, u, v)`: the same test as
+    /// [`Ray::triangle_plane_hit`] with the same degeneracy threshold, leaving
+    /// early as soon as a barycentric coordinate falls outside.
     #[inline]
     pub fn intersect_triangle(
         &self,
-        p: &[Vec3; 3],
+        p0: Vec3,
+        e1: Vec3,
+        e2: Vec3,
         t_min: f32,
         t_max: f32,
     ) -> Option<(f32, f32, f32)> {
-        let (t, u, v) = self.triangle_plane_hit(p)?;
-        (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > t_min && t < t_max).then_some((t, u, v))
+        let pv = self.direction.cross(e2);
+        let det = e1.dot(pv);
+        if !is_usable_determinant(det) {
+            return None;
+        }
+        let inv = 1.0 / det;
+        let tv = self.origin - p0;
+        let u = tv.dot(pv) * inv;
+        if !(0.0..=1.0).contains(&u) {
+            return None;
+        }
+        let qv = tv.cross(e1);
+        let v = self.direction.dot(qv) * inv;
+        if v < 0.0 || u + v > 1.0 {
+            return None;
+        }
+        let t = e2.dot(qv) * inv;
+        (t > t_min && t < t_max).then_some((t, u, v))
     }
 
     /// The nearest `t` in `(t_min, t_max)` where the ray meets the sphere.
@@ -296,12 +330,22 @@ mod tests {
     #[test]
     fn ray_hits_triangle_sphere_and_plane() {
         let ray = Ray::new(Vec3::new(0.25, 0.25, 5.0), -Vec3::Z);
-        let tri = [Vec3::ZERO, Vec3::X, Vec3::Y];
-        let (t, u, v) = ray.intersect_triangle(&tri, 0.0, f32::INFINITY).unwrap();
+        let (p0, e1, e2) = (Vec3::ZERO, Vec3::X, Vec3::Y);
+        let (t, u, v) = ray
+            .intersect_triangle(p0, e1, e2, 0.0, f32::INFINITY)
+            .unwrap();
         assert!((t - 5.0).abs() < 1e-6 && (u - 0.25).abs() < 1e-6 && (v - 0.25).abs() < 1e-6);
-        assert!(ray.intersect_triangle(&tri, 0.0, 4.0).is_none());
+        assert_eq!(ray.triangle_plane_hit(p0, e1, e2), Some((t, u, v)));
+        assert!(ray.intersect_triangle(p0, e1, e2, 0.0, 4.0).is_none());
         let miss = Ray::new(Vec3::new(1.0, 1.0, 5.0), -Vec3::Z);
-        assert!(miss.intersect_triangle(&tri, 0.0, f32::INFINITY).is_none());
+        assert!(
+            miss.intersect_triangle(p0, e1, e2, 0.0, f32::INFINITY)
+                .is_none()
+        );
+        let (_, u, v) = miss.triangle_plane_hit(p0, e1, e2).unwrap();
+        assert!(u + v > 1.0);
+        let parallel = Ray::new(Vec3::new(0.0, 0.0, 1.0), Vec3::X);
+        assert!(parallel.triangle_plane_hit(p0, e1, e2).is_none());
         let s = Ray::new(Vec3::new(0.0, 0.0, 10.0), -Vec3::Z);
         assert!((s.intersect_sphere(Vec3::ZERO, 2.0, 0.0, 100.0).unwrap() - 8.0).abs() < 1e-5);
         assert!((s.intersect_sphere(Vec3::ZERO, 2.0, 9.0, 100.0).unwrap() - 12.0).abs() < 1e-5);

@@ -21,10 +21,11 @@ mod tessellate;
 
 pub use setup::SetupStats;
 
-use crate::film::{Film, Progress};
+use crate::Progress;
+use crate::film::Film;
 use crate::illumination::{AlwaysVisible, Lighting, SurfaceSample, shade};
 use crate::math::Rgb;
-use crate::scene::{Material, Mesh, Scene, Shading, Shape, View};
+use crate::scene::{Material, Mesh, Scene, Shading, Shape, ShapeHit, TriangleRanges, View};
 use fill::{EMPTY, TileBuffer};
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
@@ -51,20 +52,49 @@ pub struct RasterStats {
     pub tile_seconds: f64,
 }
 
-/// The exact surface behind a tessellated part, for Phong shading.
-#[derive(Clone, Copy, Debug)]
-enum Exact {
-    Mesh,
-    Sphere { center: Vec3, radius: f32 },
-    Plane { point: Vec3, normal: Vec3 },
+impl std::fmt::Display for RasterStats {
+    /// The lines of `--stats`: the time of each stage and what set-up did
+    /// with the triangles.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = &self.setup;
+        let lines: [(f64, &str); 3] = [
+            (
+                self.vertex_seconds,
+                "vertex stage: tessellation, transform, vertex lighting",
+            ),
+            (self.setup_seconds, "set-up: clip, cull, bin"),
+            (self.tile_seconds, "tiles: scan conversion, shading"),
+        ];
+        for (i, (secs, what)) in lines.iter().enumerate() {
+            let label = if i == 0 { "  stages  " } else { "          " };
+            writeln!(f, "{label}  {:10.1} ms  {what}", secs * 1e3)?;
+        }
+        writeln!(
+            f,
+            "  triangles {:10}     submitted ({} mesh, {} tessellated spheres/planes)",
+            s.submitted,
+            s.submitted - self.tessellated,
+            self.tessellated
+        )?;
+        writeln!(
+            f,
+            "            {:10}     outside the view volume",
+            s.outside
+        )?;
+        writeln!(f, "            {:10}     back faces culled", s.culled)?;
+        writeln!(f, "            {:10}     clipped", s.clipped)?;
+        writeln!(f, "            {:10}     covering no sample", s.empty)?;
+        writeln!(f, "            {:10}     rasterized", s.binned)
+    }
 }
 
 /// One object's triangles and what shading needs of them.
 struct Part<'a> {
+    /// The object's mesh, or the tessellation of its sphere or plane.
     mesh: Cow<'a, Mesh>,
+    /// The object's own shape: the exact surface behind a tessellation.
+    shape: &'a Shape,
     material: &'a Material,
-    exact: Exact,
-    first_id: u32,
     clip: Vec<Vec4>,
     /// Gouraud: per-vertex intensity for front faces and (culling off) back faces.
     /// Flat: per-triangle intensity for front and back faces.
@@ -83,38 +113,32 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
 
     // Geometry: meshes as they are, spheres and planes tessellated for this view.
     let mut parts: Vec<Part> = Vec::with_capacity(scene.objects.len());
-    let mut next_id = 0u32;
     for object in &scene.objects {
         let material = &scene.materials[object.material as usize];
-        let (mesh, exact) = match &object.shape {
-            Shape::Mesh(m) => (Cow::Borrowed(m), Exact::Mesh),
+        let shape = &object.shape;
+        let mesh = match shape {
+            Shape::Mesh(m) => Cow::Borrowed(m),
             &Shape::Sphere { center, radius } => {
                 let slices = tessellate::sphere_slices(center, radius, &view);
-                (
-                    Cow::Owned(tessellate::sphere(center, radius, slices)),
-                    Exact::Sphere { center, radius },
-                )
+                Cow::Owned(tessellate::sphere(center, radius, slices))
             }
-            &Shape::Plane { point, normal } => (
-                Cow::Owned(tessellate::plane(point, normal, view.eye, 2.0 * view.far)),
-                Exact::Plane { point, normal },
-            ),
+            &Shape::Plane { point, normal } => {
+                Cow::Owned(tessellate::plane(point, normal, view.eye, 2.0 * view.far))
+            }
         };
-        if !matches!(exact, Exact::Mesh) {
+        if !matches!(shape, Shape::Mesh(_)) {
             stats.tessellated += mesh.triangles.len() as u64;
         }
-        let n = mesh.triangles.len() as u32;
         parts.push(Part {
             mesh,
+            shape,
             material,
-            exact,
-            first_id: next_id,
             clip: Vec::new(),
             front: Vec::new(),
             back: Vec::new(),
         });
-        next_id += n;
     }
+    let ranges = TriangleRanges::new(parts.iter().map(|p| p.mesh.triangles.len()));
 
     // Vertex stage: clip positions. (The intensities of flat and Gouraud shading
     // come after set-up, for the vertices and polygons that visible triangles use.)
@@ -156,7 +180,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
             setup_chunk(
                 &p.clip,
                 &p.mesh.triangles[start..end],
-                p.first_id + start as u32,
+                ranges.first(i) + start as u32,
                 &target,
             )
         })
@@ -169,6 +193,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
     if settings.shading != Shading::Phong {
         light_vertices(
             &mut parts,
+            &ranges,
             &bins,
             &jobs,
             settings.shading,
@@ -186,6 +211,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
     progress.start(n_tiles as u64);
     let resolver = Resolver {
         parts: &parts,
+        ranges: &ranges,
         view: &view,
         lighting: &lighting,
         shading: settings.shading,
@@ -240,8 +266,10 @@ impl Mask {
 /// (Gouraud) or per polygon (flat, at its centroid), for the front and, with
 /// culling off, the back side, but only for the vertices and polygons of
 /// triangles that reached the tiles. The rest are never looked up.
+#[allow(clippy::too_many_arguments)]
 fn light_vertices(
     parts: &mut [Part],
+    ranges: &TriangleRanges,
     bins: &[Bins],
     jobs: &[(usize, usize)],
     shading: Shading,
@@ -265,7 +293,7 @@ fn light_vertices(
         let (p, m) = (&parts[i], &masks[i]);
         for t in &b.tris {
             let side = &m[(t.id & BACK_FACE != 0) as usize];
-            let local = ((t.id & !BACK_FACE) - p.first_id) as usize;
+            let local = ((t.id & !BACK_FACE) - ranges.first(i)) as usize;
             if per_vertex {
                 p.mesh.triangles[local]
                     .iter()
@@ -326,6 +354,7 @@ fn light_vertices(
 /// Shades the visible samples of a tile.
 struct Resolver<'a> {
     parts: &'a [Part<'a>],
+    ranges: &'a TriangleRanges,
     view: &'a View,
     lighting: &'a Lighting<'a>,
     shading: Shading,
@@ -367,14 +396,13 @@ impl Resolver<'_> {
     fn shade_sample(&self, id: u32, x: f32, y: f32) -> Rgb {
         let back = id & BACK_FACE != 0;
         let gid = id & !BACK_FACE;
-        let part_index = self.parts.partition_point(|p| p.first_id <= gid) - 1;
-        let part = &self.parts[part_index];
-        let local = (gid - part.first_id) as usize;
+        let (slot, local) = self.ranges.locate(gid);
+        let part = &self.parts[slot];
         let mesh = &part.mesh;
-        let tri = mesh.triangles[local];
-        let corners = mesh.triangle_positions(local);
+        let tri = mesh.triangles[local as usize];
+        let [p0, p1, p2] = mesh.triangle_positions(local as usize);
         let (ray, _) = self.view.primary_ray(x, y);
-        let weights = match ray.triangle_plane_hit(&corners) {
+        let weights = match ray.triangle_plane_hit(p0, p1 - p0, p2 - p0) {
             Some((_, u, v)) => {
                 let w = Vec3::new(1.0 - u - v, u, v).max(Vec3::ZERO);
                 w / (w.x + w.y + w.z).max(f32::MIN_POSITIVE)
@@ -382,49 +410,37 @@ impl Resolver<'_> {
             None => Vec3::splat(1.0 / 3.0),
         };
         let lerp = |a: Vec3, b: Vec3, c: Vec3| a * weights.x + b * weights.y + c * weights.z;
-        let mut position = lerp(corners[0], corners[1], corners[2]);
+        let mut position = lerp(p0, p1, p2);
+        let table = if back { &part.back } else { &part.front };
         let intensity = match self.shading {
-            Shading::Flat => {
-                let table = if back { &part.back } else { &part.front };
-                table[local]
-            }
-            Shading::Gouraud => {
-                let table = if back { &part.back } else { &part.front };
-                lerp(
-                    table[tri[0] as usize],
-                    table[tri[1] as usize],
-                    table[tri[2] as usize],
-                )
-            }
+            Shading::Flat => table[local as usize],
+            Shading::Gouraud => lerp(
+                table[tri[0] as usize],
+                table[tri[1] as usize],
+                table[tri[2] as usize],
+            ),
             Shading::Phong => {
-                let mut normal = match part.exact {
-                    Exact::Mesh => {
-                        let n = &mesh.normals;
-                        lerp(n[tri[0] as usize], n[tri[1] as usize], n[tri[2] as usize])
-                            .try_normalize()
-                            .unwrap_or(Vec3::Y)
+                // Spheres and planes are shaded on their exact surface.
+                let exact = match *part.shape {
+                    Shape::Sphere { center, radius } => {
+                        ray.intersect_sphere(center, radius, 0.0, f32::INFINITY)
                     }
-                    Exact::Sphere { center, radius } => {
-                        if let Some(t) = ray.intersect_sphere(center, radius, 0.0, f32::INFINITY) {
-                            position = ray.at(t);
-                        }
-                        ((position - center) / radius)
-                            .try_normalize()
-                            .unwrap_or(Vec3::Y)
+                    Shape::Plane { point, normal } => {
+                        ray.intersect_plane(point, normal, 0.0, f32::INFINITY)
                     }
-                    Exact::Plane { point, normal } => {
-                        if let Some(t) = ray.intersect_plane(point, normal, 0.0, f32::INFINITY) {
-                            position = ray.at(t);
-                        }
-                        normal
-                    }
+                    Shape::Mesh(_) => None,
                 };
-                if back {
-                    normal = -normal;
+                if let Some(t) = exact {
+                    position = ray.at(t);
                 }
+                let hit = ShapeHit::Triangle {
+                    index: local,
+                    weights,
+                };
+                let g = part.shape.surface_at(position, hit, Shading::Phong);
                 let sample = SurfaceSample {
                     position,
-                    normal,
+                    normal: if back { -g.normal } else { g.normal },
                     to_viewer: -ray.direction,
                     material: part.material,
                 };

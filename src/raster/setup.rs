@@ -7,6 +7,7 @@
 //! clipped piece needs no interpolated attributes, and a triangle crossing
 //! the near plane is shaded exactly like an unclipped one.
 
+use crate::scene::clip_to_raster;
 use glam::{Vec3, Vec4};
 
 /// Bits of sub-pixel precision of snapped vertex positions.
@@ -169,14 +170,8 @@ pub fn setup_chunk(clip: &[Vec4], triangles: &[[u32; 3]], first_id: u32, target:
         submitted: triangles.len() as u64,
         ..Default::default()
     };
-    let to_raster = |c: Vec4| {
-        let inv_w = 1.0 / c.w;
-        Vec3::new(
-            (c.x * inv_w + 1.0) * 0.5 * target.width as f32,
-            (1.0 - c.y * inv_w) * 0.5 * target.height as f32,
-            c.z * inv_w,
-        )
-    };
+    let (width, height) = (target.width as f32, target.height as f32);
+    let to_raster = |c: Vec4| clip_to_raster(c, width, height);
     for (k, t) in triangles.iter().enumerate() {
         let id = first_id + k as u32;
         let v = [

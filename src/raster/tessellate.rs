@@ -33,48 +33,13 @@ pub fn sphere_slices(center: Vec3, radius: f32, view: &View) -> u32 {
     (slices as u32).clamp(12, 1024)
 }
 
-/// A UV sphere with `slices` around the y axis and `slices / 2` stacks, with
-/// exact normals. Its vertices lie slightly outside the sphere, by the factor
-/// that gives a regular `slices`-gon the area of its circle, so that the
-/// tessellated silhouette neither shrinks nor grows the sphere on average.
+/// The sphere's tessellation: a [`Mesh::uv_sphere`] whose vertices lie
+/// slightly outside the sphere, by the factor that gives a regular
+/// `slices`-gon the area of its circle, so that the tessellated silhouette
+/// neither shrinks nor grows the sphere on average.
 pub fn sphere(center: Vec3, radius: f32, slices: u32) -> Mesh {
-    let stacks = (slices / 2).max(6);
     let step = 2.0 * PI / slices as f32;
-    let radius = radius * (step / step.sin()).sqrt();
-    let mut mesh = Mesh::default();
-    for i in 0..=stacks {
-        let theta = PI * i as f32 / stacks as f32;
-        for j in 0..=slices {
-            let phi = 2.0 * PI * j as f32 / slices as f32;
-            let n = Vec3::new(
-                theta.sin() * phi.cos(),
-                theta.cos(),
-                -theta.sin() * phi.sin(),
-            );
-            mesh.positions.push(center + radius * n);
-            mesh.normals.push(n);
-        }
-    }
-    // Each quad of the grid (a triangle at the poles) is one polygon, so flat
-    // shading colours quads, not half-quads.
-    let row = slices + 1;
-    for i in 0..stacks {
-        for j in 0..slices {
-            let a = i * row + j;
-            let (b, c, d) = (a + 1, a + row, a + row + 1);
-            let polygon = i * slices + j;
-            if i != 0 {
-                mesh.triangles.push([a, c, b]);
-                mesh.polygons.push(polygon);
-            }
-            if i != stacks - 1 {
-                mesh.triangles.push([b, c, d]);
-                mesh.polygons.push(polygon);
-            }
-        }
-    }
-    fix_winding(&mut mesh, |p| p - center);
-    mesh
+    Mesh::uv_sphere(center, radius * (step / step.sin()).sqrt(), slices)
 }
 
 /// A square grid on the plane through `point` with unit `normal`, centred at
@@ -105,18 +70,8 @@ pub fn plane(point: Vec3, normal: Vec3, eye: Vec3, reach: f32) -> Mesh {
         }
     }
     mesh.polygons = vec![0; mesh.triangles.len()];
-    fix_winding(&mut mesh, |_| normal);
+    mesh.orient_outwards(|_| normal);
     mesh
-}
-
-/// Makes every triangle counter-clockwise seen from the side `outward(p)` points to.
-fn fix_winding(mesh: &mut Mesh, outward: impl Fn(Vec3) -> Vec3) {
-    for t in 0..mesh.triangles.len() {
-        let [a, b, c] = mesh.triangle_positions(t);
-        if (b - a).cross(c - a).dot(outward((a + b + c) / 3.0)) < 0.0 {
-            mesh.triangles[t].swap(1, 2);
-        }
-    }
 }
 
 #[cfg(test)]

@@ -178,13 +178,25 @@ impl View {
     /// pixels from the top-left corner and z in [0, 1].
     #[inline]
     pub fn clip_to_raster(&self, c: Vec4) -> Vec3 {
-        let inv_w = 1.0 / c.w;
-        Vec3::new(
-            (c.x * inv_w + 1.0) * 0.5 * self.width,
-            (1.0 - c.y * inv_w) * 0.5 * self.height,
-            c.z * inv_w,
-        )
+        clip_to_raster(c, self.width, self.height)
     }
+}
+
+/// The raster position of a clip-space point with `w > 0` on an image of
+/// `width × height` pixels: (x, y) in pixels from the top-left corner, z in [0, 1].
+///
+/// # Formula
+/// ```text
+/// x = (c.x/c.w + 1)·width/2    y = (1 − c.y/c.w)·height/2    z = c.z/c.w
+/// ```
+#[inline]
+pub fn clip_to_raster(c: Vec4, width: f32, height: f32) -> Vec3 {
+    let inv_w = 1.0 / c.w;
+    Vec3::new(
+        (c.x * inv_w + 1.0) * 0.5 * width,
+        (1.0 - c.y * inv_w) * 0.5 * height,
+        c.z * inv_w,
+    )
 }
 
 #[cfg(test)]

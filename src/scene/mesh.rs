@@ -12,6 +12,7 @@ use crate::math::{Aabb, Transform};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::collections::HashMap;
+use std::f32::consts::PI;
 
 /// An indexed triangle mesh in world space, with one unit normal per vertex.
 ///
@@ -322,6 +323,59 @@ impl Mesh {
             .for_each(|v| *v = (n * *v).try_normalize().unwrap_or(Vec3::Y));
         if m.determinant() < 0.0 {
             self.triangles.par_iter_mut().for_each(|t| t.swap(1, 2));
+        }
+    }
+
+    /// A UV sphere with `slices` around the y axis and `slices / 2` stacks
+    /// (at least 6), vertices at `radius` from `center`, exact normals,
+    /// counter-clockwise seen from outside. Each quad of the grid (a triangle
+    /// at the poles) is one polygon, so flat shading colours quads.
+    ///
+    pub fn uv_sphere(center: Vec3, radius: f32, slices: u32) -> Mesh {
+        let slices = slices.max(3);
+        let stacks = (slices / 2).max(6);
+        let mut mesh = Mesh::default();
+        for i in 0..=stacks {
+            let theta = PI * i as f32 / stacks as f32;
+            for j in 0..=slices {
+                let phi = 2.0 * PI * j as f32 / slices as f32;
+                let n = Vec3::new(
+                    theta.sin() * phi.cos(),
+                    theta.cos(),
+                    -theta.sin() * phi.sin(),
+                );
+                mesh.positions.push(center + radius * n);
+                mesh.normals.push(n);
+            }
+        }
+        let row = slices + 1;
+        for i in 0..stacks {
+            for j in 0..slices {
+                let a = i * row + j;
+                let (b, c, d) = (a + 1, a + row, a + row + 1);
+                let polygon = i * slices + j;
+                if i != 0 {
+                    mesh.triangles.push([a, c, b]);
+                    mesh.polygons.push(polygon);
+                }
+                if i != stacks - 1 {
+                    mesh.triangles.push([b, c, d]);
+                    mesh.polygons.push(polygon);
+                }
+            }
+        }
+        mesh.orient_outwards(|p| p - center);
+        mesh
+    }
+
+    /// Makes every triangle counter-clockwise seen from the side that
+    /// `outward(centroid)` points to.
+    pub fn orient_outwards(&mut self, outward: impl Fn(Vec3) -> Vec3) {
+        for t in 0..self.triangles.len() {
+            let [a, b, c] = self.triangle_positions(t);
+            if (b - a).cross(c - a).dot(outward((a + b + c) / 3.0)) < 0.0 {
+                self.triangles[t].swap(1, 2);
+            }
         }
     }
 

@@ -9,11 +9,14 @@
 pub(crate) mod camera;
 mod mesh;
 mod overrides;
+mod surface;
 
-pub use camera::{Camera, Projection, View};
+pub use camera::{Camera, Projection, View, clip_to_raster};
 pub use mesh::{Mesh, MeshBuilder, NormalSource};
 pub use overrides::{MAX_DEPTH, MAX_IMAGE_SIZE, MAX_SAMPLES, Overrides, TermOverrides};
+pub use surface::{ShapeHit, SurfaceGeometry, TriangleRanges};
 
+use crate::film::Encoding;
 use crate::math::Rgb;
 use glam::Vec3;
 
@@ -52,27 +55,6 @@ impl Scene {
             })
             .sum()
     }
-}
-
-/// How the film maps linear values to 8-bit pixels.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Deserialize,
-    serde::Serialize,
-    clap::ValueEnum,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum Encoding {
-    /// A value maps directly to a pixel: `round(255 · clamp(v, 0, 1))`, so 0.5 → 128.
-    #[default]
-    Linear,
-    /// The sRGB transfer curve, for display on a monitor.
-    Srgb,
 }
 
 /// The `[image]` table.

@@ -1,7 +1,8 @@
 //! Settings that a command line or a batch manifest changes on a loaded
 //! scene: the `[image]` and `[render]` keys, each optional.
 
-use super::{Backend, Encoding, Scene, Shading, SpecularModel};
+use super::{Backend, Scene, Shading, SpecularModel};
+use crate::film::Encoding;
 
 /// Per-term switches; `None` leaves the scene's setting.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]

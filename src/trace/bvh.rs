@@ -19,12 +19,13 @@ const MAX_LEAF: usize = 8;
 const MIN_LEAF: usize = 4;
 
 /// One node: its box and either two children or a run of primitives.
+#[doc(hidden)]
 ///
 /// An interior node's children are `index` and `index + 1`.
 /// A leaf (`count > 0`) holds `order[index .. index + count]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
-pub struct Node {
+pub(crate) struct Node {
     /// Lower corner.
     pub min: [f32; 3],
     /// Second child (interior) or first primitive (leaf).
@@ -39,9 +40,9 @@ pub struct Node {
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
     /// Nodes, the root first.
-    pub nodes: Vec<Node>,
+    pub(crate) nodes: Vec<Node>,
     /// Primitive indices in leaf order.
-    pub order: Vec<u32>,
+    pub(crate) order: Vec<u32>,
 }
 
 impl Bvh {
@@ -71,6 +72,17 @@ impl Bvh {
         self.traverse_positions(ray, t_min, &mut t_max, |k, t| {
             hit(self.order[k as usize], t)
         });
+    }
+
+    /// The number of nodes.
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Primitive indices in leaf order: callers that store their primitives
+    /// in this order can use [`Bvh::traverse_positions`].
+    pub fn order(&self) -> &[u32] {
+        &self.order
     }
 
     /// Like [`Bvh::traverse`], but hands out positions in [`Bvh::order`]

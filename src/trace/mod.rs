@@ -14,14 +14,15 @@
 //!
 //! Pixels are independent, so the image is the same for any thread count.
 
-pub mod bvh;
+pub(crate) mod bvh;
 
-use crate::film::{Film, Progress, sample_offsets};
+use crate::Progress;
+use crate::film::{Film, sample_offsets};
 use crate::illumination::{
     AlwaysVisible, LightSample, Lighting, SurfaceSample, Visibility, reflect, shade_terms,
 };
 use crate::math::{Aabb, Ray, Rgb};
-use crate::scene::{Material, Mesh, Scene, Shading, Shape, View};
+use crate::scene::{Material, Mesh, Scene, Shading, Shape, ShapeHit, TriangleRanges, View};
 use bvh::Bvh;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -39,12 +40,44 @@ pub struct TraceStats {
     pub nodes: u64,
     /// Seconds spent building the BVHs.
     pub build_seconds: f64,
+    /// Seconds spent tracing, after the build.
+    pub trace_seconds: f64,
     /// Primary rays cast.
     pub primary_rays: u64,
     /// Shadow rays cast.
     pub shadow_rays: u64,
     /// Mirror rays cast.
     pub mirror_rays: u64,
+}
+
+impl std::fmt::Display for TraceStats {
+    /// The lines of `--stats`: build, trace, ray counts and throughput.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "  build     {:10.1} ms  (BVH over {} triangles, {} nodes)",
+            self.build_seconds * 1e3,
+            self.triangles,
+            self.nodes
+        )?;
+        writeln!(
+            f,
+            "  trace     {:10.1} ms  (after the build)",
+            self.trace_seconds * 1e3
+        )?;
+        writeln!(f, "  rays      {:10}     primary", self.primary_rays)?;
+        writeln!(f, "            {:10}     shadow", self.shadow_rays)?;
+        writeln!(f, "            {:10}     mirror", self.mirror_rays)?;
+        if self.trace_seconds > 0.0 {
+            let all = self.primary_rays + self.shadow_rays + self.mirror_rays;
+            writeln!(
+                f,
+                "            {:10.2}     Mrays/s (all rays)",
+                all as f64 / self.trace_seconds / 1e6
+            )?;
+        }
+        Ok(())
+    }
 }
 
 /// A triangle in BVH order: a corner and two edges, ready for Möller–Trumbore.
@@ -66,18 +99,28 @@ enum Hit {
     Plane { index: u32 },
 }
 
+/// A sphere (`a` the centre, `b.x` the radius) or a plane (`a` a point,
+/// `b` the normal), kept unpacked for the intersection loops.
+struct Analytic<'a> {
+    a: Vec3,
+    b: Vec3,
+    shape: &'a Shape,
+    material: &'a Material,
+}
+
 /// The scene prepared for ray queries.
 pub struct Tracer<'a> {
     scene: &'a Scene,
-    /// Meshes and their first global triangle id.
-    meshes: Vec<(&'a Mesh, u32, &'a Material)>,
+    /// Mesh objects, numbered by `ranges`.
+    meshes: Vec<(&'a Shape, &'a Material)>,
+    ranges: TriangleRanges,
     triangles: Vec<Triangle>,
     /// Global triangle id per BVH-order triangle.
     triangle_ids: Vec<u32>,
     triangle_bvh: Bvh,
-    spheres: Vec<(Vec3, f32, &'a Material)>,
+    spheres: Vec<Analytic<'a>>,
     sphere_bvh: Bvh,
-    planes: Vec<(Vec3, Vec3, &'a Material)>,
+    planes: Vec<Analytic<'a>>,
     cull_backfaces: bool,
     stats: TraceStats,
 }
@@ -89,21 +132,33 @@ impl<'a> Tracer<'a> {
         let mut meshes = Vec::new();
         let mut spheres = Vec::new();
         let mut planes = Vec::new();
-        let mut next = 0u32;
+        let mut mesh_list: Vec<&Mesh> = Vec::new();
         for o in &scene.objects {
             let material = &scene.materials[o.material as usize];
-            match &o.shape {
+            let shape = &o.shape;
+            match shape {
                 Shape::Mesh(m) => {
-                    meshes.push((m, next, material));
-                    next += m.triangles.len() as u32;
+                    meshes.push((shape, material));
+                    mesh_list.push(m);
                 }
-                &Shape::Sphere { center, radius } => spheres.push((center, radius, material)),
-                &Shape::Plane { point, normal } => planes.push((point, normal, material)),
+                &Shape::Sphere { center, radius } => spheres.push(Analytic {
+                    a: center,
+                    b: Vec3::splat(radius),
+                    shape,
+                    material,
+                }),
+                &Shape::Plane { point, normal } => planes.push(Analytic {
+                    a: point,
+                    b: normal,
+                    shape,
+                    material,
+                }),
             }
         }
-        let corners: Vec<[Vec3; 3]> = meshes
+        let ranges = TriangleRanges::new(mesh_list.iter().map(|m| m.triangles.len()));
+        let corners: Vec<[Vec3; 3]> = mesh_list
             .par_iter()
-            .flat_map_iter(|(m, _, _)| (0..m.triangles.len()).map(|t| m.triangle_positions(t)))
+            .flat_map_iter(|m| (0..m.triangles.len()).map(|t| m.triangle_positions(t)))
             .collect();
         let bounds: Vec<Aabb> = corners
             .par_iter()
@@ -124,21 +179,22 @@ impl<'a> Tracer<'a> {
             .collect();
         let sphere_bounds: Vec<Aabb> = spheres
             .iter()
-            .map(|&(c, r, _)| Aabb {
-                min: c - Vec3::splat(r),
-                max: c + Vec3::splat(r),
+            .map(|s| Aabb {
+                min: s.a - s.b,
+                max: s.a + s.b,
             })
             .collect();
         let sphere_bvh = Bvh::build(&sphere_bounds);
         let stats = TraceStats {
             triangles: corners.len() as u64,
-            nodes: (triangle_bvh.nodes.len() + sphere_bvh.nodes.len()) as u64,
+            nodes: (triangle_bvh.node_count() + sphere_bvh.node_count()) as u64,
             build_seconds: start.elapsed().as_secs_f64(),
             ..Default::default()
         };
         Tracer {
             scene,
             meshes,
+            ranges,
             triangle_ids: triangle_bvh.order.clone(),
             triangles,
             triangle_bvh,
@@ -171,7 +227,7 @@ impl<'a> Tracer<'a> {
             true
         });
         self.sphere_bvh.traverse(ray, t_min, t_best, |i, t_limit| {
-            let (c, r, _) = self.spheres[i as usize];
+            let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
             let far_only = cull && (ray.origin - c).length_squared() < r * r;
             if far_only {
                 return false;
@@ -183,7 +239,8 @@ impl<'a> Tracer<'a> {
             }
             false
         });
-        for (i, &(point, normal, _)) in self.planes.iter().enumerate() {
+        for (i, p) in self.planes.iter().enumerate() {
+            let (point, normal) = (p.a, p.b);
             if cull && normal.dot(d) > 0.0 {
                 continue;
             }
@@ -209,7 +266,7 @@ impl<'a> Tracer<'a> {
         self.triangle_bvh
             .traverse_positions(ray, t_min, &mut limit, |k, limit| {
                 let tri = &self.triangles[k as usize];
-                if let Some((t, u, v)) = intersect(tri, ray, t_min, *limit)
+                if let Some((t, u, v)) = tri.intersect(ray, t_min, *limit)
                     && accept(k, t, u, v)
                 {
                     *limit = t;
@@ -225,14 +282,16 @@ impl<'a> Tracer<'a> {
         let mut limit = t_max;
         self.triangle_bvh
             .traverse_positions(ray, 0.0, &mut limit, |k, limit| {
-                blocked = intersect(&self.triangles[k as usize], ray, 0.0, *limit).is_some();
+                blocked = self.triangles[k as usize]
+                    .intersect(ray, 0.0, *limit)
+                    .is_some();
                 blocked
             });
         if blocked {
             return true;
         }
         self.sphere_bvh.traverse(ray, 0.0, t_max, |i, limit| {
-            let (c, r, _) = self.spheres[i as usize];
+            let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
             blocked = ray.intersect_sphere(c, r, 0.0, *limit).is_some();
             blocked
         });
@@ -241,7 +300,7 @@ impl<'a> Tracer<'a> {
         }
         self.planes
             .iter()
-            .any(|&(p, n, _)| ray.intersect_plane(p, n, 0.0, t_max).is_some())
+            .any(|p| ray.intersect_plane(p.a, p.b, 0.0, t_max).is_some())
     }
 }
 
@@ -259,75 +318,50 @@ struct Surface<'a> {
     material: &'a Material,
 }
 
-#[inline]
-fn intersect(tri: &Triangle, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
-    let pv = ray.direction.cross(tri.e2);
-    let det = tri.e1.dot(pv);
-    if det.abs() < 1e-12 {
-        return None;
+impl Triangle {
+    #[inline]
+    fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
+        ray.intersect_triangle(self.p0, self.e1, self.e2, t_min, t_max)
     }
-    let inv = 1.0 / det;
-    let tv = ray.origin - tri.p0;
-    let u = tv.dot(pv) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let qv = tv.cross(tri.e1);
-    let v = ray.direction.dot(qv) * inv;
-    if v < 0.0 || u + v > 1.0 {
-        return None;
-    }
-    let t = tri.e2.dot(qv) * inv;
-    (t > t_min && t < t_max).then_some((t, u, v))
 }
 
 impl Tracer<'_> {
     fn surface(&self, ray: &Ray, t: f32, hit: HitRef, shading: Shading) -> Surface<'_> {
         let position = ray.at(t);
-        let (geometric, normal, material) = match hit.0 {
+        let (shape, shape_hit, material) = match hit.0 {
             Hit::Triangle { index, u, v } => {
-                let gid = self.triangle_ids[index as usize];
-                let m = self.meshes.partition_point(|&(_, first, _)| first <= gid) - 1;
-                let (mesh, first, material) = self.meshes[m];
-                let local = (gid - first) as usize;
-                let tri = &self.triangles[index as usize];
-                let g = tri.e1.cross(tri.e2).try_normalize().unwrap_or(Vec3::Y);
-                let n = match shading {
-                    Shading::Flat => g,
-                    _ => {
-                        let [a, b, c] = mesh.triangles[local];
-                        let nn = &mesh.normals;
-                        (nn[a as usize] * (1.0 - u - v) + nn[b as usize] * u + nn[c as usize] * v)
-                            .try_normalize()
-                            .unwrap_or(g)
-                    }
-                };
-                (g, n, material)
+                let (m, local) = self.ranges.locate(self.triangle_ids[index as usize]);
+                let (shape, material) = self.meshes[m];
+                let weights = Vec3::new(1.0 - u - v, u, v);
+                (
+                    shape,
+                    ShapeHit::Triangle {
+                        index: local,
+                        weights,
+                    },
+                    material,
+                )
             }
             Hit::Sphere { index } => {
-                let (c, r, material) = self.spheres[index as usize];
-                let n = ((position - c) / r).try_normalize().unwrap_or(Vec3::Y);
-                (n, n, material)
+                let s = &self.spheres[index as usize];
+                (s.shape, ShapeHit::Exact, s.material)
             }
             Hit::Plane { index } => {
-                let (_, n, material) = self.planes[index as usize];
-                (n, n, material)
+                let p = &self.planes[index as usize];
+                (p.shape, ShapeHit::Exact, p.material)
             }
         };
-        if geometric.dot(ray.direction) > 0.0 {
-            Surface {
-                position,
-                geometric: -geometric,
-                normal: -normal,
-                material,
-            }
+        let g = shape.surface_at(position, shape_hit, shading);
+        let side = if g.geometric.dot(ray.direction) > 0.0 {
+            -1.0
         } else {
-            Surface {
-                position,
-                geometric,
-                normal,
-                material,
-            }
+            1.0
+        };
+        Surface {
+            position,
+            geometric: side * g.geometric,
+            normal: side * g.normal,
+            material,
         }
     }
 }
@@ -356,7 +390,7 @@ fn offset_origin(p: Vec3, geometric: Vec3, towards: Vec3) -> Vec3 {
 }
 
 impl Visibility for ShadowRays<'_> {
-    fn is_unoccluded(&self, point: Vec3, _normal: Vec3, light: &LightSample) -> bool {
+    fn is_unoccluded(&self, point: Vec3, light: &LightSample) -> bool {
         self.counter.fetch_add(1, Ordering::Relaxed);
         let origin = offset_origin(point, self.geometric, light.to_light);
         let ray = Ray::new(origin, light.to_light);
@@ -372,6 +406,7 @@ impl Visibility for ShadowRays<'_> {
 /// Renders the scene with the ray tracer.
 pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, TraceStats) {
     let tracer = Tracer::new(scene);
+    let clock = std::time::Instant::now();
     let image = &scene.image;
     let view = scene.camera.view(image.width, image.height);
     let lighting = Lighting::from_scene(scene);
@@ -413,6 +448,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, TraceStats) {
     stats.primary_rays = (image.width as u64) * (image.height as u64) * offsets.len() as u64;
     stats.shadow_rays = counters[0].load(Ordering::Relaxed);
     stats.mirror_rays = counters[1].load(Ordering::Relaxed);
+    stats.trace_seconds = clock.elapsed().as_secs_f64();
     (film, stats)
 }
 
@@ -541,7 +577,7 @@ mod tests {
             for (ox, oy, oz, dx, dy, dz) in rays {
                 let Some(dir) = Vec3::new(dx, dy, dz).try_normalize() else { continue };
                 let ray = Ray::new(Vec3::new(ox, oy, oz), dir);
-                let brute = tracer.triangles.iter().filter_map(|t| intersect(t, &ray, 0.0, f32::INFINITY)).map(|h| h.0).fold(f32::INFINITY, f32::min);
+                let brute = tracer.triangles.iter().filter_map(|t| t.intersect(&ray, 0.0, f32::INFINITY)).map(|h| h.0).fold(f32::INFINITY, f32::min);
                 let bvh = tracer.closest_hit(&ray, 0.0, f32::INFINITY, false).map_or(f32::INFINITY, |h| h.0);
                 prop_assert_eq!(bvh, brute);
                 prop_assert_eq!(tracer.occluded(&ray, f32::INFINITY), brute.is_finite());
@@ -551,49 +587,7 @@ mod tests {
 
     #[test]
     fn rays_from_inside_a_closed_mesh_always_hit() {
-        // A closed icosphere-like UV sphere with shared vertices (built by the mesh builder).
-        let mut b = crate::scene::MeshBuilder::new();
-        let (slices, stacks) = (37u32, 19u32);
-        b.positions.push(Vec3::Y);
-        for i in 1..stacks {
-            let theta = std::f32::consts::PI * i as f32 / stacks as f32;
-            for j in 0..slices {
-                let phi = std::f32::consts::TAU * j as f32 / slices as f32;
-                b.positions.push(Vec3::new(
-                    theta.sin() * phi.cos(),
-                    theta.cos(),
-                    theta.sin() * phi.sin(),
-                ));
-            }
-        }
-        b.positions.push(-Vec3::Y);
-        let south = b.positions.len() as u32 - 1;
-        let ring = |i: u32, j: u32| 1 + (i - 1) * slices + j % slices;
-        for j in 0..slices {
-            b.add_polygon([(0, None), (ring(1, j + 1), None), (ring(1, j), None)], 0);
-            b.add_polygon(
-                [
-                    (south, None),
-                    (ring(stacks - 1, j), None),
-                    (ring(stacks - 1, j + 1), None),
-                ],
-                0,
-            );
-        }
-        for i in 1..stacks - 1 {
-            for j in 0..slices {
-                b.add_polygon(
-                    [
-                        (ring(i, j), None),
-                        (ring(i, j + 1), None),
-                        (ring(i + 1, j + 1), None),
-                        (ring(i + 1, j), None),
-                    ],
-                    0,
-                );
-            }
-        }
-        let scene = scene_of(vec![b.build(60.0).0]);
+        let scene = scene_of(vec![Mesh::uv_sphere(Vec3::ZERO, 1.0, 37)]);
         let tracer = Tracer::new(&scene);
         let mut state = 12345u32;
         let mut next = || {

@@ -343,7 +343,10 @@ fn culling_halves_the_triangles_and_keeps_the_image() {
     let culled = illume::render(&s, &NoProgress);
     s.render.cull_backfaces = false;
     let all = illume::render(&s, &NoProgress);
-    let (c, a) = (culled.raster.setup, all.raster.setup);
+    let (c, a) = (
+        culled.stats.raster().unwrap().setup,
+        all.stats.raster().unwrap().setup,
+    );
     assert_eq!(c.submitted, a.submitted);
     // Every triangle is culled or not by its facing (tiny ones may cover no sample).
     assert_eq!(c.culled + c.binned + c.empty, a.binned + a.empty);

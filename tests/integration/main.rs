@@ -10,8 +10,9 @@ mod scenes;
 mod trace;
 
 use glam::Vec3;
-use illume::film::{Film, NoProgress, encode};
-use illume::scene::{Backend, Encoding, Mesh, MeshBuilder, Object, Scene, Shape};
+use illume::NoProgress;
+use illume::film::{Encoding, Film, encode};
+use illume::scene::{Backend, Mesh, MeshBuilder, Object, Scene, Shape};
 use std::path::{Path, PathBuf};
 
 /// A scene from TOML text (mesh paths relative to the repository's `scenes/`).
@@ -72,64 +73,9 @@ pub fn shared_models() -> Option<PathBuf> {
     }
 }
 
-/// A UV sphere mesh with `slices` around y, built through the mesh builder
-/// (normals computed, smooth).
+/// A UV sphere mesh with `slices` around y (the one builder, exact normals).
 pub fn uv_sphere(center: Vec3, radius: f32, slices: u32) -> Mesh {
-    let stacks = slices / 2;
-    let mut b = MeshBuilder::new();
-    b.positions.push(center + Vec3::Y * radius);
-    for i in 1..stacks {
-        let theta = std::f32::consts::PI * i as f32 / stacks as f32;
-        for j in 0..slices {
-            let phi = std::f32::consts::TAU * j as f32 / slices as f32;
-            b.positions.push(
-                center
-                    + radius
-                        * Vec3::new(
-                            theta.sin() * phi.cos(),
-                            theta.cos(),
-                            -theta.sin() * phi.sin(),
-                        ),
-            );
-        }
-    }
-    let south = b.positions.len() as u32;
-    b.positions.push(center - Vec3::Y * radius);
-    let ring = |i: u32, j: u32| 1 + (i - 1) * slices + j % slices;
-    for j in 0..slices {
-        b.add_polygon([(0, None), (ring(1, j), None), (ring(1, j + 1), None)], 0);
-        b.add_polygon(
-            [
-                (south, None),
-                (ring(stacks - 1, j + 1), None),
-                (ring(stacks - 1, j), None),
-            ],
-            0,
-        );
-    }
-    for i in 1..stacks - 1 {
-        for j in 0..slices {
-            b.add_polygon(
-                [
-                    (ring(i, j), None),
-                    (ring(i + 1, j), None),
-                    (ring(i + 1, j + 1), None),
-                    (ring(i, j + 1), None),
-                ],
-                0,
-            );
-        }
-    }
-    let (mesh, _) = b.build(90.0);
-    // Make the winding face outwards whatever the parametrisation's orientation.
-    let mut mesh = mesh;
-    for t in 0..mesh.triangles.len() {
-        let [a, bb, c] = mesh.triangle_positions(t);
-        if (bb - a).cross(c - a).dot((a + bb + c) / 3.0 - center) < 0.0 {
-            mesh.triangles[t].swap(1, 2);
-        }
-    }
-    mesh
+    Mesh::uv_sphere(center, radius, slices)
 }
 
 /// Adds a mesh object with the named material.

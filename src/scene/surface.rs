@@ -1,0 +1,176 @@
+//! From a hit to a surface: the one place where a point that a backend found
+//! visible on an object becomes the geometry the illumination model needs
+//! (in the spirit of pbrt's `Triangle::InteractionFromIntersection`). The
+//! rasterizer's resolve pass and the ray tracer both call
+//! [`Shape::surface_at`]; textures, vertex colours and `explain` extend it here.
+
+use super::{Mesh, Shading, Shape};
+use glam::Vec3;
+
+/// Where on a shape a visible point lies.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ShapeHit {
+    /// Triangle `index` of a mesh (or of a shape's tessellation), at
+    /// barycentric `weights` (w0, w1, w2) of its corners, summing to 1.
+    Triangle {
+        /// The triangle, local to the mesh.
+        index: u32,
+        /// Barycentric weights of the corners.
+        weights: Vec3,
+    },
+    /// A point on an analytic sphere or plane (the position says where).
+    Exact,
+}
+
+/// The geometry at a visible point.
+///
+/// # Guarantees
+/// Both normals are unit length and finite, and on the same side of the
+/// surface (the front, where the geometric normal points).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceGeometry {
+    /// The geometric (face) normal: where the surface itself faces.
+    pub geometric: Vec3,
+    /// The shading normal: the face normal for flat shading, else the
+    /// interpolated vertex normal or the analytic normal.
+    pub normal: Vec3,
+}
+
+impl Shape {
+    /// The surface of this shape at `position`, which `hit` locates.
+    ///
+    /// A triangle hit on a sphere or plane (the rasterizer's tessellation)
+    /// still gets the analytic normal at `position`.
+    pub fn surface_at(&self, position: Vec3, hit: ShapeHit, shading: Shading) -> SurfaceGeometry {
+        match (self, hit) {
+            (Shape::Mesh(mesh), ShapeHit::Triangle { index, weights }) => {
+                let geometric = mesh.face_normal(index as usize);
+                let normal = match shading {
+                    Shading::Flat => geometric,
+                    _ => mesh.interpolated_normal(index as usize, weights, geometric),
+                };
+                SurfaceGeometry { geometric, normal }
+            }
+            (&Shape::Sphere { center, radius }, _) => {
+                let n = ((position - center) / radius)
+                    .try_normalize()
+                    .unwrap_or(Vec3::Y);
+                SurfaceGeometry {
+                    geometric: n,
+                    normal: n,
+                }
+            }
+            (&Shape::Plane { normal, .. }, _) => SurfaceGeometry {
+                geometric: normal,
+                normal,
+            },
+            (Shape::Mesh(_), ShapeHit::Exact) => SurfaceGeometry {
+                geometric: Vec3::Y,
+                normal: Vec3::Y,
+            },
+        }
+    }
+}
+
+impl Mesh {
+    /// The unit normal of triangle `t`'s plane, `(p1 − p0) × (p2 − p0)`
+    /// normalised, or +y for a degenerate triangle.
+    #[inline]
+    pub fn face_normal(&self, t: usize) -> Vec3 {
+        let [a, b, c] = self.triangle_positions(t);
+        (b - a).cross(c - a).try_normalize().unwrap_or(Vec3::Y)
+    }
+
+    /// The vertex normals of triangle `t` interpolated with barycentric
+    /// `weights` and normalised; `fallback` where they cancel out.
+    #[inline]
+    pub fn interpolated_normal(&self, t: usize, weights: Vec3, fallback: Vec3) -> Vec3 {
+        let [a, b, c] = self.triangles[t];
+        let n = &self.normals;
+        (n[a as usize] * weights.x + n[b as usize] * weights.y + n[c as usize] * weights.z)
+            .try_normalize()
+            .unwrap_or(fallback)
+    }
+}
+
+/// Global triangle ids over a list of meshes, numbered one after another:
+/// which mesh an id belongs to and its index there. Both backends number
+/// their triangles this way.
+#[derive(Clone, Debug, Default)]
+pub struct TriangleRanges {
+    first: Vec<u32>,
+}
+
+impl TriangleRanges {
+    /// Ranges for meshes with these triangle counts, in order.
+    pub fn new(counts: impl IntoIterator<Item = usize>) -> Self {
+        let mut next = 0u32;
+        let first = counts
+            .into_iter()
+            .map(|n| {
+                let f = next;
+                next += n as u32;
+                f
+            })
+            .collect();
+        TriangleRanges { first }
+    }
+
+    /// The first global id of mesh `slot`.
+    #[inline]
+    pub fn first(&self, slot: usize) -> u32 {
+        self.first[slot]
+    }
+
+    /// The mesh that global triangle `id` belongs to, and the triangle's index in it.
+    ///
+    /// # Panics
+    /// If there are no meshes.
+    #[inline]
+    pub fn locate(&self, id: u32) -> (usize, u32) {
+        let slot = self.first.partition_point(|&f| f <= id) - 1;
+        (slot, id - self.first[slot])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_locate_ids_and_skip_empty_meshes() {
+        let r = TriangleRanges::new([3, 0, 2, 5]);
+        assert_eq!(r.locate(0), (0, 0));
+        assert_eq!(r.locate(2), (0, 2));
+        assert_eq!(r.locate(3), (2, 0));
+        assert_eq!(r.locate(4), (2, 1));
+        assert_eq!(r.locate(9), (3, 4));
+        assert_eq!(r.first(3), 5);
+    }
+
+    #[test]
+    fn flat_uses_the_face_and_smooth_interpolates() {
+        let mesh = Mesh {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+            normals: vec![Vec3::Z, Vec3::new(1.0, 0.0, 1.0).normalize(), Vec3::Z],
+            triangles: vec![[0, 1, 2]],
+            polygons: Vec::new(),
+        };
+        let shape = Shape::Mesh(mesh);
+        let hit = ShapeHit::Triangle {
+            index: 0,
+            weights: Vec3::new(0.0, 1.0, 0.0),
+        };
+        let flat = shape.surface_at(Vec3::X, hit, Shading::Flat);
+        assert_eq!(flat.normal, Vec3::Z);
+        let smooth = shape.surface_at(Vec3::X, hit, Shading::Phong);
+        assert!(smooth.normal.distance(Vec3::new(1.0, 0.0, 1.0).normalize()) < 1e-6);
+        assert_eq!(smooth.geometric, Vec3::Z);
+        let sphere = Shape::Sphere {
+            center: Vec3::ONE,
+            radius: 2.0,
+        };
+        let s = sphere.surface_at(Vec3::new(1.0, 3.0, 1.0), ShapeHit::Exact, Shading::Flat);
+        assert_eq!(s.normal, Vec3::Y);
+    }
+}
