@@ -16,6 +16,27 @@ use crate::scene::{Material, Mesh};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+/// What kind of problem a [`FileError`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The file cannot be read: missing, a folder, no permission, not text.
+    Unreadable,
+    /// The content breaks its format: syntax, an unknown key, a wrong type,
+    /// a malformed record.
+    Malformed,
+    /// A required key or value is absent.
+    Missing,
+    /// A value lies outside its range: negative, NaN or infinite, too large,
+    /// an index past the end.
+    OutOfRange,
+    /// Keys or values that contradict each other.
+    Conflict,
+    /// A name that nothing defines (a material, an embedded mesh).
+    Undefined,
+    /// Valid, but not something illume supports.
+    Unsupported,
+}
+
 /// A problem with an input file, stated so that a user can fix it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub struct FileError {
@@ -23,6 +44,8 @@ pub struct FileError {
     pub path: PathBuf,
     /// The 1-based line, where the format has lines.
     pub line: Option<usize>,
+    /// What kind of problem it is.
+    pub kind: ErrorKind,
     /// What is wrong.
     pub message: String,
     /// What to do about it.
@@ -44,7 +67,7 @@ impl fmt::Display for FileError {
 }
 
 impl FileError {
-    /// An error at `line` of `path`.
+    /// An error at `line` of `path`, of kind [`ErrorKind::Malformed`] (see [`FileError::kind`]).
     pub fn new(
         path: &Path,
         line: Option<usize>,
@@ -54,9 +77,15 @@ impl FileError {
         FileError {
             path: path.to_path_buf(),
             line,
+            kind: ErrorKind::Malformed,
             message: message.into(),
             fix: fix.into(),
         }
+    }
+
+    /// The same error, of another kind.
+    pub fn kind(self, kind: ErrorKind) -> Self {
+        FileError { kind, ..self }
     }
 }
 
@@ -111,13 +140,15 @@ pub fn load_mesh(
             None,
             "glTF meshes are not supported yet",
             "convert the mesh to OBJ or PLY (for example with Blender or assimp)",
-        )),
+        )
+        .kind(ErrorKind::Unsupported)),
         _ => Err(FileError::new(
             path,
             None,
             format!("unknown mesh format '.{ext}'"),
             "use a Wavefront OBJ (.obj) or PLY (.ply) file",
-        )),
+        )
+        .kind(ErrorKind::Unsupported)),
     }
 }
 
@@ -134,6 +165,7 @@ pub(crate) fn read_text(path: &Path) -> Result<String, FileError> {
             ),
             "save the file as UTF-8",
         )
+        .kind(ErrorKind::Unreadable)
     })
 }
 
@@ -146,4 +178,5 @@ fn read_error(path: &Path, e: &std::io::Error) -> FileError {
         _ => "check that the file exists and is readable",
     };
     FileError::new(path, None, format!("cannot read the file: {e}"), fix)
+        .kind(ErrorKind::Unreadable)
 }

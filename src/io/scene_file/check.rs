@@ -1,0 +1,147 @@
+//! Checks shared by every table's builder: each refuses a value out of its
+//! range with the line of the value and a fix.
+
+use super::raw::{RawCoef, S};
+use crate::io::{ErrorKind, FileError};
+use crate::math::Rgb;
+use glam::Vec3;
+use std::ops::Range;
+use std::path::Path;
+
+pub(super) struct Ctx<'a> {
+    pub(super) text: &'a str,
+    pub(super) path: &'a Path,
+}
+
+impl Ctx<'_> {
+    pub(super) fn line(&self, span: &Range<usize>) -> usize {
+        self.text[..span.start.min(self.text.len())]
+            .bytes()
+            .filter(|&b| b == b'\n')
+            .count()
+            + 1
+    }
+
+    /// An error of `kind` at the line of `span`.
+    pub(super) fn err(
+        &self,
+        kind: ErrorKind,
+        span: &Range<usize>,
+        message: impl Into<String>,
+        fix: impl Into<String>,
+    ) -> FileError {
+        FileError::new(self.path, Some(self.line(span)), message, fix).kind(kind)
+    }
+
+    pub(super) fn finite3(&self, v: &S<[f32; 3]>, what: &str) -> Result<Vec3, FileError> {
+        let a = Vec3::from(*v.get_ref());
+        if !a.is_finite() {
+            return Err(self.err(
+                ErrorKind::OutOfRange,
+                &v.span(),
+                format!("{what} has a NaN or infinite component"),
+                "use finite numbers",
+            ));
+        }
+        Ok(a)
+    }
+
+    pub(super) fn colour(
+        &self,
+        v: &S<[f32; 3]>,
+        what: &str,
+        max: Option<f32>,
+    ) -> Result<Rgb, FileError> {
+        let c = self.finite3(v, what)?;
+        self.check_range(c, &v.span(), what, max)
+    }
+
+    pub(super) fn coef(
+        &self,
+        v: &S<RawCoef>,
+        what: &str,
+        max: Option<f32>,
+    ) -> Result<Rgb, FileError> {
+        let c = v.get_ref().rgb();
+        if !c.is_finite() {
+            return Err(self.err(
+                ErrorKind::OutOfRange,
+                &v.span(),
+                format!("{what} is NaN or infinite"),
+                "use finite numbers",
+            ));
+        }
+        self.check_range(c, &v.span(), what, max)
+    }
+
+    pub(super) fn check_range(
+        &self,
+        c: Rgb,
+        span: &Range<usize>,
+        what: &str,
+        max: Option<f32>,
+    ) -> Result<Rgb, FileError> {
+        if c.min_element() < 0.0 {
+            return Err(self.err(
+                ErrorKind::OutOfRange,
+                span,
+                format!("{what} is negative ({} {} {})", c.x, c.y, c.z),
+                "intensities and coefficients must be ≥ 0",
+            ));
+        }
+        if let Some(m) = max.filter(|&m| c.max_element() > m) {
+            return Err(self.err(
+                ErrorKind::OutOfRange,
+                span,
+                format!("{what} ({} {} {}) is above {m}", c.x, c.y, c.z),
+                format!("{what} must lie in [0, {m}]"),
+            ));
+        }
+        Ok(c)
+    }
+
+    pub(super) fn positive(&self, v: &S<f32>, what: &str) -> Result<f32, FileError> {
+        let x = *v.get_ref();
+        if !(x.is_finite() && x > 0.0) {
+            return Err(self.err(
+                ErrorKind::OutOfRange,
+                &v.span(),
+                format!("{what} must be a finite number > 0, not {x}"),
+                format!("give {what} a positive value"),
+            ));
+        }
+        Ok(x)
+    }
+
+    pub(super) fn unit(&self, v: &S<f32>, what: &str) -> Result<f32, FileError> {
+        let x = *v.get_ref();
+        if !(0.0..=1.0).contains(&x) {
+            return Err(self.err(
+                ErrorKind::OutOfRange,
+                &v.span(),
+                format!("{what} must lie in [0, 1], not {x}"),
+                format!("give {what} a value between 0 and 1"),
+            ));
+        }
+        Ok(x)
+    }
+
+    pub(super) fn int_in(
+        &self,
+        v: &S<i64>,
+        what: &str,
+        lo: i64,
+        hi: i64,
+    ) -> Result<u32, FileError> {
+        let x = *v.get_ref();
+        if !(lo..=hi).contains(&x) {
+            return Err(self.err(
+                ErrorKind::OutOfRange,
+                &v.span(),
+                format!("{what} must be an integer from {lo} to {hi}, not {x}"),
+                format!("set {what} within {lo}..={hi}"),
+            ));
+        }
+        Ok(x as u32)
+    }
+}

@@ -1,0 +1,239 @@
+//! The `[ambient]`, `[depth_cue]` and `[[lights]]` tables.
+
+use super::check::Ctx;
+use super::raw::{
+    RawAmbient, RawAttenuation, RawCurve, RawDepthCue, RawField, RawLight, RawLightKind, S,
+};
+use crate::io::{ErrorKind, FileError};
+use crate::math::Rgb;
+use crate::scene::{Ambient, AmbientField, Attenuation, DepthCue, DepthCueCurve, Light};
+
+/// The `[ambient]` table.
+pub(super) fn ambient(ctx: &Ctx, raw: Option<&RawAmbient>) -> Result<Ambient, FileError> {
+    let mut ambient = Ambient::default();
+    if let Some(a) = raw {
+        match (&a.intensity, &a.field) {
+            (Some(_), Some(f)) => {
+                return Err(ctx.err(
+                    ErrorKind::Conflict,
+                    &f.span(),
+                    "[ambient] has both `intensity` and `field`",
+                    "keep one of them",
+                ));
+            }
+            (Some(i), None) => {
+                ambient = Ambient::Constant(ctx.coef(i, "ambient intensity", None)?)
+            }
+            (None, Some(f)) => ambient = Ambient::Field(ambient_field(ctx, f)?),
+            (None, None) => {}
+        }
+    }
+
+    Ok(ambient)
+}
+
+/// The `[depth_cue]` table; `None` when absent.
+pub(super) fn depth_cue(
+    ctx: &Ctx,
+    raw: Option<&S<RawDepthCue>>,
+) -> Result<Option<DepthCue>, FileError> {
+    Ok(match raw {
+        None => None,
+        Some(d) => {
+            let r = d.get_ref();
+            let front = *r.front.get_ref();
+            let back = *r.back.get_ref();
+            if !front.is_finite() || !back.is_finite() || front >= back {
+                return Err(ctx.err(
+                    ErrorKind::OutOfRange,
+                    &r.back.span(),
+                    format!("depth cue front ({front}) must be less than back ({back})"),
+                    "make front < back (distances from the eye along the view axis)",
+                ));
+            }
+            Some(DepthCue {
+                color: r
+                    .color
+                    .as_ref()
+                    .map(|c| ctx.colour(c, "depth cue color", None))
+                    .transpose()?
+                    .unwrap_or(Rgb::ZERO),
+                front,
+                back,
+                front_scale: r
+                    .front_scale
+                    .as_ref()
+                    .map(|v| ctx.unit(v, "front_scale"))
+                    .transpose()?
+                    .unwrap_or(1.0),
+                back_scale: r
+                    .back_scale
+                    .as_ref()
+                    .map(|v| ctx.unit(v, "back_scale"))
+                    .transpose()?
+                    .unwrap_or(0.0),
+                curve: match (r.curve, &r.steepness) {
+                    (Some(RawCurve::Sigmoid), k) => DepthCueCurve::Sigmoid {
+                        steepness: k
+                            .as_ref()
+                            .map(|k| ctx.positive(k, "steepness"))
+                            .transpose()?
+                            .unwrap_or(crate::scene::DEFAULT_SIGMOID_STEEPNESS),
+                    },
+                    (_, Some(k)) => {
+                        return Err(ctx.err(
+                            ErrorKind::Conflict,
+                            &k.span(),
+                            "`steepness` applies only to curve = \"sigmoid\"",
+                            "remove steepness, or set curve = \"sigmoid\"",
+                        ));
+                    }
+                    (Some(RawCurve::Smoothstep), None) => DepthCueCurve::Smoothstep,
+                    (Some(RawCurve::Linear) | None, None) => DepthCueCurve::Linear,
+                },
+            })
+        }
+    })
+}
+
+/// The `[[lights]]` array.
+pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileError> {
+    let mut lights = Vec::new();
+    for l in raw {
+        let r = l.get_ref();
+        let intensity = r
+            .intensity
+            .as_ref()
+            .map(|i| ctx.coef(i, "light intensity", None))
+            .transpose()?
+            .unwrap_or(Rgb::ONE);
+        let kind = r.kind.unwrap_or(RawLightKind::Point);
+        lights.push(match kind {
+            RawLightKind::Point => {
+                let Some(p) = &r.position else {
+                    return Err(ctx.err(
+                        ErrorKind::Missing,
+                        &l.span(),
+                        "a point light needs `position`",
+                        "add position = [x, y, z], or kind = \"directional\" with a direction",
+                    ));
+                };
+                Light::Point {
+                    position: ctx.finite3(p, "light position")?,
+                    intensity,
+                    attenuation: r
+                        .attenuation
+                        .as_ref()
+                        .map(|a| attenuation(ctx, a))
+                        .transpose()?
+                        .unwrap_or_default(),
+                }
+            }
+            RawLightKind::Directional => {
+                let Some(d) = &r.direction else {
+                    return Err(ctx.err(
+                        ErrorKind::Missing,
+                        &l.span(),
+                        "a directional light needs `direction`",
+                        "add direction = [x, y, z], the way the light travels",
+                    ));
+                };
+                let Some(direction) = ctx.finite3(d, "light direction")?.try_normalize() else {
+                    return Err(ctx.err(
+                        ErrorKind::OutOfRange,
+                        &d.span(),
+                        "the light direction has zero length",
+                        "give a direction such as [0, -1, 0]",
+                    ));
+                };
+                if let Some(a) = &r.attenuation {
+                    return Err(ctx.err(
+                        ErrorKind::Conflict,
+                        &a.span(),
+                        "a directional light has no attenuation (f_att = 1)",
+                        "remove `attenuation` or use a point light",
+                    ));
+                }
+                Light::Directional {
+                    direction,
+                    intensity,
+                }
+            }
+        });
+    }
+
+    Ok(lights)
+}
+
+fn attenuation(ctx: &Ctx, a: &S<RawAttenuation>) -> Result<Attenuation, FileError> {
+    match a.get_ref() {
+        RawAttenuation::Named(n) => match n.as_str() {
+            "none" => Ok(Attenuation::None),
+            "inverse" => Ok(Attenuation::Inverse),
+            "inverse-square" => Ok(Attenuation::InverseSquare),
+            other => Err(ctx.err(
+                ErrorKind::OutOfRange,
+                &a.span(),
+                format!("unknown attenuation '{other}'"),
+                "use \"none\", \"inverse\", \"inverse-square\" or { c1 = 1.0, c2 = 0.0, c3 = 0.0 }",
+            )),
+        },
+        RawAttenuation::Coefficients { c1, c2, c3 } => {
+            let (c1, c2, c3) = (c1.unwrap_or(1.0), c2.unwrap_or(0.0), c3.unwrap_or(0.0));
+            let all = [c1, c2, c3];
+            if all.iter().any(|c| !c.is_finite() || *c < 0.0) || all.iter().all(|c| *c == 0.0) {
+                return Err(ctx.err(
+                    ErrorKind::OutOfRange,
+                    &a.span(),
+                    format!(
+                        "attenuation coefficients ({c1}, {c2}, {c3}) must be finite, ≥ 0 and not all 0"
+                    ),
+                    "use e.g. { c1 = 1.0, c2 = 0.05, c3 = 0.01 }",
+                ));
+            }
+            Ok(Attenuation::Safe { c1, c2, c3 })
+        }
+    }
+}
+
+fn ambient_field(ctx: &Ctx, f: &S<RawField>) -> Result<AmbientField, FileError> {
+    let r = f.get_ref();
+    if r.fit.is_some() || r.samples.is_some() {
+        return Err(ctx.err(
+            ErrorKind::Unsupported,
+            &f.span(),
+            "fitting the ambient field to measured samples is not supported yet",
+            "give the polynomial's coefficients: field = { r = [c0, cx, cy, cz], g = [...], b = [...] }",
+        ));
+    }
+    let (Some(cr), Some(cg), Some(cb)) = (&r.r, &r.g, &r.b) else {
+        return Err(ctx.err(
+            ErrorKind::Missing,
+            &f.span(),
+            "an ambient field needs coefficient lists r, g and b",
+            "field = { r = [c0, cx, cy, cz], g = [...], b = [...] }",
+        ));
+    };
+    let len = cr.len();
+    if cg.len() != len || cb.len() != len || !(len == 4 || len == 10) {
+        return Err(ctx.err(
+            ErrorKind::OutOfRange,
+            &f.span(),
+            "r, g and b must each have 4 (linear) or 10 (quadratic) coefficients",
+            "linear: [c0, cx, cy, cz]; quadratic adds [cxx, cyy, czz, cxy, cyz, czx]",
+        ));
+    }
+    if cr.iter().chain(cg).chain(cb).any(|c| !c.is_finite()) {
+        return Err(ctx.err(
+            ErrorKind::OutOfRange,
+            &f.span(),
+            "an ambient field coefficient is NaN or infinite",
+            "use finite numbers",
+        ));
+    }
+    Ok(if len == 4 {
+        AmbientField::Linear([cr, cg, cb].map(|c| [c[0], c[1], c[2], c[3]]))
+    } else {
+        AmbientField::Quadratic([cr, cg, cb].map(|c| std::array::from_fn(|i| c[i])))
+    })
+}

@@ -1,0 +1,192 @@
+//! The TOML scene file (SPEC §3, every key in `docs/scene-format.md`).
+//!
+//! Parsing goes in two steps: serde reads the text into the `raw` types that
+//! keep the source span of every value (unknown keys and wrong types are
+//! refused there, with their line), then one builder per table checks every
+//! value's range (with the helpers in `check`) and turns it into part of a
+//! [`Scene`], reporting the line of the offending value.
+
+mod check;
+mod lighting;
+mod materials;
+mod objects;
+mod raw;
+mod settings;
+
+use super::{ErrorKind, FileError};
+use crate::scene::Scene;
+use check::Ctx;
+use raw::RawScene;
+use std::path::Path;
+
+/// The embedded default scene (also at `scenes/default.toml`).
+pub const DEFAULT_SCENE: &str = include_str!("../../../scenes/default.toml");
+/// The Utah teapot, embedded for the default scene (provenance in `assets/PROVENANCE.md`).
+pub(super) const TEAPOT_OBJ: &str = include_str!("../../../assets/teapot.obj");
+
+/// Where mesh paths in a scene are looked up.
+pub(super) enum MeshSource<'a> {
+    /// Relative to this directory (the scene file's).
+    Dir(&'a Path),
+    /// From the meshes embedded in the binary.
+    Embedded,
+}
+
+/// Reads and checks the scene file at `path`; mesh paths are relative to it.
+pub fn load_scene(path: &Path) -> Result<Scene, FileError> {
+    let text = super::read_text(path)?;
+    let dir = path.parent().unwrap_or(Path::new(""));
+    build(&text, path, MeshSource::Dir(dir))
+}
+
+/// Checks a scene given as text. With `dir`, mesh paths are relative to it;
+/// without, only the embedded meshes (`teapot.obj`) can be named, as in the
+/// embedded default scene.
+pub fn parse_scene(text: &str, name: &Path, dir: Option<&Path>) -> Result<Scene, FileError> {
+    build(
+        text,
+        name,
+        dir.map_or(MeshSource::Embedded, MeshSource::Dir),
+    )
+}
+
+fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError> {
+    let ctx = Ctx { text, path };
+    let raw: RawScene = toml::from_str(text).map_err(|e| {
+        let line = e.span().map(|s| ctx.line(&s));
+        let message = e.message().trim().to_string();
+        let fix = if message.contains("unknown field") {
+            "remove or rename the key (every key is listed in docs/scene-format.md)"
+        } else if message.contains("unknown variant") {
+            "use one of the values listed in the message"
+        } else if message.contains("missing field") {
+            "add the missing key"
+        } else {
+            "fix the TOML syntax or the value's type (docs/scene-format.md)"
+        };
+        let kind = if message.contains("missing field") {
+            ErrorKind::Missing
+        } else {
+            ErrorKind::Malformed
+        };
+        FileError::new(path, line, message, fix).kind(kind)
+    })?;
+
+    // Table by table, in the order of the format's reference.
+    let image = settings::image(&ctx, raw.image.as_ref())?;
+    let camera = settings::camera(&ctx, raw.camera.as_ref())?;
+    let render = settings::render(&ctx, raw.render.as_ref())?;
+    let ambient = lighting::ambient(&ctx, raw.ambient.as_ref())?;
+    let depth_cue = lighting::depth_cue(&ctx, raw.depth_cue.as_ref())?;
+    let lights = lighting::lights(&ctx, &raw.lights)?;
+    let (mut materials, material_ids) = materials::materials(&ctx, &raw.materials)?;
+    let objects = objects::objects(&ctx, &raw.objects, &material_ids, &mut materials, &meshes)?;
+    Ok(Scene {
+        image,
+        camera,
+        render,
+        ambient,
+        depth_cue,
+        lights,
+        materials,
+        objects,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Rgb;
+    use crate::scene::{DepthCueCurve, Shape};
+
+    fn parse(text: &str) -> Result<Scene, FileError> {
+        parse_scene(text, Path::new("test.toml"), None)
+    }
+
+    #[test]
+    fn default_scene_parses() {
+        let s = parse(DEFAULT_SCENE).unwrap();
+        assert!(s.lights.len() >= 2);
+        assert!(s.objects.iter().any(|o| matches!(o.shape, Shape::Mesh(_))));
+        assert!(
+            s.objects
+                .iter()
+                .any(|o| matches!(o.shape, Shape::Plane { .. }))
+        );
+    }
+
+    #[test]
+    fn missing_and_contradictory_keys_have_their_kinds() {
+        let e = parse("[[lights]]\nkind = \"point\"\n").unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::Missing, Some(1)));
+        let e = parse("[ambient]\nintensity = 0.2\nfield = { r = [0, 0, 0, 0], g = [0, 0, 0, 0], b = [0, 0, 0, 0] }\n").unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::Conflict, Some(3)));
+        let e =
+            parse("[depth_cue]\nfront = 1.0\nback = 2.0\ncurve = \"linear\"\nsteepness = 3.0\n")
+                .unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::Conflict, Some(5)));
+    }
+
+    #[test]
+    fn sigmoid_steepness_defaults_to_ten() {
+        let s = parse("[depth_cue]\nfront = 1.0\nback = 2.0\ncurve = \"sigmoid\"\n").unwrap();
+        let curve = s.depth_cue.unwrap().curve;
+        assert_eq!(curve, DepthCueCurve::Sigmoid { steepness: 10.0 });
+        let s = parse("[depth_cue]\nfront = 1.0\nback = 2.0\ncurve = \"smoothstep\"\n").unwrap();
+        assert_eq!(s.depth_cue.unwrap().curve, DepthCueCurve::Smoothstep);
+    }
+
+    #[test]
+    fn coefficients_multiply_colours() {
+        let s = parse("[materials.m]\ncolor = [0.5, 1.0, 0.0]\nka = 0.4\nkd = [0.2, 0.4, 0.6]\nks = 0.5\nspecular_color = [1.0, 0.5, 0.25]\n[[objects]]\nsphere = { center = [0, 0, 0], radius = 1 }\nmaterial = \"m\"\n").unwrap();
+        let m = &s.materials[s.objects[0].material as usize];
+        assert_eq!(m.ka, Rgb::new(0.2, 0.4, 0.0));
+        assert_eq!(m.kd, Rgb::new(0.1, 0.4, 0.0));
+        assert_eq!(m.ks, Rgb::new(0.5, 0.25, 0.125));
+    }
+
+    #[test]
+    fn errors_carry_lines() {
+        let cases: &[(&str, usize, &str)] = &[
+            ("[camera]\nnear = 10.0\nfar = 1.0\n", 3, "less than far"),
+            ("[camera]\nup = [0, 0, 0]\n", 2, "zero length"),
+            ("\n[materials.a]\nkd = 1.5\n", 3, "above 1"),
+            (
+                "[[lights]]\nposition = [0, 0, 0]\nintensity = [-1, 0, 0]\n",
+                3,
+                "negative",
+            ),
+            ("[image]\nwidth = 0\n", 2, "width"),
+            ("[image]\nwidht = 3\n", 2, "unknown field"),
+            ("[render]\nbackend = \"rays\"\n", 2, "unknown variant"),
+            (
+                "[[objects]]\nsphere = { center = [0, 0, 0], radius = 1 }\nmaterial = \"nope\"\n",
+                3,
+                "not defined",
+            ),
+            ("[camera]\nfov = nan\n", 2, "fov"),
+            (
+                "[camera]\neye = [0, 0, 0]\ntarget = [0, 0, 0]\n",
+                2,
+                "degenerate",
+            ),
+            (
+                "[depth_cue]\nfront = 5.0\nback = 1.0\n",
+                3,
+                "less than back",
+            ),
+        ];
+        for (text, line, needle) in cases {
+            let e = parse(text).unwrap_err();
+            let expected_kind = match *needle {
+                "unknown field" | "unknown variant" => ErrorKind::Malformed,
+                "not defined" => ErrorKind::Undefined,
+                _ => ErrorKind::OutOfRange,
+            };
+            assert_eq!(e.kind, expected_kind, "{text}: {e}");
+            assert_eq!(e.line, Some(*line), "{text}: {e}");
+            assert!(e.to_string().contains(needle), "{text}: {e}");
+            assert!(!e.fix.is_empty());
+        }
+    }
+}

@@ -1,0 +1,241 @@
+//! The `[[objects]]` array: spheres, planes and meshes, with their
+//! transforms; mesh files are loaded here.
+
+use super::check::Ctx;
+use super::raw::{RawCoef, RawObject, S};
+use super::{MeshSource, TEAPOT_OBJ};
+use crate::io::{ErrorKind, FileError, MeshPart, load_mesh, load_obj};
+use crate::math::Transform;
+use crate::scene::{Material, MaterialId, Object, Shape};
+use glam::Vec3;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// The `[[objects]]` array; materials that meshes bring are appended to `materials`.
+pub(super) fn objects(
+    ctx: &Ctx,
+    raw: &[S<RawObject>],
+    material_ids: &HashMap<String, MaterialId>,
+    materials: &mut Vec<Material>,
+    meshes: &MeshSource,
+) -> Result<Vec<Object>, FileError> {
+    let mut objects = Vec::new();
+    for (index, o) in raw.iter().enumerate() {
+        let r = o.get_ref();
+        let name = r
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("object {}", index + 1));
+        let material = match &r.material {
+            Some(m) => Some(*material_ids.get(m.get_ref()).ok_or_else(|| {
+                let mut known: Vec<&str> = material_ids.keys().map(|s| s.as_str()).collect();
+                known.sort();
+                ctx.err(
+                    ErrorKind::Undefined,
+                    &m.span(),
+                    format!("material '{}' is not defined", m.get_ref()),
+                    if known.is_empty() {
+                        "define it in a [materials.NAME] table".to_string()
+                    } else {
+                        format!(
+                            "define [materials.{}] or use one of: {}",
+                            m.get_ref(),
+                            known.join(", ")
+                        )
+                    },
+                )
+            })?),
+            None => None,
+        };
+        let transform = match &r.transform {
+            Some(t) => {
+                let tr = t.get_ref();
+                let scale = tr.scale.map(RawCoef::rgb).unwrap_or(Vec3::ONE);
+                let transform = Transform {
+                    translate: Vec3::from(tr.translate.unwrap_or([0.0; 3])),
+                    rotate_degrees: Vec3::new(
+                        tr.rotate_x.unwrap_or(0.0),
+                        tr.rotate_y.unwrap_or(0.0),
+                        tr.rotate_z.unwrap_or(0.0),
+                    ),
+                    scale,
+                };
+                if !(transform.translate.is_finite()
+                    && transform.rotate_degrees.is_finite()
+                    && scale.is_finite())
+                    || scale.abs().min_element() == 0.0
+                {
+                    return Err(ctx.err(
+                        ErrorKind::OutOfRange,
+                        &t.span(),
+                        "the transform has a NaN, infinite or zero-scale component",
+                        "use finite numbers and a non-zero scale",
+                    ));
+                }
+                transform
+            }
+            None => Transform::default(),
+        };
+        let shapes = [r.sphere.is_some(), r.plane.is_some(), r.mesh.is_some()]
+            .iter()
+            .filter(|&&b| b)
+            .count();
+        if shapes != 1 {
+            return Err(ctx.err(
+                ErrorKind::Missing,
+                &o.span(),
+                format!(
+                    "{name} must have exactly one of `sphere`, `plane` or `mesh` (it has {shapes})"
+                ),
+                "give each [[objects]] entry one shape",
+            ));
+        }
+        let m = transform.to_world_from_object();
+        if let Some(s) = &r.sphere {
+            let raw_s = s.get_ref();
+            let center = Vec3::from(raw_s.center);
+            if !(center.is_finite() && raw_s.radius.is_finite() && raw_s.radius > 0.0) {
+                return Err(ctx.err(
+                    ErrorKind::OutOfRange,
+                    &s.span(),
+                    "a sphere needs a finite center and a radius > 0",
+                    "e.g. sphere = { center = [0, 1, 0], radius = 0.5 }",
+                ));
+            }
+            let sc = transform.scale.abs();
+            if sc.max_element() - sc.min_element() > 1e-6 * sc.max_element() {
+                return Err(ctx.err(
+                    ErrorKind::Conflict,
+                    &s.span(),
+                    "a sphere cannot be scaled unevenly",
+                    "use one scale factor, or a mesh for an ellipsoid",
+                ));
+            }
+            objects.push(Object {
+                name,
+                shape: Shape::Sphere {
+                    center: m.transform_point3(center),
+                    radius: raw_s.radius * sc.x,
+                },
+                material: material.unwrap_or(0),
+            });
+        } else if let Some(p) = &r.plane {
+            let raw_p = p.get_ref();
+            let point = Vec3::from(raw_p.point);
+            let normal = Vec3::from(raw_p.normal);
+            let Some(normal) = normal.try_normalize().filter(|_| point.is_finite()) else {
+                return Err(ctx.err(
+                    ErrorKind::OutOfRange,
+                    &p.span(),
+                    "a plane needs a finite point and a non-zero normal",
+                    "e.g. plane = { point = [0, 0, 0], normal = [0, 1, 0] }",
+                ));
+            };
+            objects.push(Object {
+                name,
+                shape: Shape::Plane {
+                    point: m.transform_point3(point),
+                    normal: (transform.to_normal_matrix() * normal).normalize(),
+                },
+                material: material.unwrap_or(0),
+            });
+        } else if let Some(mesh_path) = &r.mesh {
+            let crease = match &r.crease_angle {
+                Some(c) => {
+                    let a = *c.get_ref();
+                    if !(0.0..=180.0).contains(&a) {
+                        return Err(ctx.err(
+                            ErrorKind::OutOfRange,
+                            &c.span(),
+                            format!("crease_angle must lie in [0, 180] degrees, not {a}"),
+                            "use e.g. crease_angle = 60.0",
+                        ));
+                    }
+                    a
+                }
+                None => 60.0,
+            };
+            let parts = load_object_mesh(ctx, mesh_path, meshes, crease, material.is_none())?;
+            for part in parts {
+                let MeshPart {
+                    name: part_name,
+                    mut mesh,
+                    material: file_material,
+                } = part;
+                mesh.transform(&transform);
+                let id = match (material, file_material) {
+                    (Some(id), _) => id,
+                    (None, Some(mut fm)) => {
+                        fm.name = format!("{}:{}", mesh_path.get_ref(), fm.name);
+                        materials.push(fm);
+                        materials.len() as MaterialId - 1
+                    }
+                    (None, None) => 0,
+                };
+                objects.push(Object {
+                    name: if part_name == "default" {
+                        name.clone()
+                    } else {
+                        format!("{name}/{part_name}")
+                    },
+                    shape: Shape::Mesh(mesh),
+                    material: id,
+                });
+            }
+        }
+    }
+
+    Ok(objects)
+}
+
+fn load_object_mesh(
+    ctx: &Ctx,
+    mesh_path: &S<String>,
+    source: &MeshSource,
+    crease: f32,
+    materials: bool,
+) -> Result<Vec<MeshPart>, FileError> {
+    let rel = PathBuf::from(mesh_path.get_ref());
+    let wrap = |e: FileError| {
+        // Keep the mesh file's own location, and say which scene line asked for it.
+        FileError {
+            fix: format!(
+                "{} (the mesh is named at {}:{})",
+                e.fix,
+                ctx.path.display(),
+                ctx.line(&mesh_path.span())
+            ),
+            ..e
+        }
+    };
+    match source {
+        MeshSource::Dir(dir) => {
+            let full = dir.join(&rel);
+            if !full.is_file() {
+                return Err(ctx.err(
+                    ErrorKind::Missing,
+                    &mesh_path.span(),
+                    format!(
+                        "mesh file '{}' does not exist (looked for {})",
+                        rel.display(),
+                        full.display()
+                    ),
+                    "check the path; it is relative to the scene file",
+                ));
+            }
+            load_mesh(&full, crease, materials).map_err(wrap)
+        }
+        MeshSource::Embedded => {
+            if rel.file_name().and_then(|n| n.to_str()) == Some("teapot.obj") {
+                load_obj(TEAPOT_OBJ, Path::new("<embedded teapot.obj>"), crease, None).map_err(wrap)
+            } else {
+                Err(ctx.err(
+                    ErrorKind::Undefined,
+                    &mesh_path.span(),
+                    format!("'{}' is not an embedded mesh", rel.display()),
+                    "the embedded scene can only use teapot.obj",
+                ))
+            }
+        }
+    }
+}

@@ -1,0 +1,152 @@
+//! The `[image]`, `[camera]` and `[render]` tables.
+
+use super::check::Ctx;
+use super::raw::{RawCamera, RawImage, RawProjection, RawRender};
+use crate::io::{ErrorKind, FileError};
+use crate::scene::{
+    Camera, ImageSettings, MAX_DEPTH, MAX_IMAGE_SIZE, MAX_SAMPLES, Projection, RenderSettings,
+    Terms,
+};
+
+/// The `[image]` table.
+pub(super) fn image(ctx: &Ctx, raw: Option<&RawImage>) -> Result<ImageSettings, FileError> {
+    let mut image = ImageSettings::default();
+    if let Some(i) = raw {
+        if let Some(w) = &i.width {
+            image.width = ctx.int_in(w, "width", 1, MAX_IMAGE_SIZE as i64)?;
+        }
+        if let Some(h) = &i.height {
+            image.height = ctx.int_in(h, "height", 1, MAX_IMAGE_SIZE as i64)?;
+        }
+        if let Some(b) = &i.background {
+            image.background = ctx.colour(b, "background", None)?;
+        }
+        if let Some(s) = &i.samples {
+            image.samples = ctx.int_in(s, "samples", 1, MAX_SAMPLES as i64)?;
+        }
+        image.encoding = i.encoding.unwrap_or(image.encoding);
+    }
+
+    Ok(image)
+}
+
+/// The `[camera]` table.
+pub(super) fn camera(ctx: &Ctx, raw: Option<&RawCamera>) -> Result<Camera, FileError> {
+    let mut camera = Camera::default();
+    let mut camera_span = 0..0;
+    if let Some(c) = raw {
+        if let Some(v) = &c.eye {
+            camera.eye = ctx.finite3(v, "eye")?;
+            camera_span = v.span();
+        }
+        if let Some(v) = &c.target {
+            camera.target = ctx.finite3(v, "target")?;
+        }
+        if let Some(v) = &c.up {
+            camera.up = ctx.finite3(v, "up")?;
+            if camera.up.length_squared() == 0.0 {
+                return Err(ctx.err(
+                    ErrorKind::OutOfRange,
+                    &v.span(),
+                    "the up vector has zero length",
+                    "give a direction such as [0, 1, 0]",
+                ));
+            }
+            camera_span = v.span();
+        }
+        if let Some(v) = &c.fov {
+            let f = *v.get_ref();
+            if !(f > 0.0 && f < 180.0) {
+                return Err(ctx.err(
+                    ErrorKind::OutOfRange,
+                    &v.span(),
+                    format!("fov must lie strictly between 0 and 180 degrees, not {f}"),
+                    "use e.g. fov = 45.0",
+                ));
+            }
+            camera.fov_y_degrees = f;
+        }
+        if let Some(v) = &c.near {
+            camera.near = ctx.positive(v, "near")?;
+        }
+        if let Some(v) = &c.far {
+            camera.far = ctx.positive(v, "far")?;
+            if camera.near >= camera.far {
+                return Err(ctx.err(
+                    ErrorKind::OutOfRange,
+                    &v.span(),
+                    format!(
+                        "near ({}) must be less than far ({})",
+                        camera.near, camera.far
+                    ),
+                    "make near smaller than far",
+                ));
+            }
+        }
+        if camera.near >= camera.far {
+            let span = c.near.as_ref().map(|n| n.span()).unwrap_or(0..0);
+            return Err(ctx.err(
+                ErrorKind::OutOfRange,
+                &span,
+                format!(
+                    "near ({}) must be less than far ({})",
+                    camera.near, camera.far
+                ),
+                "make near smaller than far",
+            ));
+        }
+        if c.projection == Some(RawProjection::Orthographic) {
+            let Some(h) = &c.view_height else {
+                return Err(FileError::new(
+                    ctx.path,
+                    None,
+                    "an orthographic camera needs `view_height`",
+                    "add view_height = <world units> to [camera]",
+                )
+                .kind(ErrorKind::Missing));
+            };
+            camera.projection = Projection::Orthographic {
+                view_height: ctx.positive(h, "view_height")?,
+            };
+        }
+    }
+    if crate::math::Frame::from_look_at(camera.eye, camera.target, camera.up).is_none() {
+        return Err(ctx.err(
+            ErrorKind::OutOfRange,
+            &camera_span,
+            "the camera is degenerate: eye equals target, or up is parallel to the view direction",
+            "move the target away from the eye, or choose another up vector",
+        ));
+    }
+
+    Ok(camera)
+}
+
+/// The `[render]` table.
+pub(super) fn render(ctx: &Ctx, raw: Option<&RawRender>) -> Result<RenderSettings, FileError> {
+    let mut render = RenderSettings::default();
+    if let Some(r) = raw {
+        render.backend = r.backend.unwrap_or(render.backend);
+        render.shading = r.shading.unwrap_or(render.shading);
+        render.cull_backfaces = r.cull_backfaces.unwrap_or(render.cull_backfaces);
+        render.specular = r.specular.unwrap_or(render.specular);
+        render.shadows = r.shadows.unwrap_or(render.shadows);
+        if let Some(d) = &r.max_depth {
+            render.max_depth = ctx.int_in(d, "max_depth", 0, MAX_DEPTH as i64)?;
+        }
+        if let Some(t) = &r.terms {
+            let d = Terms::default();
+            render.terms = Terms {
+                ambient: t.ambient.unwrap_or(d.ambient),
+                diffuse: t.diffuse.unwrap_or(d.diffuse),
+                specular: t.specular.unwrap_or(d.specular),
+                attenuation: t.attenuation.unwrap_or(d.attenuation),
+                depth_cue: t.depth_cue.unwrap_or(d.depth_cue),
+                mirror: t.mirror.unwrap_or(d.mirror),
+                emission: t.emission.unwrap_or(d.emission),
+            };
+        }
+    }
+
+    Ok(render)
+}
