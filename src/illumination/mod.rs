@@ -155,10 +155,22 @@ pub fn shade(sample: &SurfaceSample, lighting: &Lighting, visibility: &impl Visi
 }
 
 /// The model's terms at a point, each on its own.
+#[inline]
 pub fn shade_terms(
     sample: &SurfaceSample,
     lighting: &Lighting,
     visibility: &impl Visibility,
+) -> TermContributions {
+    shade_terms_observed(sample, lighting, visibility, &mut ())
+}
+
+/// [`shade_terms`], telling `observer` each light's share as it is computed:
+/// the one code path for rendering and for `explain`.
+pub fn shade_terms_observed<O: Observer>(
+    sample: &SurfaceSample,
+    lighting: &Lighting,
+    visibility: &impl Visibility,
+    observer: &mut O,
 ) -> TermContributions {
     let m = sample.material;
     let terms = lighting.terms;
@@ -179,29 +191,141 @@ pub fn shade_terms(
     if terms.ambient {
         out.ambient = ambient_at(lighting.ambient, sample.position) * m.ka;
     }
-    if !(terms.diffuse || terms.specular) {
+    if !(terms.diffuse || terms.specular) && !O::WANTS_DETAIL {
         return out;
     }
     let n = sample.normal;
     let v = sample.to_viewer;
     let model = m.specular.unwrap_or(lighting.specular);
-    for light in lighting.lights {
+    for (index, light) in lighting.lights.iter().enumerate() {
         let Some(ls) = sample_light(light, sample.position, terms.attenuation) else {
+            observer.light(&LightTerm::unreachable(index));
             continue;
         };
         let n_dot_l = n.dot(ls.to_light);
-        if n_dot_l <= 0.0 || !visibility.is_unoccluded(sample.position, &ls) {
-            continue;
+        let facing = n_dot_l > 0.0;
+        let visible = facing && visibility.is_unoccluded(sample.position, &ls);
+        let mut record = LightTerm {
+            index,
+            sample: Some(ls),
+            n_dot_l,
+            visible,
+            highlight: None,
+            diffuse: Rgb::ZERO,
+            specular: Rgb::ZERO,
+        };
+        if visible {
+            if terms.diffuse {
+                record.diffuse = ls.radiance * m.kd * n_dot_l;
+                out.diffuse += record.diffuse;
+            }
+            if terms.specular && (m.ks != Rgb::ZERO || O::WANTS_DETAIL) {
+                let h = highlight(model, n, ls.to_light, v, m.shininess);
+                if m.ks != Rgb::ZERO {
+                    record.specular = ls.radiance * m.ks * h.factor;
+                    out.specular += record.specular;
+                }
+                record.highlight = Some(h);
+            }
         }
-        if terms.diffuse {
-            out.diffuse += ls.radiance * m.kd * n_dot_l;
-        }
-        if terms.specular && m.ks != Rgb::ZERO {
-            out.specular +=
-                ls.radiance * m.ks * specular_factor(model, n, ls.to_light, v, m.shininess);
-        }
+        observer.light(&record);
     }
     out
+}
+
+/// One light's share at a point, as [`shade_terms_observed`] computed it:
+/// the quantities of SPEC §1 for `explain`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightTerm {
+    /// The light's index in the scene.
+    pub index: usize,
+    /// L, d, f_att and `f_att·I_p`; `None` when the point is at the light.
+    pub sample: Option<LightSample>,
+    /// N·L = cos θ (≤ 0: the light is behind the surface and adds nothing).
+    pub n_dot_l: f32,
+    /// Whether the light reaches the point: N·L > 0 and nothing blocks it.
+    pub visible: bool,
+    /// The specular geometry, where the specular term was evaluated.
+    pub highlight: Option<Highlight>,
+    /// `f_att·I_p·k_d·max(N·L, 0)`.
+    pub diffuse: Rgb,
+    /// `f_att·I_p·k_s·spec`.
+    pub specular: Rgb,
+}
+
+impl LightTerm {
+    fn unreachable(index: usize) -> Self {
+        LightTerm {
+            index,
+            sample: None,
+            n_dot_l: 0.0,
+            visible: false,
+            highlight: None,
+            diffuse: Rgb::ZERO,
+            specular: Rgb::ZERO,
+        }
+    }
+}
+
+/// The specular geometry for one light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Highlight {
+    /// Phong (R·V) or Blinn–Phong (N·H).
+    pub model: SpecularModel,
+    /// R = 2(N·L)N − L for Phong, H = normalize(L + V) for Blinn–Phong.
+    pub vector: Vec3,
+    /// R·V or N·H.
+    pub cosine: f32,
+    /// spec = max(cosine, 0)^n.
+    pub factor: f32,
+}
+
+/// Receives each light's share as the model computes it (for `explain`);
+/// `()` receives nothing and costs nothing.
+pub trait Observer {
+    /// Whether the observer wants the specular geometry even where k_s = 0.
+    const WANTS_DETAIL: bool = true;
+    /// One light's share.
+    fn light(&mut self, term: &LightTerm);
+}
+
+impl Observer for () {
+    const WANTS_DETAIL: bool = false;
+    #[inline]
+    fn light(&mut self, _: &LightTerm) {}
+}
+
+impl Observer for Vec<LightTerm> {
+    fn light(&mut self, term: &LightTerm) {
+        self.push(*term);
+    }
+}
+
+/// The specular geometry and factor for a light with `N·L > 0` (see [`specular_factor`]).
+#[inline]
+pub fn highlight(
+    model: SpecularModel,
+    n: Vec3,
+    to_light: Vec3,
+    to_viewer: Vec3,
+    shininess: f32,
+) -> Highlight {
+    let (vector, cosine) = match model {
+        SpecularModel::Phong => {
+            let r = reflect(to_light, n);
+            (r, r.dot(to_viewer))
+        }
+        SpecularModel::Blinn => match (to_light + to_viewer).try_normalize() {
+            Some(h) => (h, n.dot(h)),
+            None => (Vec3::ZERO, 0.0),
+        },
+    };
+    Highlight {
+        model,
+        vector,
+        cosine,
+        factor: cosine.max(0.0).powf(shininess),
+    }
 }
 
 /// `spec`: the specular factor for a light with `N·L > 0`.
@@ -219,14 +343,7 @@ pub fn specular_factor(
     to_viewer: Vec3,
     shininess: f32,
 ) -> f32 {
-    let cos = match model {
-        SpecularModel::Phong => reflect(to_light, n).dot(to_viewer),
-        SpecularModel::Blinn => match (to_light + to_viewer).try_normalize() {
-            Some(h) => n.dot(h),
-            None => 0.0,
-        },
-    };
-    cos.max(0.0).powf(shininess)
+    highlight(model, n, to_light, to_viewer, shininess).factor
 }
 
 /// `R = 2(N·L)N − L`, the mirror image of `l` about the unit normal `n`.
