@@ -16,6 +16,7 @@
 //! - `raster` (private): clip, cull, bin, scan-convert, resolve and shade.
 //! - `trace` (private): BVH, closest hits, shadow rays, mirror recursion.
 //! - [`io`]: scene files, OBJ/MTL, PLY in; PNG, PFM out.
+//! - [`explain()`]: every quantity of the model behind one pixel.
 //!
 //! ```
 //! let scene = illume::io::parse_scene(illume::io::DEFAULT_SCENE, "default".as_ref(), None).unwrap();
@@ -28,6 +29,7 @@
 
 #![warn(missing_docs)]
 
+mod explain;
 pub mod film;
 pub mod illumination;
 pub mod io;
@@ -37,6 +39,7 @@ mod raster;
 pub mod scene;
 mod trace;
 
+pub use explain::{Explanation, explain};
 pub use film::Film;
 pub use progress::{NoProgress, Progress};
 pub use raster::{RasterStats, SetupStats};

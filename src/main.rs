@@ -29,6 +29,8 @@ struct Cli {
 enum Command {
     /// Render a scene file (or the embedded default scene) to a PNG or PFM image.
     Render(RenderArgs),
+    /// Explain one pixel: what each sample hit and every term of the model there.
+    Explain(ExplainArgs),
 }
 
 #[derive(Args)]
@@ -40,6 +42,54 @@ struct RenderArgs {
     #[arg(short, long, default_value = "illume.png")]
     output: PathBuf,
 
+    #[command(flatten)]
+    settings: SettingArgs,
+
+    /// Print the time of each stage, triangle and pixel counts, and peak memory.
+    #[arg(long)]
+    stats: bool,
+
+    /// Render this many times and report the median render time (benchmarking).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    repeat: u32,
+
+    /// No progress bar.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct ExplainArgs {
+    /// The scene file (TOML). Without it, the embedded default scene.
+    scene: Option<PathBuf>,
+
+    /// The pixel to explain, `X,Y` from the top-left corner (0,0).
+    #[arg(long, value_parser = parse_pixel)]
+    pixel: (u32, u32),
+
+    /// Print one JSON object (SPEC §4) instead of text.
+    #[arg(long)]
+    json: bool,
+
+    #[command(flatten)]
+    settings: SettingArgs,
+}
+
+fn parse_pixel(s: &str) -> Result<(u32, u32), String> {
+    let (x, y) = s
+        .split_once(',')
+        .ok_or_else(|| format!("'{s}' is not X,Y (e.g. --pixel 320,240)"))?;
+    let n = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("'{v}' is not a pixel coordinate (a whole number ≥ 0)"))
+    };
+    Ok((n(x)?, n(y)?))
+}
+
+/// The scene settings a command line may change (both `render` and `explain`).
+#[derive(Args)]
+struct SettingArgs {
     /// Visible-surface backend.
     #[arg(long, value_enum)]
     backend: Option<Backend>,
@@ -107,24 +157,13 @@ struct RenderArgs {
     /// Encode the PNG with the sRGB curve instead of the direct mapping (0.5 → 128).
     #[arg(long)]
     srgb: bool,
-
-    /// Print the time of each stage, triangle and pixel counts, and peak memory.
-    #[arg(long)]
-    stats: bool,
-
-    /// Render this many times and report the median render time (benchmarking).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
-    repeat: u32,
-
-    /// No progress bar.
-    #[arg(short, long)]
-    quiet: bool,
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(args),
+        Command::Explain(args) => explain(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -132,7 +171,7 @@ fn main() {
     }
 }
 
-impl RenderArgs {
+impl SettingArgs {
     /// The scene settings this command line changes.
     fn overrides(&self) -> Overrides {
         let flag = |on: bool, off: bool| match (on, off) {
@@ -186,15 +225,7 @@ fn render(args: RenderArgs) -> Result<()> {
     }
 
     let t_load = Instant::now();
-    let mut scene = match &args.scene {
-        Some(path) => io::load_scene(path)?,
-        None => io::parse_scene(
-            io::DEFAULT_SCENE,
-            Path::new("<embedded default scene>"),
-            None,
-        )?,
-    };
-    args.overrides().apply(&mut scene);
+    let scene = load(args.scene.as_deref(), &args.settings)?;
     let load = t_load.elapsed();
 
     let pixels = scene.image.width as u64 * scene.image.height as u64;
@@ -222,6 +253,38 @@ fn render(args: RenderArgs) -> Result<()> {
     if args.stats {
         print_stats(&scene, &output, load, render_time, &times, write);
     }
+    Ok(())
+}
+
+/// The scene file (or the embedded default) with the command line's settings applied.
+fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
+    let mut scene = match path {
+        Some(path) => io::load_scene(path)?,
+        None => io::parse_scene(
+            io::DEFAULT_SCENE,
+            Path::new("<embedded default scene>"),
+            None,
+        )?,
+    };
+    settings.overrides().apply(&mut scene);
+    Ok(scene)
+}
+
+fn explain(args: ExplainArgs) -> Result<()> {
+    let scene = load(args.scene.as_deref(), &args.settings)?;
+    let (x, y) = args.pixel;
+    let explanation = illume::explain(&scene, x, y).map_err(|e| {
+        anyhow::anyhow!("{e}\n  fix: pick a pixel inside the image, or change --width/--height")
+    })?;
+    let text = if args.json {
+        let mut t = serde_json::to_string_pretty(&explanation.to_json(&scene))?;
+        t.push('\n');
+        t
+    } else {
+        explanation.to_text(&scene)
+    };
+    use std::io::Write as _;
+    let _ = std::io::stdout().write_all(text.as_bytes());
     Ok(())
 }
 

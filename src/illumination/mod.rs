@@ -16,6 +16,10 @@
 //! 1975); Blinn, "Models of light reflection for computer synthesized pictures"
 //! (SIGGRAPH 1977); Foley, van Dam et al., *Computer Graphics*, §16.1.
 
+mod record;
+
+pub use record::{BounceRecord, CueRecord, HitRecord, Interpolation, SampleRecord, VertexShade};
+
 use crate::math::Rgb;
 use crate::scene::{
     Ambient, AmbientField, Attenuation, DepthCue, DepthCueCurve, Light, Material, Scene,
@@ -138,6 +142,15 @@ impl<'a> Lighting<'a> {
         }
     }
 
+    /// The depth cue's record at view depth `depth`, if a depth cue applies.
+    pub fn cue_record(&self, depth: f32) -> Option<CueRecord> {
+        self.depth_cue.map(|cue| CueRecord {
+            z: depth,
+            s: cue.scale(depth),
+            color: cue.color,
+        })
+    }
+
     /// Applies depth cueing to the intensity of a point at view depth `depth`.
     #[inline]
     pub fn depth_cue(&self, intensity: Rgb, depth: f32) -> Rgb {
@@ -191,7 +204,7 @@ pub fn shade_terms_observed<O: Observer>(
     if terms.ambient {
         out.ambient = ambient_at(lighting.ambient, sample.position) * m.ka;
     }
-    if !(terms.diffuse || terms.specular) && !O::WANTS_DETAIL {
+    if !(terms.diffuse || terms.specular || O::WANTS_DETAIL) {
         return out;
     }
     let n = sample.normal;

@@ -23,7 +23,10 @@ pub use setup::SetupStats;
 
 use crate::Progress;
 use crate::film::Film;
-use crate::illumination::{AlwaysVisible, Lighting, SurfaceSample, shade};
+use crate::illumination::{
+    AlwaysVisible, HitRecord, Interpolation, LightTerm, Lighting, SampleRecord, SurfaceSample,
+    TermContributions, VertexShade, ambient_at, shade, shade_terms_observed,
+};
 use crate::math::Rgb;
 use crate::scene::{Material, Mesh, Scene, Shading, Shape, ShapeHit, TriangleRanges, View};
 use fill::{EMPTY, TileBuffer};
@@ -104,6 +107,26 @@ struct Part<'a> {
 
 /// Renders the scene with the z-buffer rasterizer.
 pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
+    let (film, stats, _) = run(scene, progress, None);
+    (film, stats)
+}
+
+/// The pixel at `(x, y)` exactly as [`render`] computes it, and what each of
+/// its samples saw: only the pixel's tile is scan-converted.
+///
+/// # Panics
+/// If the pixel lies outside the image.
+pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
+    assert!(x < scene.image.width && y < scene.image.height);
+    let (film, _, records) = run(scene, &crate::NoProgress, Some((x, y)));
+    (film.get(x, y), records)
+}
+
+fn run(
+    scene: &Scene,
+    progress: &dyn Progress,
+    probe: Option<(u32, u32)>,
+) -> (Film, RasterStats, Vec<SampleRecord>) {
     let image = &scene.image;
     let view = scene.camera.view(image.width, image.height);
     let lighting = Lighting::from_scene(scene);
@@ -218,29 +241,41 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
         background: image.background,
         pattern: &pattern,
     };
-    let tiles: Vec<Vec<Rgb>> = (0..n_tiles)
-        .into_par_iter()
-        .map(|t| {
-            let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
-            let mut buffer = TileBuffer::new(x0, y0, pattern.offsets.len());
-            for b in &bins {
-                for &r in &b.refs[b.tile_start[t] as usize..b.tile_start[t + 1] as usize] {
-                    buffer.fill(&b.tris[r as usize], &pattern);
-                }
-            }
-            let out = resolver.resolve(&buffer, image.width, image.height);
-            progress.advance(1);
-            out
-        })
-        .collect();
-
-    let mut film = Film::new(image.width, image.height, image.background);
-    for (t, pixels) in tiles.iter().enumerate() {
+    let fill_tile = |t: usize| {
         let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
-        film.write_rect(x0, y0, TILE.min(image.width - x0), pixels);
+        let mut buffer = TileBuffer::new(x0, y0, pattern.offsets.len());
+        for b in &bins {
+            for &r in &b.refs[b.tile_start[t] as usize..b.tile_start[t + 1] as usize] {
+                buffer.fill(&b.tris[r as usize], &pattern);
+            }
+        }
+        buffer
+    };
+    let mut film = Film::new(image.width, image.height, image.background);
+    let mut records = Vec::new();
+    if let Some((px, py)) = probe {
+        let t = ((py / TILE) * tiles_x + px / TILE) as usize;
+        let buffer = fill_tile(t);
+        let value =
+            resolver.resolve_pixel(&buffer, px - buffer.x0, py - buffer.y0, Some(&mut records));
+        film.write_rect(px, py, 1, &[value]);
+    } else {
+        let tiles: Vec<Vec<Rgb>> = (0..n_tiles)
+            .into_par_iter()
+            .map(|t| {
+                let buffer = fill_tile(t);
+                let out = resolver.resolve(&buffer, image.width, image.height);
+                progress.advance(1);
+                out
+            })
+            .collect();
+        for (t, pixels) in tiles.iter().enumerate() {
+            let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
+            film.write_rect(x0, y0, TILE.min(image.width - x0), pixels);
+        }
     }
     stats.tile_seconds = clock.elapsed().as_secs_f64();
-    (film, stats)
+    (film, stats, records)
 }
 
 /// A set of indices, filled from many threads.
@@ -306,13 +341,11 @@ fn light_vertices(
     for (part, [front, back]) in parts.iter_mut().zip(&masks) {
         let material = part.material;
         let shade_at = |position: Vec3, normal: Vec3| {
-            let s = SurfaceSample {
-                position,
-                normal,
-                to_viewer: view.to_viewer(position),
-                material,
-            };
-            shade(&s, lighting, &AlwaysVisible)
+            shade(
+                &vertex_sample(view, position, normal, material),
+                lighting,
+                &AlwaysVisible,
+            )
         };
         let mesh = &part.mesh;
         let points: Vec<(Vec3, Vec3)> = if per_vertex {
@@ -367,33 +400,56 @@ impl Resolver<'_> {
     fn resolve(&self, buffer: &TileBuffer, width: u32, height: u32) -> Vec<Rgb> {
         let w = TILE.min(width - buffer.x0);
         let h = TILE.min(height - buffer.y0);
-        let samples = self.pattern.offsets.len();
         let mut out = Vec::with_capacity((w * h) as usize);
         for row in 0..h {
             for col in 0..w {
-                let base = ((row * TILE + col) as usize) * samples;
-                let mut sum = Rgb::ZERO;
-                for s in 0..samples {
-                    let id = buffer.id[base + s];
-                    sum += if id == EMPTY {
-                        self.background
-                    } else {
-                        let (ox, oy) = self.pattern.offset_px(s);
-                        self.shade_sample(
-                            id,
-                            (buffer.x0 + col) as f32 + ox,
-                            (buffer.y0 + row) as f32 + oy,
-                        )
-                    };
-                }
-                out.push(sum / samples as f32);
+                out.push(self.resolve_pixel(buffer, col, row, None));
             }
         }
         out
     }
 
-    /// The final (depth-cued) intensity of the sample at raster `(x, y)` covered by triangle `id`.
-    fn shade_sample(&self, id: u32, x: f32, y: f32) -> Rgb {
+    /// One pixel of the tile: the mean of its samples; with `records`, what
+    /// each sample saw is recorded too.
+    fn resolve_pixel(
+        &self,
+        buffer: &TileBuffer,
+        col: u32,
+        row: u32,
+        mut records: Option<&mut Vec<SampleRecord>>,
+    ) -> Rgb {
+        let samples = self.pattern.offsets.len();
+        let base = ((row * TILE + col) as usize) * samples;
+        let mut sum = Rgb::ZERO;
+        for s in 0..samples {
+            let id = buffer.id[base + s];
+            let (ox, oy) = self.pattern.offset_px(s);
+            let mut record = records.as_ref().map(|_| SampleRecord {
+                offset: glam::Vec2::new(ox, oy),
+                ..Default::default()
+            });
+            let value = if id == EMPTY {
+                self.background
+            } else {
+                self.shade_sample(
+                    id,
+                    (buffer.x0 + col) as f32 + ox,
+                    (buffer.y0 + row) as f32 + oy,
+                    record.as_mut(),
+                )
+            };
+            sum += value;
+            if let (Some(list), Some(mut r)) = (records.as_deref_mut(), record) {
+                r.value = value;
+                list.push(r);
+            }
+        }
+        sum / samples as f32
+    }
+
+    /// The final (depth-cued) intensity of the sample at raster `(x, y)`
+    /// covered by triangle `id`; with `record`, everything the model computed.
+    fn shade_sample(&self, id: u32, x: f32, y: f32, record: Option<&mut SampleRecord>) -> Rgb {
         let back = id & BACK_FACE != 0;
         let gid = id & !BACK_FACE;
         let (slot, local) = self.ranges.locate(gid);
@@ -412,13 +468,39 @@ impl Resolver<'_> {
         let lerp = |a: Vec3, b: Vec3, c: Vec3| a * weights.x + b * weights.y + c * weights.z;
         let mut position = lerp(p0, p1, p2);
         let table = if back { &part.back } else { &part.front };
+        let sign = if back { -1.0 } else { 1.0 };
+        let mut normal = Vec3::ZERO;
+        let mut detail: Option<(Vec<LightTerm>, TermContributions)> = None;
+        let mut interpolation = None;
         let intensity = match self.shading {
-            Shading::Flat => table[local as usize],
-            Shading::Gouraud => lerp(
-                table[tri[0] as usize],
-                table[tri[1] as usize],
-                table[tri[2] as usize],
-            ),
+            Shading::Flat => {
+                if record.is_some() {
+                    let (p, n) = mesh.flat_anchors()[local as usize];
+                    let anchor = self.vertex_shade(local, p, sign * n, part.material);
+                    debug_assert_eq!(anchor.intensity, table[local as usize]);
+                    normal = anchor.normal;
+                    interpolation = Some(Interpolation::Flat { anchor });
+                }
+                table[local as usize]
+            }
+            Shading::Gouraud => {
+                if record.is_some() {
+                    let v = tri.map(|i| {
+                        let (p, n) = (mesh.positions[i as usize], mesh.normals[i as usize]);
+                        self.vertex_shade(i, p, sign * n, part.material)
+                    });
+                    normal = lerp(v[0].normal, v[1].normal, v[2].normal).normalize_or_zero();
+                    interpolation = Some(Interpolation::Gouraud {
+                        weights,
+                        vertices: Box::new(v),
+                    });
+                }
+                lerp(
+                    table[tri[0] as usize],
+                    table[tri[1] as usize],
+                    table[tri[2] as usize],
+                )
+            }
             Shading::Phong => {
                 // Spheres and planes are shaded on their exact surface.
                 let exact = match *part.shape {
@@ -438,16 +520,92 @@ impl Resolver<'_> {
                     weights,
                 };
                 let g = part.shape.surface_at(position, hit, Shading::Phong);
+                normal = if back { -g.normal } else { g.normal };
                 let sample = SurfaceSample {
                     position,
-                    normal: if back { -g.normal } else { g.normal },
+                    normal,
                     to_viewer: -ray.direction,
                     material: part.material,
                 };
-                shade(&sample, self.lighting, &AlwaysVisible)
+                if record.is_some() {
+                    let mut lights = Vec::new();
+                    let terms =
+                        shade_terms_observed(&sample, self.lighting, &AlwaysVisible, &mut lights);
+                    detail = Some((lights, terms));
+                    terms.total()
+                } else {
+                    shade(&sample, self.lighting, &AlwaysVisible)
+                }
             }
         };
-        self.lighting
-            .depth_cue(intensity, self.view.depth(position))
+        let depth = self.view.depth(position);
+        let value = self.lighting.depth_cue(intensity, depth);
+        if let Some(r) = record {
+            r.hit = Some(HitRecord {
+                object: slot,
+                triangle: Some(local),
+                position,
+                normal,
+                to_viewer: -ray.direction,
+                depth,
+                back_face: back,
+            });
+            r.ambient_light = ambient_at(self.lighting.ambient, position);
+            match (detail, &interpolation) {
+                (Some((lights, terms)), _) => {
+                    r.lights = lights;
+                    r.terms = terms;
+                }
+                (None, Some(Interpolation::Flat { anchor })) => r.terms = anchor.terms,
+                (None, Some(Interpolation::Gouraud { vertices: v, .. })) => {
+                    let mix = |f: fn(&TermContributions) -> Rgb| {
+                        lerp(f(&v[0].terms), f(&v[1].terms), f(&v[2].terms))
+                    };
+                    r.terms = TermContributions {
+                        ambient: mix(|t| t.ambient),
+                        diffuse: mix(|t| t.diffuse),
+                        specular: mix(|t| t.specular),
+                        emission: mix(|t| t.emission),
+                    };
+                }
+                (None, None) => {}
+            }
+            r.interpolation = interpolation;
+            r.intensity = intensity;
+            r.depth_cue = self.lighting.cue_record(depth);
+        }
+        value
+    }
+
+    /// The model at a vertex or polygon anchor, recorded (for flat and Gouraud).
+    fn vertex_shade(&self, index: u32, position: Vec3, normal: Vec3, m: &Material) -> VertexShade {
+        let sample = vertex_sample(self.view, position, normal, m);
+        let mut lights = Vec::new();
+        let terms = shade_terms_observed(&sample, self.lighting, &AlwaysVisible, &mut lights);
+        VertexShade {
+            index,
+            position,
+            normal,
+            ambient_light: ambient_at(self.lighting.ambient, position),
+            lights,
+            terms,
+            intensity: terms.total(),
+        }
+    }
+}
+
+/// The surface sample at a vertex or polygon anchor, seen from the eye.
+#[inline]
+fn vertex_sample<'m>(
+    view: &View,
+    position: Vec3,
+    normal: Vec3,
+    material: &'m Material,
+) -> SurfaceSample<'m> {
+    SurfaceSample {
+        position,
+        normal,
+        to_viewer: view.to_viewer(position),
+        material,
     }
 }

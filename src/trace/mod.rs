@@ -19,7 +19,8 @@ pub(crate) mod bvh;
 use crate::Progress;
 use crate::film::{Film, sample_offsets};
 use crate::illumination::{
-    AlwaysVisible, LightSample, Lighting, SurfaceSample, Visibility, reflect, shade_terms,
+    AlwaysVisible, BounceRecord, HitRecord, LightSample, Lighting, SampleRecord, SurfaceSample,
+    Visibility, ambient_at, reflect, shade_terms, shade_terms_observed,
 };
 use crate::math::{Aabb, Ray, Rgb};
 use crate::scene::{Material, Mesh, Scene, Shading, Shape, ShapeHit, TriangleRanges, View};
@@ -106,13 +107,14 @@ struct Analytic<'a> {
     b: Vec3,
     shape: &'a Shape,
     material: &'a Material,
+    object: usize,
 }
 
 /// The scene prepared for ray queries.
 pub struct Tracer<'a> {
     scene: &'a Scene,
-    /// Mesh objects, numbered by `ranges`.
-    meshes: Vec<(&'a Shape, &'a Material)>,
+    /// Mesh objects (shape, material, object index), numbered by `ranges`.
+    meshes: Vec<(&'a Shape, &'a Material, usize)>,
     ranges: TriangleRanges,
     triangles: Vec<Triangle>,
     /// Global triangle id per BVH-order triangle.
@@ -133,12 +135,12 @@ impl<'a> Tracer<'a> {
         let mut spheres = Vec::new();
         let mut planes = Vec::new();
         let mut mesh_list: Vec<&Mesh> = Vec::new();
-        for o in &scene.objects {
+        for (object, o) in scene.objects.iter().enumerate() {
             let material = &scene.materials[o.material as usize];
             let shape = &o.shape;
             match shape {
                 Shape::Mesh(m) => {
-                    meshes.push((shape, material));
+                    meshes.push((shape, material, object));
                     mesh_list.push(m);
                 }
                 &Shape::Sphere { center, radius } => spheres.push(Analytic {
@@ -146,12 +148,14 @@ impl<'a> Tracer<'a> {
                     b: Vec3::splat(radius),
                     shape,
                     material,
+                    object,
                 }),
                 &Shape::Plane { point, normal } => planes.push(Analytic {
                     a: point,
                     b: normal,
                     shape,
                     material,
+                    object,
                 }),
             }
         }
@@ -310,11 +314,17 @@ pub struct HitRef(Hit);
 
 /// A hit point ready for shading.
 struct Surface<'a> {
+    /// Index into the scene's objects.
+    object: usize,
+    /// The mesh's triangle, for meshes.
+    triangle: Option<u32>,
     position: Vec3,
     /// Unit geometric normal, facing the incoming ray.
     geometric: Vec3,
     /// Unit shading normal, on the same side as `geometric`.
     normal: Vec3,
+    /// Whether the ray met the surface's back (the normals were turned).
+    geometric_flipped: bool,
     material: &'a Material,
 }
 
@@ -328,39 +338,40 @@ impl Triangle {
 impl Tracer<'_> {
     fn surface(&self, ray: &Ray, t: f32, hit: HitRef, shading: Shading) -> Surface<'_> {
         let position = ray.at(t);
-        let (shape, shape_hit, material) = match hit.0 {
+        let (shape, shape_hit, material, object) = match hit.0 {
             Hit::Triangle { index, u, v } => {
                 let (m, local) = self.ranges.locate(self.triangle_ids[index as usize]);
-                let (shape, material) = self.meshes[m];
+                let (shape, material, object) = self.meshes[m];
                 let weights = Vec3::new(1.0 - u - v, u, v);
-                (
-                    shape,
-                    ShapeHit::Triangle {
-                        index: local,
-                        weights,
-                    },
-                    material,
-                )
+                let hit = ShapeHit::Triangle {
+                    index: local,
+                    weights,
+                };
+                (shape, hit, material, object)
             }
             Hit::Sphere { index } => {
                 let s = &self.spheres[index as usize];
-                (s.shape, ShapeHit::Exact, s.material)
+                (s.shape, ShapeHit::Exact, s.material, s.object)
             }
             Hit::Plane { index } => {
                 let p = &self.planes[index as usize];
-                (p.shape, ShapeHit::Exact, p.material)
+                (p.shape, ShapeHit::Exact, p.material, p.object)
             }
         };
-        let g = shape.surface_at(position, shape_hit, shading);
-        let side = if g.geometric.dot(ray.direction) > 0.0 {
-            -1.0
-        } else {
-            1.0
+        let triangle = match shape_hit {
+            ShapeHit::Triangle { index, .. } => Some(index),
+            ShapeHit::Exact => None,
         };
+        let g = shape.surface_at(position, shape_hit, shading);
+        let flipped = g.geometric.dot(ray.direction) > 0.0;
+        let side = if flipped { -1.0 } else { 1.0 };
         Surface {
+            object,
+            triangle,
             position,
             geometric: side * g.geometric,
             normal: side * g.normal,
+            geometric_flipped: flipped,
             material,
         }
     }
@@ -431,7 +442,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, TraceStats) {
                 for x in x0..x1 {
                     let mut sum = Rgb::ZERO;
                     for o in &offsets {
-                        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y);
+                        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, None);
                     }
                     out.push(sum / offsets.len() as f32);
                 }
@@ -461,21 +472,42 @@ struct Context<'a> {
 
 impl Context<'_> {
     /// The final intensity of the primary ray through raster point `(x, y)`.
-    fn pixel_sample(&self, x: f32, y: f32) -> Rgb {
+    fn pixel_sample(&self, x: f32, y: f32, mut record: Option<&mut SampleRecord>) -> Rgb {
         let (ray, depth_per_t) = self.view.primary_ray(x, y);
         // Clip to the view volume between the near and far planes, as the rasterizer does.
         let t_min = self.view.near / depth_per_t;
         let t_max = self.view.far / depth_per_t;
-        match self.radiance(&ray, t_min, t_max, 0) {
-            Some((intensity, position)) => self
-                .lighting
-                .depth_cue(intensity, self.view.depth(position)),
+        let value = match self.radiance(&ray, t_min, t_max, 0, record.as_deref_mut()) {
+            Some(seen) => {
+                let depth = self.view.depth(seen.position);
+                if let Some(r) = record.as_deref_mut() {
+                    if let Some(h) = &mut r.hit {
+                        h.depth = depth;
+                    }
+                    r.depth_cue = self.lighting.cue_record(depth);
+                    r.bounces.sort_by_key(|b| b.depth);
+                }
+                self.lighting.depth_cue(seen.intensity, depth)
+            }
             None => self.tracer.scene.image.background,
+        };
+        if let Some(r) = record {
+            r.value = value;
         }
+        value
     }
 
-    /// The intensity seen along `ray` (before depth cueing) and the point hit.
-    fn radiance(&self, ray: &Ray, t_min: f32, t_max: f32, depth: u32) -> Option<(Rgb, Vec3)> {
+    /// The intensity seen along `ray` (before depth cueing) and the point
+    /// hit; with `record`, the primary hit (depth 0) is recorded in full and
+    /// every mirror bounce below it as a [`BounceRecord`].
+    fn radiance(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        depth: u32,
+        mut record: Option<&mut SampleRecord>,
+    ) -> Option<Seen> {
         let scene = self.tracer.scene;
         let settings = &scene.render;
         let (t, hit) = self
@@ -488,33 +520,122 @@ impl Context<'_> {
             to_viewer: -ray.direction,
             material: s.material,
         };
-        let mut intensity = if settings.shadows {
-            let shadows = ShadowRays {
-                tracer: self.tracer,
-                geometric: s.geometric,
-                counter: &self.counters[0],
-            };
-            shade_terms(&sample, self.lighting, &shadows).total()
-        } else {
-            shade_terms(&sample, self.lighting, &AlwaysVisible).total()
+        let mut lights = Vec::new();
+        let primary = depth == 0 && record.is_some();
+        let terms = match (settings.shadows, primary) {
+            (true, _) => {
+                let shadows = ShadowRays {
+                    tracer: self.tracer,
+                    geometric: s.geometric,
+                    counter: &self.counters[0],
+                };
+                if primary {
+                    shade_terms_observed(&sample, self.lighting, &shadows, &mut lights)
+                } else {
+                    shade_terms(&sample, self.lighting, &shadows)
+                }
+            }
+            (false, true) => {
+                shade_terms_observed(&sample, self.lighting, &AlwaysVisible, &mut lights)
+            }
+            (false, false) => shade_terms(&sample, self.lighting, &AlwaysVisible),
         };
+        let mut intensity = terms.total();
+        let mut mirror = Rgb::ZERO;
         let kr = s.material.mirror;
         if settings.terms.mirror && kr != Rgb::ZERO && !s.material.unlit {
-            if depth < settings.max_depth {
+            let direction = reflect(-ray.direction, s.normal).normalize();
+            let (seen, seen_hit) = if depth < settings.max_depth {
                 self.counters[1].fetch_add(1, Ordering::Relaxed);
-                let direction = reflect(-ray.direction, s.normal).normalize();
                 let reflected =
                     Ray::new(offset_origin(s.position, s.geometric, direction), direction);
-                let seen = self
-                    .radiance(&reflected, 0.0, f32::INFINITY, depth + 1)
-                    .map_or(scene.image.background, |(i, _)| i);
-                intensity += kr * seen;
+                match self.radiance(
+                    &reflected,
+                    0.0,
+                    f32::INFINITY,
+                    depth + 1,
+                    record.as_deref_mut(),
+                ) {
+                    Some(seen) => (seen.intensity, Some((seen.object, seen.position))),
+                    None => (scene.image.background, None),
+                }
             } else {
-                intensity += kr * scene.image.background;
+                (scene.image.background, None)
+            };
+            mirror = kr * seen;
+            intensity += mirror;
+            if let Some(r) = record.as_deref_mut() {
+                r.bounces.push(BounceRecord {
+                    depth: depth + 1,
+                    reflectance: kr,
+                    direction,
+                    hit: seen_hit,
+                    seen,
+                    contribution: mirror,
+                });
             }
         }
-        Some((intensity, s.position))
+        if primary && let Some(r) = record {
+            r.hit = Some(HitRecord {
+                object: s.object,
+                triangle: s.triangle,
+                position: s.position,
+                normal: s.normal,
+                to_viewer: -ray.direction,
+                depth: 0.0,
+                back_face: s.geometric_flipped,
+            });
+            r.ambient_light = ambient_at(self.lighting.ambient, s.position);
+            r.lights = lights;
+            r.terms = terms;
+            r.mirror = mirror;
+            r.intensity = intensity;
+        }
+        Some(Seen {
+            intensity,
+            position: s.position,
+            object: s.object,
+        })
     }
+}
+
+/// What a ray saw: the intensity before depth cueing, the point and its object.
+struct Seen {
+    intensity: Rgb,
+    position: Vec3,
+    object: usize,
+}
+
+/// The pixel at `(x, y)` exactly as [`render`] computes it, and what each of
+/// its samples saw.
+///
+/// # Panics
+/// If the pixel lies outside the image.
+pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
+    let image = &scene.image;
+    assert!(x < image.width && y < image.height);
+    let tracer = Tracer::new(scene);
+    let view = scene.camera.view(image.width, image.height);
+    let lighting = Lighting::from_scene(scene);
+    let counters = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
+    let ctx = Context {
+        tracer: &tracer,
+        view: &view,
+        lighting: &lighting,
+        counters: &counters,
+    };
+    let offsets = sample_offsets(image.samples);
+    let mut records = Vec::with_capacity(offsets.len());
+    let mut sum = Rgb::ZERO;
+    for o in &offsets {
+        let mut r = SampleRecord {
+            offset: *o,
+            ..Default::default()
+        };
+        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, Some(&mut r));
+        records.push(r);
+    }
+    (sum / offsets.len() as f32, records)
 }
 
 #[cfg(test)]
