@@ -52,6 +52,9 @@ pub use trace::bvh::Bvh;
 pub struct RenderOutput {
     /// The image.
     pub film: Film,
+    /// The term images the settings asked for (`scene.render.aovs`), in that
+    /// order: linear and unclamped, before depth cueing.
+    pub aovs: Vec<(scene::Aov, Film)>,
     /// What the backend did, and how long it took.
     pub stats: RenderStats,
 }
@@ -97,16 +100,18 @@ impl std::fmt::Display for RenderStats {
 pub fn render(scene: &Scene, progress: &dyn Progress) -> RenderOutput {
     match scene.render.backend {
         scene::Backend::Raster => {
-            let (film, stats) = raster::render(scene, progress);
+            let (film, aovs, stats) = raster::render(scene, progress);
             RenderOutput {
                 film,
+                aovs: scene.render.aovs.iter().copied().zip(aovs).collect(),
                 stats: RenderStats::Raster(stats),
             }
         }
         scene::Backend::Trace => {
-            let (film, stats) = trace::render(scene, progress);
+            let (film, aovs, stats) = trace::render(scene, progress);
             RenderOutput {
                 film,
+                aovs: scene.render.aovs.iter().copied().zip(aovs).collect(),
                 stats: RenderStats::Trace(stats),
             }
         }

@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use illume::Progress;
 use illume::film::Encoding;
 use illume::io::{self, ImageFormat};
-use illume::scene::{Backend, Overrides, Scene, Shading, SpecularModel, TermOverrides};
+use illume::scene::{Aov, Backend, Overrides, Scene, Shading, SpecularModel, TermOverrides};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -45,6 +45,12 @@ struct RenderArgs {
     #[command(flatten)]
     settings: SettingArgs,
 
+    /// Term images to write beside the output, comma-separated: ambient,
+    /// diffuse, specular, mirror, emission, normal, depth, depth-cue, albedo,
+    /// object-id (or `all`); `out.png` gets `out.ambient.png`, …
+    #[arg(long, value_delimiter = ',', value_parser = parse_aov)]
+    aov: Vec<AovChoice>,
+
     /// Print the time of each stage, triangle and pixel counts, and peak memory.
     #[arg(long)]
     stats: bool,
@@ -73,6 +79,27 @@ struct ExplainArgs {
 
     #[command(flatten)]
     settings: SettingArgs,
+}
+
+/// One `--aov` item: a term image, or all of them.
+#[derive(Clone, Copy)]
+enum AovChoice {
+    One(Aov),
+    All,
+}
+
+fn parse_aov(s: &str) -> Result<AovChoice, String> {
+    if s == "all" {
+        return Ok(AovChoice::All);
+    }
+    Aov::ALL
+        .iter()
+        .find(|a| a.name() == s)
+        .map(|&a| AovChoice::One(a))
+        .ok_or_else(|| {
+            let names: Vec<&str> = Aov::ALL.iter().map(|a| a.name()).collect();
+            format!("'{s}' is not a term image; use {} or all", names.join(", "))
+        })
 }
 
 fn parse_pixel(s: &str) -> Result<(u32, u32), String> {
@@ -225,7 +252,18 @@ fn render(args: RenderArgs) -> Result<()> {
     }
 
     let t_load = Instant::now();
-    let scene = load(args.scene.as_deref(), &args.settings)?;
+    let mut scene = load(args.scene.as_deref(), &args.settings)?;
+    for choice in &args.aov {
+        let add: &[Aov] = match choice {
+            AovChoice::One(a) => std::slice::from_ref(a),
+            AovChoice::All => &Aov::ALL,
+        };
+        for a in add {
+            if !scene.render.aovs.contains(a) {
+                scene.render.aovs.push(*a);
+            }
+        }
+    }
     let load = t_load.elapsed();
 
     let pixels = scene.image.width as u64 * scene.image.height as u64;
@@ -248,6 +286,19 @@ fn render(args: RenderArgs) -> Result<()> {
     let t_write = Instant::now();
     io::write_image(&output.film, &args.output, format, scene.image.encoding)
         .with_context(|| format!("cannot write '{}'", args.output.display()))?;
+    for (aov, film) in &output.aovs {
+        let path = io::aov_path(&args.output, *aov);
+        let written = match format {
+            ImageFormat::Png => io::write_image(
+                &io::aov_for_8bit(*aov, film, scene.camera.far),
+                &path,
+                format,
+                Encoding::Linear,
+            ),
+            _ => io::write_image(film, &path, format, Encoding::Linear),
+        };
+        written.with_context(|| format!("cannot write '{}'", path.display()))?;
+    }
     let write = t_write.elapsed();
 
     if args.stats {

@@ -18,7 +18,9 @@
 
 mod record;
 
-pub use record::{BounceRecord, CueRecord, HitRecord, Interpolation, SampleRecord, VertexShade};
+pub use record::{
+    BounceRecord, CueRecord, HitRecord, Interpolation, SampleRecord, TermSample, VertexShade,
+};
 
 use crate::math::Rgb;
 use crate::scene::{

@@ -5,6 +5,7 @@
 
 use super::{LightTerm, TermContributions};
 use crate::math::Rgb;
+use crate::scene::Aov;
 use glam::{Vec2, Vec3};
 
 /// One sample of a pixel: what it hit and every quantity of the model there.
@@ -118,4 +119,63 @@ pub struct CueRecord {
     pub s: f32,
     /// I_dc.
     pub color: Rgb,
+}
+
+/// The values of the term images at one sample, as the backends compute them.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TermSample {
+    /// The object seen; `None` on the background.
+    pub object: Option<usize>,
+    /// The terms before depth cueing.
+    pub terms: TermContributions,
+    /// `k_r · I_reflected`.
+    pub mirror: Rgb,
+    /// N, the shading normal.
+    pub normal: Vec3,
+    /// z_o.
+    pub depth: f32,
+    /// s_o (1 without a depth cue).
+    pub cue: f32,
+    /// k_d.
+    pub albedo: Rgb,
+}
+
+impl TermSample {
+    /// A background sample: nothing hit, seen at the far distance.
+    pub fn background(far: f32) -> Self {
+        TermSample {
+            depth: far,
+            cue: 1.0,
+            ..Default::default()
+        }
+    }
+
+    /// One pixel of a term image from its samples: the samples' mean, but the
+    /// nearest depth and the first sample's object.
+    pub fn reduce(aov: Aov, samples: &[TermSample]) -> Rgb {
+        let n = samples.len() as f32;
+        let mean = |f: fn(&TermSample) -> Rgb| samples.iter().map(f).sum::<Rgb>() / n;
+        match aov {
+            Aov::Ambient => mean(|s| s.terms.ambient),
+            Aov::Diffuse => mean(|s| s.terms.diffuse),
+            Aov::Specular => mean(|s| s.terms.specular),
+            Aov::Mirror => mean(|s| s.mirror),
+            Aov::Emission => mean(|s| s.terms.emission),
+            Aov::Normal => mean(|s| s.normal),
+            Aov::Albedo => mean(|s| s.albedo),
+            Aov::DepthCue => mean(|s| Rgb::splat(s.cue)),
+            Aov::Depth => Rgb::splat(
+                samples
+                    .iter()
+                    .map(|s| s.depth)
+                    .fold(f32::INFINITY, f32::min),
+            ),
+            Aov::ObjectId => Rgb::splat(
+                samples
+                    .first()
+                    .and_then(|s| s.object)
+                    .map_or(0.0, |o| o as f32 + 1.0),
+            ),
+        }
+    }
 }

@@ -4,6 +4,8 @@
 //! complete.
 
 use crate::film::{Encoding, Film};
+use crate::math::Rgb;
+use crate::scene::Aov;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -24,6 +26,38 @@ impl ImageFormat {
             "pfm" => Some(ImageFormat::Pfm),
             _ => None,
         }
+    }
+}
+
+/// The path of term image `aov` beside the image at `path`: `OUT.TERM.EXT`
+/// for `OUT.EXT` (SPEC §4), e.g. `out.ambient.png` beside `out.png`.
+pub fn aov_path(path: &Path, aov: Aov) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}.{}.{}", aov.name(), ext.to_string_lossy()),
+        None => format!("{stem}.{}", aov.name()),
+    };
+    path.with_file_name(name)
+}
+
+/// A term image made readable in 8 bits: normals as `(N + 1)/2`, depth as
+/// `z_o / far`, object ids as their number (code = id + 1, 0 the
+/// background); every other term as it is (the direct mapping, so 0.5 → 128).
+/// HDR formats keep the raw values instead.
+pub fn aov_for_8bit(aov: Aov, film: &Film, far: f32) -> Film {
+    let map = |v: Rgb| match aov {
+        Aov::Normal => (v + Rgb::ONE) * 0.5,
+        Aov::Depth => v / far,
+        Aov::ObjectId => v / 255.0,
+        _ => v,
+    };
+    Film {
+        width: film.width,
+        height: film.height,
+        pixels: film.pixels.iter().map(|&v| map(v)).collect(),
     }
 }
 
@@ -112,7 +146,6 @@ pub fn read_png(path: &Path) -> std::io::Result<(u32, u32, Vec<u8>)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::Rgb;
 
     #[test]
     fn pfm_keeps_unclamped_values_bottom_row_first() {
@@ -126,6 +159,28 @@ mod tests {
         let value =
             |k: usize| f32::from_le_bytes(bytes[at + 4 * k..at + 4 * k + 4].try_into().unwrap());
         assert_eq!((value(0), value(1), value(2)), (3.5, -0.25, 0.5));
+    }
+
+    #[test]
+    fn aov_files_sit_beside_the_image() {
+        assert_eq!(
+            aov_path(Path::new("dir/out.png"), Aov::Ambient),
+            Path::new("dir/out.ambient.png")
+        );
+        assert_eq!(
+            aov_path(Path::new("out.pfm"), Aov::ObjectId),
+            Path::new("out.object-id.pfm")
+        );
+        let film = Film::new(1, 1, Rgb::new(-1.0, 0.0, 1.0));
+        assert_eq!(
+            aov_for_8bit(Aov::Normal, &film, 10.0).pixels[0],
+            Rgb::new(0.0, 0.5, 1.0)
+        );
+        let depth = Film::new(1, 1, Rgb::splat(5.0));
+        assert_eq!(
+            aov_for_8bit(Aov::Depth, &depth, 10.0).pixels[0],
+            Rgb::splat(0.5)
+        );
     }
 
     #[test]

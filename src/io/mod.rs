@@ -7,7 +7,7 @@ mod obj;
 mod ply;
 mod scene_file;
 
-pub use image_out::{ImageFormat, read_png, write_image};
+pub use image_out::{ImageFormat, aov_for_8bit, aov_path, read_png, write_image};
 pub use obj::load_obj;
 pub use ply::load_ply;
 pub use scene_file::{DEFAULT_SCENE, load_scene, parse_scene};

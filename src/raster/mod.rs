@@ -25,10 +25,11 @@ use crate::Progress;
 use crate::film::Film;
 use crate::illumination::{
     AlwaysVisible, HitRecord, Interpolation, LightTerm, Lighting, SampleRecord, SurfaceSample,
-    TermContributions, VertexShade, ambient_at, shade, shade_terms_observed,
+    TermContributions, TermSample, VertexShade, ambient_at, shade, shade_terms,
+    shade_terms_observed,
 };
 use crate::math::Rgb;
-use crate::scene::{Material, Mesh, Scene, Shading, Shape, ShapeHit, TriangleRanges, View};
+use crate::scene::{Aov, Material, Mesh, Scene, Shading, Shape, ShapeHit, TriangleRanges, View};
 use fill::{EMPTY, TileBuffer};
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
@@ -103,12 +104,16 @@ struct Part<'a> {
     /// Flat: per-triangle intensity for front and back faces.
     front: Vec<Rgb>,
     back: Vec<Rgb>,
+    /// With term images: the terms behind `front` and `back`.
+    front_terms: Vec<TermContributions>,
+    back_terms: Vec<TermContributions>,
 }
 
-/// Renders the scene with the z-buffer rasterizer.
-pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
-    let (film, stats, _) = run(scene, progress, None);
-    (film, stats)
+/// Renders the scene with the z-buffer rasterizer: the image, then one film
+/// per term image the settings ask for.
+pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, RasterStats) {
+    let (film, aovs, stats, _) = run(scene, progress, None);
+    (film, aovs, stats)
 }
 
 /// The pixel at `(x, y)` exactly as [`render`] computes it, and what each of
@@ -118,7 +123,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, RasterStats) {
 /// If the pixel lies outside the image.
 pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
     assert!(x < scene.image.width && y < scene.image.height);
-    let (film, _, records) = run(scene, &crate::NoProgress, Some((x, y)));
+    let (film, _, _, records) = run(scene, &crate::NoProgress, Some((x, y)));
     (film.get(x, y), records)
 }
 
@@ -126,7 +131,7 @@ fn run(
     scene: &Scene,
     progress: &dyn Progress,
     probe: Option<(u32, u32)>,
-) -> (Film, RasterStats, Vec<SampleRecord>) {
+) -> (Film, Vec<Film>, RasterStats, Vec<SampleRecord>) {
     let image = &scene.image;
     let view = scene.camera.view(image.width, image.height);
     let lighting = Lighting::from_scene(scene);
@@ -159,6 +164,8 @@ fn run(
             clip: Vec::new(),
             front: Vec::new(),
             back: Vec::new(),
+            front_terms: Vec::new(),
+            back_terms: Vec::new(),
         });
     }
     let ranges = TriangleRanges::new(parts.iter().map(|p| p.mesh.triangles.len()));
@@ -221,6 +228,7 @@ fn run(
             &jobs,
             settings.shading,
             two_sided,
+            !settings.aovs.is_empty(),
             &view,
             &lighting,
         );
@@ -252,30 +260,44 @@ fn run(
         buffer
     };
     let mut film = Film::new(image.width, image.height, image.background);
+    let mut aov_films: Vec<Film> = settings
+        .aovs
+        .iter()
+        .map(|_| Film::new(image.width, image.height, Rgb::ZERO))
+        .collect();
     let mut records = Vec::new();
     if let Some((px, py)) = probe {
         let t = ((py / TILE) * tiles_x + px / TILE) as usize;
         let buffer = fill_tile(t);
-        let value =
-            resolver.resolve_pixel(&buffer, px - buffer.x0, py - buffer.y0, Some(&mut records));
+        let value = resolver.resolve_pixel(
+            &buffer,
+            px - buffer.x0,
+            py - buffer.y0,
+            Some(&mut records),
+            None,
+        );
         film.write_rect(px, py, 1, &[value]);
     } else {
-        let tiles: Vec<Vec<Rgb>> = (0..n_tiles)
+        let tiles: Vec<(Vec<Rgb>, Vec<Vec<Rgb>>)> = (0..n_tiles)
             .into_par_iter()
             .map(|t| {
                 let buffer = fill_tile(t);
-                let out = resolver.resolve(&buffer, image.width, image.height);
+                let out = resolver.resolve(&buffer, image.width, image.height, &settings.aovs);
                 progress.advance(1);
                 out
             })
             .collect();
-        for (t, pixels) in tiles.iter().enumerate() {
+        for (t, (pixels, terms)) in tiles.iter().enumerate() {
             let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
-            film.write_rect(x0, y0, TILE.min(image.width - x0), pixels);
+            let w = TILE.min(image.width - x0);
+            film.write_rect(x0, y0, w, pixels);
+            for (aov_film, tile) in aov_films.iter_mut().zip(terms) {
+                aov_film.write_rect(x0, y0, w, tile);
+            }
         }
     }
     stats.tile_seconds = clock.elapsed().as_secs_f64();
-    (film, stats, records)
+    (film, aov_films, stats, records)
 }
 
 /// A set of indices, filled from many threads.
@@ -309,6 +331,7 @@ fn light_vertices(
     jobs: &[(usize, usize)],
     shading: Shading,
     two_sided: bool,
+    with_terms: bool,
     view: &View,
     lighting: &Lighting,
 ) {
@@ -360,7 +383,7 @@ fn light_vertices(
                 points[i]
             }
         };
-        let table = |mask: &Mask, sign: f32| -> Vec<Rgb> {
+        let intensities = |mask: &Mask, sign: f32| -> Vec<Rgb> {
             (0..size(part))
                 .into_par_iter()
                 .map(|i| {
@@ -373,14 +396,44 @@ fn light_vertices(
                 })
                 .collect()
         };
-        let f = table(front, 1.0);
-        let b = if two_sided {
-            table(back, -1.0)
+        let table = |mask: &Mask, sign: f32| -> Vec<TermContributions> {
+            (0..size(part))
+                .into_par_iter()
+                .map(|i| {
+                    if mask.contains(i) {
+                        let (p, n) = point(i);
+                        shade_terms(
+                            &vertex_sample(view, p, sign * n, material),
+                            lighting,
+                            &AlwaysVisible,
+                        )
+                    } else {
+                        TermContributions::default()
+                    }
+                })
+                .collect()
+        };
+        let totals =
+            |t: &[TermContributions]| -> Vec<Rgb> { t.par_iter().map(|t| t.total()).collect() };
+        let (mut front_terms, mut back_terms) = (Vec::new(), Vec::new());
+        let (f, b) = if with_terms {
+            front_terms = table(front, 1.0);
+            if two_sided {
+                back_terms = table(back, -1.0);
+            }
+            (totals(&front_terms), totals(&back_terms))
         } else {
-            Vec::new()
+            let b = if two_sided {
+                intensities(back, -1.0)
+            } else {
+                Vec::new()
+            };
+            (intensities(front, 1.0), b)
         };
         part.front = f;
         part.back = b;
+        part.front_terms = front_terms;
+        part.back_terms = back_terms;
     }
 }
 
@@ -396,27 +449,46 @@ struct Resolver<'a> {
 }
 
 impl Resolver<'_> {
-    /// The tile's pixels (clipped to the image), row-major, each the mean of its samples.
-    fn resolve(&self, buffer: &TileBuffer, width: u32, height: u32) -> Vec<Rgb> {
+    /// The tile's pixels (clipped to the image), row-major, each the mean of
+    /// its samples; then one such tile per term image in `aovs`.
+    fn resolve(
+        &self,
+        buffer: &TileBuffer,
+        width: u32,
+        height: u32,
+        aovs: &[Aov],
+    ) -> (Vec<Rgb>, Vec<Vec<Rgb>>) {
         let w = TILE.min(width - buffer.x0);
         let h = TILE.min(height - buffer.y0);
-        let mut out = Vec::with_capacity((w * h) as usize);
+        let n = (w * h) as usize;
+        let mut out = Vec::with_capacity(n);
+        let mut terms: Vec<Vec<Rgb>> = aovs.iter().map(|_| Vec::with_capacity(n)).collect();
+        let mut samples = Vec::new();
         for row in 0..h {
             for col in 0..w {
-                out.push(self.resolve_pixel(buffer, col, row, None));
+                if aovs.is_empty() {
+                    out.push(self.resolve_pixel(buffer, col, row, None, None));
+                } else {
+                    samples.clear();
+                    out.push(self.resolve_pixel(buffer, col, row, None, Some(&mut samples)));
+                    for (image, &aov) in terms.iter_mut().zip(aovs) {
+                        image.push(TermSample::reduce(aov, &samples));
+                    }
+                }
             }
         }
-        out
+        (out, terms)
     }
 
     /// One pixel of the tile: the mean of its samples; with `records`, what
-    /// each sample saw is recorded too.
+    /// each sample saw is recorded too, and with `terms`, its term-image values.
     fn resolve_pixel(
         &self,
         buffer: &TileBuffer,
         col: u32,
         row: u32,
         mut records: Option<&mut Vec<SampleRecord>>,
+        mut terms: Option<&mut Vec<TermSample>>,
     ) -> Rgb {
         let samples = self.pattern.offsets.len();
         let base = ((row * TILE + col) as usize) * samples;
@@ -428,6 +500,9 @@ impl Resolver<'_> {
                 offset: glam::Vec2::new(ox, oy),
                 ..Default::default()
             });
+            let mut term = terms
+                .as_ref()
+                .map(|_| TermSample::background(self.view.far));
             let value = if id == EMPTY {
                 self.background
             } else {
@@ -436,6 +511,7 @@ impl Resolver<'_> {
                     (buffer.x0 + col) as f32 + ox,
                     (buffer.y0 + row) as f32 + oy,
                     record.as_mut(),
+                    term.as_mut(),
                 )
             };
             sum += value;
@@ -443,13 +519,23 @@ impl Resolver<'_> {
                 r.value = value;
                 list.push(r);
             }
+            if let (Some(list), Some(t)) = (terms.as_deref_mut(), term) {
+                list.push(t);
+            }
         }
         sum / samples as f32
     }
 
     /// The final (depth-cued) intensity of the sample at raster `(x, y)`
     /// covered by triangle `id`; with `record`, everything the model computed.
-    fn shade_sample(&self, id: u32, x: f32, y: f32, record: Option<&mut SampleRecord>) -> Rgb {
+    fn shade_sample(
+        &self,
+        id: u32,
+        x: f32,
+        y: f32,
+        record: Option<&mut SampleRecord>,
+        term: Option<&mut TermSample>,
+    ) -> Rgb {
         let back = id & BACK_FACE != 0;
         let gid = id & !BACK_FACE;
         let (slot, local) = self.ranges.locate(gid);
@@ -471,6 +557,7 @@ impl Resolver<'_> {
         let sign = if back { -1.0 } else { 1.0 };
         let mut normal = Vec3::ZERO;
         let mut detail: Option<(Vec<LightTerm>, TermContributions)> = None;
+        let mut terms = None;
         let mut interpolation = None;
         let intensity = match self.shading {
             Shading::Flat => {
@@ -480,6 +567,15 @@ impl Resolver<'_> {
                     debug_assert_eq!(anchor.intensity, table[local as usize]);
                     normal = anchor.normal;
                     interpolation = Some(Interpolation::Flat { anchor });
+                }
+                if term.is_some() {
+                    let t = if back {
+                        &part.back_terms
+                    } else {
+                        &part.front_terms
+                    };
+                    terms = Some(t[local as usize]);
+                    normal = sign * mesh.face_normal(local as usize);
                 }
                 table[local as usize]
             }
@@ -494,6 +590,24 @@ impl Resolver<'_> {
                         weights,
                         vertices: Box::new(v),
                     });
+                }
+                if term.is_some() {
+                    let t = if back {
+                        &part.back_terms
+                    } else {
+                        &part.front_terms
+                    };
+                    let [a, b, c] = tri.map(|i| t[i as usize]);
+                    terms = Some(TermContributions {
+                        ambient: lerp(a.ambient, b.ambient, c.ambient),
+                        diffuse: lerp(a.diffuse, b.diffuse, c.diffuse),
+                        specular: lerp(a.specular, b.specular, c.specular),
+                        emission: lerp(a.emission, b.emission, c.emission),
+                    });
+                    let n = &mesh.normals;
+                    normal = (sign
+                        * lerp(n[tri[0] as usize], n[tri[1] as usize], n[tri[2] as usize]))
+                    .normalize_or_zero();
                 }
                 lerp(
                     table[tri[0] as usize],
@@ -533,6 +647,10 @@ impl Resolver<'_> {
                         shade_terms_observed(&sample, self.lighting, &AlwaysVisible, &mut lights);
                     detail = Some((lights, terms));
                     terms.total()
+                } else if term.is_some() {
+                    let t = shade_terms(&sample, self.lighting, &AlwaysVisible);
+                    terms = Some(t);
+                    t.total()
                 } else {
                     shade(&sample, self.lighting, &AlwaysVisible)
                 }
@@ -540,6 +658,17 @@ impl Resolver<'_> {
         };
         let depth = self.view.depth(position);
         let value = self.lighting.depth_cue(intensity, depth);
+        if let Some(t) = term {
+            *t = TermSample {
+                object: Some(slot),
+                terms: terms.unwrap_or_default(),
+                mirror: Rgb::ZERO,
+                normal,
+                depth,
+                cue: self.lighting.cue_record(depth).map_or(1.0, |c| c.s),
+                albedo: part.material.kd,
+            };
+        }
         if let Some(r) = record {
             r.hit = Some(HitRecord {
                 object: slot,

@@ -199,6 +199,70 @@ pub struct RenderSettings {
     pub max_depth: u32,
     /// The terms switched on.
     pub terms: Terms,
+    /// Term images (AOVs) to render beside the image.
+    pub aovs: Vec<Aov>,
+}
+
+/// A term image: one quantity of the model per pixel (SPEC §4), written as
+/// `OUT.NAME.EXT` beside the image (or a layer of an OpenEXR file).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum, serde::Deserialize, serde::Serialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Aov {
+    /// `I_a(P)·k_a`.
+    Ambient,
+    /// `Σ f_att·I_p·k_d·max(N·L, 0)`.
+    Diffuse,
+    /// `Σ f_att·I_p·k_s·spec`.
+    Specular,
+    /// `k_r·I_reflected` (ray tracer).
+    Mirror,
+    /// `k_e`.
+    Emission,
+    /// The shading normal N, world space (8-bit: `(N + 1)/2`).
+    Normal,
+    /// z_o, the view depth; the far distance on the background (8-bit: `z_o / far`).
+    Depth,
+    /// s_o, the depth cue's scale; 1 where nothing is cued.
+    DepthCue,
+    /// k_d, the diffuse colour.
+    Albedo,
+    /// The index of the object seen at the pixel's first sample, plus one;
+    /// 0 on the background (8-bit: the code is the number).
+    ObjectId,
+}
+
+impl Aov {
+    /// Every term image, in the order of SPEC §4.
+    pub const ALL: [Aov; 10] = [
+        Aov::Ambient,
+        Aov::Diffuse,
+        Aov::Specular,
+        Aov::Mirror,
+        Aov::Emission,
+        Aov::Normal,
+        Aov::Depth,
+        Aov::DepthCue,
+        Aov::Albedo,
+        Aov::ObjectId,
+    ];
+
+    /// The name in `--aov` lists, file names and EXR layers.
+    pub fn name(self) -> &'static str {
+        match self {
+            Aov::Ambient => "ambient",
+            Aov::Diffuse => "diffuse",
+            Aov::Specular => "specular",
+            Aov::Mirror => "mirror",
+            Aov::Emission => "emission",
+            Aov::Normal => "normal",
+            Aov::Depth => "depth",
+            Aov::DepthCue => "depth-cue",
+            Aov::Albedo => "albedo",
+            Aov::ObjectId => "object-id",
+        }
+    }
 }
 
 impl Default for RenderSettings {
@@ -211,6 +275,7 @@ impl Default for RenderSettings {
             shadows: false,
             max_depth: 4,
             terms: Terms::default(),
+            aovs: Vec::new(),
         }
     }
 }

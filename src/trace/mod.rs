@@ -20,7 +20,8 @@ use crate::Progress;
 use crate::film::{Film, sample_offsets};
 use crate::illumination::{
     AlwaysVisible, BounceRecord, HitRecord, LightSample, Lighting, SampleRecord, SurfaceSample,
-    Visibility, ambient_at, reflect, shade_terms, shade_terms_observed,
+    TermContributions, TermSample, Visibility, ambient_at, reflect, shade_terms,
+    shade_terms_observed,
 };
 use crate::math::{Aabb, Ray, Rgb};
 use crate::scene::{Material, Mesh, Scene, Shading, Shape, ShapeHit, TriangleRanges, View};
@@ -414,8 +415,12 @@ impl Visibility for ShadowRays<'_> {
     }
 }
 
-/// Renders the scene with the ray tracer.
-pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, TraceStats) {
+/// A tile's corner, its pixels, and its pixels of each term image.
+type TracedTile = (u32, u32, Vec<Rgb>, Vec<Vec<Rgb>>);
+
+/// Renders the scene with the ray tracer: the image, then one film per term
+/// image the settings ask for.
+pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, TraceStats) {
     let tracer = Tracer::new(scene);
     let clock = std::time::Instant::now();
     let image = &scene.image;
@@ -432,35 +437,51 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, TraceStats) {
         lighting: &lighting,
         counters: &counters,
     };
-    let tiles: Vec<(u32, u32, Vec<Rgb>)> = (0..tiles_x * tiles_y)
+    let aovs = &scene.render.aovs;
+    let tiles: Vec<TracedTile> = (0..tiles_x * tiles_y)
         .into_par_iter()
         .map(|t| {
             let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
             let (x1, y1) = ((x0 + TILE).min(image.width), (y0 + TILE).min(image.height));
-            let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+            let n = ((x1 - x0) * (y1 - y0)) as usize;
+            let mut out = Vec::with_capacity(n);
+            let mut terms: Vec<Vec<Rgb>> = aovs.iter().map(|_| Vec::with_capacity(n)).collect();
+            let mut samples = vec![TermSample::default(); offsets.len()];
             for y in y0..y1 {
                 for x in x0..x1 {
                     let mut sum = Rgb::ZERO;
-                    for o in &offsets {
-                        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, None);
+                    for (o, t) in offsets.iter().zip(&mut samples) {
+                        let t = (!aovs.is_empty()).then_some(t);
+                        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, None, t);
                     }
                     out.push(sum / offsets.len() as f32);
+                    for (image, &aov) in terms.iter_mut().zip(aovs) {
+                        image.push(TermSample::reduce(aov, &samples));
+                    }
                 }
             }
             progress.advance(1);
-            (x0, y0, out)
+            (x0, y0, out, terms)
         })
         .collect();
     let mut film = Film::new(image.width, image.height, image.background);
-    for (x0, y0, pixels) in tiles {
-        film.write_rect(x0, y0, TILE.min(image.width - x0), &pixels);
+    let mut aov_films: Vec<Film> = aovs
+        .iter()
+        .map(|_| Film::new(image.width, image.height, Rgb::ZERO))
+        .collect();
+    for (x0, y0, pixels, terms) in tiles {
+        let w = TILE.min(image.width - x0);
+        film.write_rect(x0, y0, w, &pixels);
+        for (f, tile) in aov_films.iter_mut().zip(&terms) {
+            f.write_rect(x0, y0, w, tile);
+        }
     }
     let mut stats = tracer.stats;
     stats.primary_rays = (image.width as u64) * (image.height as u64) * offsets.len() as u64;
     stats.shadow_rays = counters[0].load(Ordering::Relaxed);
     stats.mirror_rays = counters[1].load(Ordering::Relaxed);
     stats.trace_seconds = clock.elapsed().as_secs_f64();
-    (film, stats)
+    (film, aov_films, stats)
 }
 
 struct Context<'a> {
@@ -472,7 +493,13 @@ struct Context<'a> {
 
 impl Context<'_> {
     /// The final intensity of the primary ray through raster point `(x, y)`.
-    fn pixel_sample(&self, x: f32, y: f32, mut record: Option<&mut SampleRecord>) -> Rgb {
+    fn pixel_sample(
+        &self,
+        x: f32,
+        y: f32,
+        mut record: Option<&mut SampleRecord>,
+        term: Option<&mut TermSample>,
+    ) -> Rgb {
         let (ray, depth_per_t) = self.view.primary_ray(x, y);
         // Clip to the view volume between the near and far planes, as the rasterizer does.
         let t_min = self.view.near / depth_per_t;
@@ -487,9 +514,25 @@ impl Context<'_> {
                     r.depth_cue = self.lighting.cue_record(depth);
                     r.bounces.sort_by_key(|b| b.depth);
                 }
+                if let Some(t) = term {
+                    *t = TermSample {
+                        object: Some(seen.object),
+                        terms: seen.terms,
+                        mirror: seen.mirror,
+                        normal: seen.normal,
+                        depth,
+                        cue: self.lighting.cue_record(depth).map_or(1.0, |c| c.s),
+                        albedo: seen.albedo,
+                    };
+                }
                 self.lighting.depth_cue(seen.intensity, depth)
             }
-            None => self.tracer.scene.image.background,
+            None => {
+                if let Some(t) = term {
+                    *t = TermSample::background(self.view.far);
+                }
+                self.tracer.scene.image.background
+            }
         };
         if let Some(r) = record {
             r.value = value;
@@ -595,15 +638,24 @@ impl Context<'_> {
             intensity,
             position: s.position,
             object: s.object,
+            terms,
+            mirror,
+            normal: s.normal,
+            albedo: s.material.kd,
         })
     }
 }
 
-/// What a ray saw: the intensity before depth cueing, the point and its object.
+/// What a ray saw: the intensity before depth cueing, the point and its
+/// object, and what the term images need.
 struct Seen {
     intensity: Rgb,
     position: Vec3,
     object: usize,
+    terms: TermContributions,
+    mirror: Rgb,
+    normal: Vec3,
+    albedo: Rgb,
 }
 
 /// The pixel at `(x, y)` exactly as [`render`] computes it, and what each of
@@ -632,7 +684,7 @@ pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
             offset: *o,
             ..Default::default()
         };
-        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, Some(&mut r));
+        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, Some(&mut r), None);
         records.push(r);
     }
     (sum / offsets.len() as f32, records)

@@ -2,6 +2,7 @@
 
 mod agreement;
 mod analytic;
+mod aov;
 mod cli;
 mod explain;
 mod golden;
