@@ -16,6 +16,13 @@
 //! 1975); Blinn, "Models of light reflection for computer synthesized pictures"
 //! (SIGGRAPH 1977); Foley, van Dam et al., *Computer Graphics*, §16.1.
 
+mod ambient_fit;
+
+pub use ambient_fit::{
+    AmbientFit, AmbientSample, FitError, FitKind, FitResidual, RANK_TOLERANCE, SampleLayout,
+    fit_ambient_field, residual_of,
+};
+
 use crate::math::Rgb;
 use crate::scene::{
     Ambient, AmbientField, Attenuation, DepthCue, DepthCueCurve, Light, Material, Scene,
