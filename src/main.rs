@@ -26,8 +26,20 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene file (or the embedded default scene) to a PNG or PFM image.
+    /// Render a scene file (or the embedded default scene) to a PNG, PFM or OpenEXR image.
     Render(RenderArgs),
+    /// Fit an ambient field to measured samples and print it as a scene's `[ambient]` table.
+    FitAmbient(FitAmbientArgs),
+}
+
+#[derive(Args)]
+struct FitAmbientArgs {
+    /// The samples: CSV with the header x,y,z,r,g,b, one measurement a line.
+    samples: PathBuf,
+
+    /// The polynomial: linear (4 coefficients a channel) or quadratic (10).
+    #[arg(long, value_enum)]
+    fit: illume::illumination::FitKind,
 }
 
 #[derive(Args)]
@@ -35,7 +47,7 @@ struct RenderArgs {
     /// The scene file (TOML). Without it, the embedded default scene is rendered.
     scene: Option<PathBuf>,
 
-    /// The output image: .png (8-bit) or .pfm (linear floats, unclamped).
+    /// The output image: .png (8-bit), .pfm or .exr (linear floats, unclamped).
     #[arg(short, long, default_value = "illume.png")]
     output: PathBuf,
 
@@ -124,6 +136,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(args),
+        Command::FitAmbient(args) => fit_ambient(&args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -167,7 +180,7 @@ impl RenderArgs {
 fn render(args: RenderArgs) -> Result<()> {
     let format = ImageFormat::from_path(&args.output).with_context(|| {
         format!(
-            "cannot tell the image format of '{}'\n  fix: name the output .png (8-bit) or .pfm (HDR floats)",
+            "cannot tell the image format of '{}'\n  fix: name the output .png (8-bit), or .pfm or .exr (HDR floats)",
             args.output.display()
         )
     })?;
@@ -222,6 +235,66 @@ fn render(args: RenderArgs) -> Result<()> {
         print_stats(&scene, &output, load, render_time, &times, write);
     }
     Ok(())
+}
+
+/// `illume fit-ambient`: prints the fitted field as TOML to paste into a
+/// scene. A bad samples file exits with code 2.
+fn fit_ambient(args: &FitAmbientArgs) -> Result<()> {
+    let fit = match io::fit_ambient_file(&args.samples, args.fit) {
+        Ok(fit) => fit,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    };
+    let channels: Vec<Vec<f32>> = match &fit.field {
+        illume::scene::AmbientField::Linear(c) => c.iter().map(|c| c.to_vec()).collect(),
+        illume::scene::AmbientField::Quadratic(c) => c.iter().map(|c| c.to_vec()).collect(),
+    };
+    let list = |c: &[f32]| {
+        let items: Vec<String> = c.iter().map(|&v| toml_f32(v)).collect();
+        format!("[{}]", items.join(", "))
+    };
+    let r = &fit.residual;
+    let text = format!(
+        "[ambient]\nfield = {{ r = {}, g = {}, b = {} }}\n\
+         # residual: RMS r {:.5}, g {:.5}, b {:.5}; max |error| r {:.5}, g {:.5}, b {:.5}; {} samples, {} fit\n",
+        list(&channels[0]),
+        list(&channels[1]),
+        list(&channels[2]),
+        r.rms.x,
+        r.rms.y,
+        r.rms.z,
+        r.max_abs.x,
+        r.max_abs.y,
+        r.max_abs.z,
+        r.samples,
+        args.fit,
+    );
+    use std::io::Write as _;
+    std::io::stdout()
+        .write_all(text.as_bytes())
+        .context("cannot write to standard output")
+}
+
+/// `v` as a TOML float that reads back as exactly `v`.
+///
+/// Rust's `{}` prints the shortest decimal that parses back to the same f32,
+/// but TOML is read as f64 and then rounded to f32, which in rare cases near a
+/// tie could land on the neighbour; then the f64 form, exact, is used. A
+/// decimal point is added so that TOML reads a float, not an integer.
+fn toml_f32(v: f32) -> String {
+    let short = format!("{v}");
+    let text = if short.parse::<f64>().map(|d| d as f32) == Ok(v) {
+        short
+    } else {
+        format!("{}", v as f64)
+    };
+    if text.contains(['.', 'e', 'E']) {
+        text
+    } else {
+        format!("{text}.0")
+    }
 }
 
 fn ms(d: Duration) -> f64 {

@@ -1,5 +1,5 @@
-//! Writing films: 8-bit PNG (the direct mapping or sRGB) and PFM (linear,
-//! unclamped floats). A file is written whole or not at all: the bytes go to
+//! Writing films: 8-bit PNG (the direct mapping or sRGB), PFM and OpenEXR
+//! (linear, unclamped floats; EXR in [`super::exr`]). A file is written whole or not at all: the bytes go to
 //! a temporary file beside the target, which is renamed over it only once
 //! complete.
 
@@ -15,6 +15,8 @@ pub enum ImageFormat {
     Png,
     /// Portable float map: 32-bit linear RGB, unclamped (HDR).
     Pfm,
+    /// OpenEXR: 32-bit linear RGB, unclamped (HDR), channels `R`, `G`, `B`.
+    Exr,
 }
 
 impl ImageFormat {
@@ -23,6 +25,7 @@ impl ImageFormat {
         match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
             "png" => Some(ImageFormat::Png),
             "pfm" => Some(ImageFormat::Pfm),
+            "exr" => Some(ImageFormat::Exr),
             _ => None,
         }
     }
@@ -38,11 +41,21 @@ pub fn write_image(
     let bytes = match format {
         ImageFormat::Png => encode_png(film, encoding)?,
         ImageFormat::Pfm => encode_pfm(film),
+        ImageFormat::Exr => super::exr::encode_exr(&[super::ExrLayer {
+            name: "",
+            pixels: super::ExrPixels::Rgb(film),
+        }])?,
     };
+    write_atomically(path, &bytes)
+}
+
+/// Writes `bytes` to a temporary file beside `path`, then renames it over
+/// `path`; on any error the temporary file is removed.
+pub(super) fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let tmp = temporary_path(path);
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&bytes)?;
+        f.write_all(bytes)?;
         f.sync_all()?;
         std::fs::rename(&tmp, path)
     })();

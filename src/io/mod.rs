@@ -1,12 +1,16 @@
 //! Bytes to types and back: the TOML scene file, OBJ/MTL and PLY meshes in;
-//! PNG and PFM images out. Every loader reports problems as a [`FileError`]
+//! PNG, PFM and OpenEXR images out; measured ambient samples (CSV) in. Every loader reports problems as a [`FileError`]
 //! naming the file, the line where the format has lines, and the fix.
 
+mod ambient_samples;
+mod exr;
 mod image_out;
 mod obj;
 mod ply;
 mod scene_file;
 
+pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
+pub use self::exr::{ExrLayer, ExrPixels, write_exr};
 pub use image_out::{ImageFormat, read_png, write_image};
 pub use obj::load_obj;
 pub use ply::load_ply;

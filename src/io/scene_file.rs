@@ -5,7 +5,8 @@
 //! refused there, with their line), then `build` checks every value's range
 //! and turns it into a [`Scene`], reporting the line of the offending value.
 
-use super::{FileError, MeshPart, load_mesh, load_obj};
+use super::{FileError, MeshPart, fit_ambient_file, load_mesh, load_obj};
+use crate::illumination::FitKind;
 use crate::math::{Rgb, Transform};
 use crate::scene::{
     Ambient, AmbientField, Attenuation, Backend, Camera, DepthCue, DepthCueCurve, Encoding,
@@ -570,7 +571,7 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
             (Some(i), None) => {
                 ambient = Ambient::Constant(ctx.coef(i, "ambient intensity", None)?)
             }
-            (None, Some(f)) => ambient = Ambient::Field(ambient_field(&ctx, f)?),
+            (None, Some(f)) => ambient = Ambient::Field(ambient_field(&ctx, f, &meshes)?),
             (None, None) => {}
         }
     }
@@ -952,14 +953,14 @@ fn attenuation(ctx: &Ctx, a: &S<RawAttenuation>) -> Result<Attenuation, FileErro
     }
 }
 
-fn ambient_field(ctx: &Ctx, f: &S<RawField>) -> Result<AmbientField, FileError> {
+fn ambient_field(
+    ctx: &Ctx,
+    f: &S<RawField>,
+    source: &MeshSource,
+) -> Result<AmbientField, FileError> {
     let r = f.get_ref();
     if r.fit.is_some() || r.samples.is_some() {
-        return Err(ctx.err(
-            &f.span(),
-            "fitting the ambient field to measured samples is not supported yet",
-            "give the polynomial's coefficients: field = { r = [c0, cx, cy, cz], g = [...], b = [...] }",
-        ));
+        return fitted_ambient_field(ctx, f, source);
     }
     let (Some(cr), Some(cg), Some(cb)) = (&r.r, &r.g, &r.b) else {
         return Err(ctx.err(
@@ -988,6 +989,69 @@ fn ambient_field(ctx: &Ctx, f: &S<RawField>) -> Result<AmbientField, FileError> 
     } else {
         AmbientField::Quadratic([cr, cg, cb].map(|c| std::array::from_fn(|i| c[i])))
     })
+}
+
+/// `field = { fit = "linear" | "quadratic", samples = "room.csv" }`: the CSV
+/// is read relative to the scene file and fitted by least squares.
+fn fitted_ambient_field(
+    ctx: &Ctx,
+    f: &S<RawField>,
+    source: &MeshSource,
+) -> Result<AmbientField, FileError> {
+    let r = f.get_ref();
+    let example = "field = { fit = \"linear\", samples = \"room.csv\" }";
+    let (Some(fit), Some(samples)) = (&r.fit, &r.samples) else {
+        return Err(if r.fit.is_some() {
+            ctx.err(
+                &f.span(),
+                "an ambient field with `fit` needs `samples`, the CSV file of measurements",
+                format!("name the file: {example}"),
+            )
+        } else {
+            ctx.err(
+                &f.span(),
+                "an ambient field with `samples` needs `fit`",
+                format!("add fit = \"linear\" or fit = \"quadratic\": {example}"),
+            )
+        });
+    };
+    if r.r.is_some() || r.g.is_some() || r.b.is_some() {
+        return Err(ctx.err(
+            &f.span(),
+            "an ambient field has both `samples` to fit and coefficients r, g, b",
+            "keep one: either fit and samples, or the coefficient lists",
+        ));
+    }
+    let kind = match fit.as_str() {
+        "linear" => FitKind::Linear,
+        "quadratic" => FitKind::Quadratic,
+        other => {
+            return Err(ctx.err(
+                &f.span(),
+                format!("unknown ambient fit '{other}'"),
+                "use fit = \"linear\" (4 coefficients a channel) or fit = \"quadratic\" (10)",
+            ));
+        }
+    };
+    let MeshSource::Dir(dir) = source else {
+        return Err(ctx.err(
+            &f.span(),
+            "this scene has no folder, so its samples file cannot be found",
+            "save the scene to a file beside the samples and load it from there, or paste \
+             the coefficients that `illume fit-ambient` prints",
+        ));
+    };
+    let line = ctx.line(&f.span());
+    fit_ambient_file(&dir.join(samples), kind)
+        .map(|fit| fit.field)
+        .map_err(|e| FileError {
+            fix: format!(
+                "{} (the samples are named at {}:{line})",
+                e.fix,
+                ctx.path.display()
+            ),
+            ..e
+        })
 }
 
 fn load_object_mesh(
