@@ -3,6 +3,7 @@
 mod agreement;
 mod analytic;
 mod cli;
+mod fit;
 mod golden;
 mod models;
 mod properties;
