@@ -14,7 +14,7 @@
 //! - [`film`]: the linear image, the sample pattern, 8-bit encodings.
 //! - [`raster`]: clip, cull, bin, scan-convert, resolve and shade.
 //! - [`trace`]: BVH, closest hits, shadow rays, mirror recursion.
-//! - [`io`]: scene files, OBJ/MTL, PLY in; PNG, PFM out.
+//! - [`io`]: scene files, OBJ/MTL, PLY, ambient samples in; PNG, PFM, OpenEXR out.
 //!
 //! ```
 //! let scene = illume::io::parse_scene(illume::io::DEFAULT_SCENE, "default".as_ref(), None).unwrap();

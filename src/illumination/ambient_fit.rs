@@ -48,14 +48,7 @@ pub struct AmbientSample {
 
 /// Which polynomial to fit.
 #[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    serde::Deserialize,
-    serde::Serialize,
-    clap::ValueEnum,
+    Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize, clap::ValueEnum,
 )]
 #[serde(rename_all = "lowercase")]
 pub enum FitKind {
@@ -205,8 +198,7 @@ impl FitError {
                         .to_string()
                 }
                 (FitKind::Quadratic, SampleLayout::OnQuadric { .. }) => {
-                    "use fit = \"linear\", or add samples at positions off that surface"
-                        .to_string()
+                    "use fit = \"linear\", or add samples at positions off that surface".to_string()
                 }
             },
             FitError::Overflow { .. } => {
@@ -512,9 +504,15 @@ mod tests {
 
     fn quadratic_truth() -> AmbientField {
         AmbientField::Quadratic([
-            [0.10, 0.020, 0.030, 0.010, -0.004, 0.012, -0.002, 0.003, 0.000, 0.001],
-            [0.12, 0.010, 0.020, 0.000, -0.002, 0.010, 0.000, 0.000, 0.002, 0.000],
-            [0.15, 0.000, 0.010, 0.020, 0.000, 0.008, -0.003, 0.000, 0.000, 0.002],
+            [
+                0.10, 0.020, 0.030, 0.010, -0.004, 0.012, -0.002, 0.003, 0.000, 0.001,
+            ],
+            [
+                0.12, 0.010, 0.020, 0.000, -0.002, 0.010, 0.000, 0.000, 0.002, 0.000,
+            ],
+            [
+                0.15, 0.000, 0.010, 0.020, 0.000, 0.008, -0.003, 0.000, 0.000, 0.002,
+            ],
         ])
     }
 
@@ -574,7 +572,11 @@ mod tests {
         let truth = quadratic_truth();
         let s = samples(&truth, 50, ROOM, 1.0, 0.0, 3);
         let fit = fit_ambient_field(&s, FitKind::Quadratic).unwrap();
-        assert!(fit.residual.max_abs.max_element() < 1e-6, "{:?}", fit.residual);
+        assert!(
+            fit.residual.max_abs.max_element() < 1e-6,
+            "{:?}",
+            fit.residual
+        );
     }
 
     #[test]
@@ -647,7 +649,10 @@ mod tests {
             layout_error(&floor, FitKind::Quadratic),
             SampleLayout::Coplanar
         );
-        assert_eq!(layout_error(&floor, FitKind::Linear), SampleLayout::Coplanar);
+        assert_eq!(
+            layout_error(&floor, FitKind::Linear),
+            SampleLayout::Coplanar
+        );
 
         // A tilted plane, written in f32, is still a plane.
         let mut tilted = floor.clone();
@@ -665,7 +670,10 @@ mod tests {
                 intensity: Rgb::splat(0.2),
             })
             .collect();
-        assert_eq!(layout_error(&line, FitKind::Linear), SampleLayout::Collinear);
+        assert_eq!(
+            layout_error(&line, FitKind::Linear),
+            SampleLayout::Collinear
+        );
 
         let point = vec![
             AmbientSample {
@@ -719,13 +727,8 @@ mod tests {
         let c = DVec3::new(1.5, -2.0, 0.75);
         let b = about_origin(&a, c);
         let p = DVec3::new(0.3, 0.9, -1.2);
-        let eval = |k: &[f64; 10], u: DVec3| {
-            monomials(u)
-                .iter()
-                .zip(k)
-                .map(|(m, k)| m * k)
-                .sum::<f64>()
-        };
+        let eval =
+            |k: &[f64; 10], u: DVec3| monomials(u).iter().zip(k).map(|(m, k)| m * k).sum::<f64>();
         assert!((eval(&a, p - c) - eval(&b, p)).abs() < 1e-12);
     }
 }

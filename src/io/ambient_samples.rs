@@ -118,9 +118,8 @@ fn unquote(field: &str) -> &str {
 }
 
 fn parse_header(fields: &[&str], line: usize, path: &Path) -> Result<Vec<usize>, FileError> {
-    let err = |message: String, fix: &str| {
-        FileError::new(path, Some(line), message, fix.to_string())
-    };
+    let err =
+        |message: String, fix: &str| FileError::new(path, Some(line), message, fix.to_string());
     if fields.iter().any(|f| f.parse::<f64>().is_ok()) {
         return Err(err(
             "the first line holds numbers, not the column names".to_string(),
@@ -164,7 +163,8 @@ fn parse_header(fields: &[&str], line: usize, path: &Path) -> Result<Vec<usize>,
 /// refused fit is reported against the file, with the fit's advice as the fix.
 pub fn fit_ambient_file(path: &Path, kind: FitKind) -> Result<AmbientFit, FileError> {
     let samples = load_ambient_samples(path)?;
-    fit_ambient_field(&samples, kind).map_err(|e| FileError::new(path, None, e.to_string(), e.fix()))
+    fit_ambient_field(&samples, kind)
+        .map_err(|e| FileError::new(path, None, e.to_string(), e.fix()))
 }
 
 #[cfg(test)]
@@ -206,13 +206,18 @@ mod tests {
         let (_, msg) = line_of(&format!("{head}0,0,0,0.1,inf,0.1\n"));
         assert!(msg.contains("NaN or infinite"), "{msg}");
 
-        let (line, msg) = line_of(&format!("{head}0,0,0,0.1,0.1,0.1\r\n0,0,0,0.1,-0.2,0.1\r\n"));
+        let (line, msg) = line_of(&format!(
+            "{head}0,0,0,0.1,0.1,0.1\r\n0,0,0,0.1,-0.2,0.1\r\n"
+        ));
         assert_eq!(line, Some(4));
         assert!(msg.contains("negative"), "{msg}");
 
         let (line, msg) = line_of(&format!("{head}0,0,0,0.1,0.1\n"));
         assert_eq!(line, Some(3));
-        assert!(msg.contains("5 values") && msg.contains("6 columns"), "{msg}");
+        assert!(
+            msg.contains("5 values") && msg.contains("6 columns"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -226,6 +231,11 @@ mod tests {
         let e = parse("# nothing\n").unwrap_err();
         assert_eq!(e.line, None);
         assert!(e.message.contains("empty"));
-        assert!(parse("x,y,z,r,g,b\n").unwrap_err().message.contains("no samples"));
+        assert!(
+            parse("x,y,z,r,g,b\n")
+                .unwrap_err()
+                .message
+                .contains("no samples")
+        );
     }
 }

@@ -9,8 +9,8 @@ mod obj;
 mod ply;
 mod scene_file;
 
-pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
 pub use self::exr::{ExrLayer, ExrPixels, write_exr};
+pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
 pub use image_out::{ImageFormat, read_png, write_image};
 pub use obj::load_obj;
 pub use ply::load_ply;

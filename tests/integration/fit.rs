@@ -39,7 +39,14 @@ fn room_with(ambient: &str) -> Scene {
     let start = text.find("[ambient]\n").unwrap();
     let end = start + text[start..].find("\n\n").unwrap();
     let pasted = format!("{}{}{}", &text[..start], ambient.trim_end(), &text[end..]);
-    small(illume::io::parse_scene(&pasted, Path::new("pasted.toml"), Some(&repo().join("scenes"))).unwrap())
+    small(
+        illume::io::parse_scene(
+            &pasted,
+            Path::new("pasted.toml"),
+            Some(&repo().join("scenes")),
+        )
+        .unwrap(),
+    )
 }
 
 fn small(mut scene: Scene) -> Scene {
@@ -65,11 +72,17 @@ fn fit_in_scene_renders_exactly_as_pasted_coefficients() {
         Ambient::Field(AmbientField::Quadratic(_))
     ));
     let printed = fit_ambient(&csv, "quadratic");
-    assert!(printed.starts_with("[ambient]\nfield = { r = ["), "{printed}");
+    assert!(
+        printed.starts_with("[ambient]\nfield = { r = ["),
+        "{printed}"
+    );
     assert!(printed.contains("# residual: RMS r 0.00"), "{printed}");
     assert!(printed.contains("60 samples"), "{printed}");
     let pasted = room_with(&printed);
-    assert_eq!(pasted.ambient, fitted.ambient, "the printed floats round-trip");
+    assert_eq!(
+        pasted.ambient, fitted.ambient,
+        "the printed floats round-trip"
+    );
     for backend in [Backend::Trace, Backend::Raster] {
         let a = render(&fitted, backend);
         let b = render(&pasted, backend);
@@ -80,11 +93,9 @@ fn fit_in_scene_renders_exactly_as_pasted_coefficients() {
     let linear = fit_ambient(&csv, "linear");
     let scene = room_with(&linear);
     let samples = illume::io::load_ambient_samples(&csv).unwrap();
-    let direct = illume::illumination::fit_ambient_field(
-        &samples,
-        illume::illumination::FitKind::Linear,
-    )
-    .unwrap();
+    let direct =
+        illume::illumination::fit_ambient_field(&samples, illume::illumination::FitKind::Linear)
+            .unwrap();
     assert_eq!(scene.ambient, Ambient::Field(direct.field));
 }
 
@@ -108,11 +119,20 @@ fn fit_recovers_the_documented_room_field() {
     for (got, want) in c.iter().zip(truth) {
         for j in 0..10 {
             let tol = if j < 4 { 0.01 } else { 0.003 };
-            assert!((got[j] - want[j]).abs() < tol, "{j}: {} vs {}", got[j], want[j]);
+            assert!(
+                (got[j] - want[j]).abs() < tol,
+                "{j}: {} vs {}",
+                got[j],
+                want[j]
+            );
         }
     }
     for ch in 0..3 {
-        assert!((0.003..0.005).contains(&fitted.residual.rms[ch]), "{:?}", fitted.residual);
+        assert!(
+            (0.003..0.005).contains(&fitted.residual.rms[ch]),
+            "{:?}",
+            fitted.residual
+        );
     }
 }
 
@@ -134,7 +154,10 @@ fn fit_scene_key_problems_name_the_line_and_fix() {
             "field = { fit = \"linear\", samples = \"ok.csv\", r = [0.1, 0, 0, 0] }",
             "both `samples`",
         ),
-        ("field = { fit = \"cubic\", samples = \"ok.csv\" }", "unknown ambient fit 'cubic'"),
+        (
+            "field = { fit = \"cubic\", samples = \"ok.csv\" }",
+            "unknown ambient fit 'cubic'",
+        ),
     ];
     for (field, says) in cases {
         let e = scene_error(&dir, field);
@@ -158,7 +181,11 @@ fn fit_scene_key_problems_name_the_line_and_fix() {
 fn fit_samples_problems_name_the_csv_and_the_scene_line() {
     let dir = temp_dir("csv");
     // A CSV error: the CSV file and its line, and the scene line in the fix.
-    std::fs::write(dir.join("bad.csv"), "# c\nx,y,z,r,g,b\n0,0,0,0.1,0.1,0.1\n1,2,3,0.1,x,0.1\n").unwrap();
+    std::fs::write(
+        dir.join("bad.csv"),
+        "# c\nx,y,z,r,g,b\n0,0,0,0.1,0.1,0.1\n1,2,3,0.1,x,0.1\n",
+    )
+    .unwrap();
     let e = scene_error(&dir, "field = { fit = \"linear\", samples = \"bad.csv\" }");
     assert!(e.path.ends_with("bad.csv"), "{e}");
     assert_eq!(e.line, Some(4));
@@ -175,23 +202,36 @@ fn fit_samples_problems_name_the_csv_and_the_scene_line() {
         floor += &format!("{},0,{},0.2,0.2,0.2\n", i % 4, i / 4);
     }
     std::fs::write(dir.join("floor.csv"), &floor).unwrap();
-    let e = scene_error(&dir, "field = { fit = \"quadratic\", samples = \"floor.csv\" }");
+    let e = scene_error(
+        &dir,
+        "field = { fit = \"quadratic\", samples = \"floor.csv\" }",
+    );
     assert!(e.path.ends_with("floor.csv"));
     assert!(e.message.contains("one plane"), "{e}");
     assert!(e.fix.contains("other heights"), "{e}");
     let few: String = floor.lines().take(4).map(|l| format!("{l}\n")).collect();
     std::fs::write(dir.join("few.csv"), few).unwrap();
     let e = scene_error(&dir, "field = { fit = \"linear\", samples = \"few.csv\" }");
-    assert!(e.message.contains("at least 4 samples, but there are 3"), "{e}");
+    assert!(
+        e.message.contains("at least 4 samples, but there are 3"),
+        "{e}"
+    );
 }
 
 #[test]
 fn fit_ambient_bad_input_exits_2_with_the_message() {
     let dir = temp_dir("cli");
     std::fs::write(dir.join("neg.csv"), "x,y,z,r,g,b\n0,0,0,0.1,-1,0.1\n").unwrap();
-    std::fs::write(dir.join("three.csv"), "x,y,z,r,g,b\n0,0,0,1,1,1\n1,0,0,1,1,1\n0,1,0,1,1,1\n").unwrap();
+    std::fs::write(
+        dir.join("three.csv"),
+        "x,y,z,r,g,b\n0,0,0,1,1,1\n1,0,0,1,1,1\n0,1,0,1,1,1\n",
+    )
+    .unwrap();
     for (file, says) in [
-        ("neg.csv", "neg.csv:2: column 'g': the intensity -1 is negative"),
+        (
+            "neg.csv",
+            "neg.csv:2: column 'g': the intensity -1 is negative",
+        ),
         ("three.csv", "needs at least 4 samples"),
         ("missing.csv", "cannot read the file"),
     ] {
@@ -257,5 +297,9 @@ fn fit_cli_writes_a_readable_exr_equal_to_the_pfm() {
         }
     }
     assert!(r.iter().any(|&v| v > 0.1), "the default scene is not black");
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2, "no stray files");
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        2,
+        "no stray files"
+    );
 }
