@@ -15,7 +15,7 @@
 //! - [`illumination`]: the model of SPEC §1, written once.
 //! - `raster` (private): clip, cull, bin, scan-convert, resolve and shade.
 //! - `trace` (private): BVH, closest hits, shadow rays, mirror recursion.
-//! - [`io`]: scene files, OBJ/MTL, PLY in; PNG, PFM out.
+//! - [`io`]: scene files, OBJ/MTL, PLY, ambient samples in; PNG, PFM, OpenEXR out.
 //! - [`explain()`]: every quantity of the model behind one pixel.
 //!
 //! ```

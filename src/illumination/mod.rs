@@ -16,8 +16,13 @@
 //! 1975); Blinn, "Models of light reflection for computer synthesized pictures"
 //! (SIGGRAPH 1977); Foley, van Dam et al., *Computer Graphics*, §16.1.
 
+mod ambient_fit;
 mod record;
 
+pub use ambient_fit::{
+    AmbientFit, AmbientSample, FitError, FitKind, FitResidual, RANK_TOLERANCE, SampleLayout,
+    fit_ambient_field, residual_of,
+};
 pub use record::{
     BounceRecord, CueRecord, HitRecord, Interpolation, SampleRecord, TermSample, VertexShade,
 };

@@ -5,6 +5,7 @@ mod analytic;
 mod aov;
 mod cli;
 mod explain;
+mod fit;
 mod golden;
 mod models;
 mod properties;

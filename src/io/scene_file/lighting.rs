@@ -1,15 +1,21 @@
 //! The `[ambient]`, `[depth_cue]` and `[[lights]]` tables.
 
+use super::MeshSource;
 use super::check::Ctx;
 use super::raw::{
     RawAmbient, RawAttenuation, RawCurve, RawDepthCue, RawField, RawLight, RawLightKind, S,
 };
-use crate::io::{ErrorKind, FileError};
+use crate::illumination::FitKind;
+use crate::io::{ErrorKind, FileError, fit_ambient_file};
 use crate::math::Rgb;
 use crate::scene::{Ambient, AmbientField, Attenuation, DepthCue, DepthCueCurve, Light};
 
 /// The `[ambient]` table.
-pub(super) fn ambient(ctx: &Ctx, raw: Option<&RawAmbient>) -> Result<Ambient, FileError> {
+pub(super) fn ambient(
+    ctx: &Ctx,
+    raw: Option<&RawAmbient>,
+    source: &MeshSource,
+) -> Result<Ambient, FileError> {
     let mut ambient = Ambient::default();
     if let Some(a) = raw {
         match (&a.intensity, &a.field) {
@@ -24,7 +30,7 @@ pub(super) fn ambient(ctx: &Ctx, raw: Option<&RawAmbient>) -> Result<Ambient, Fi
             (Some(i), None) => {
                 ambient = Ambient::Constant(ctx.coef(i, "ambient intensity", None)?)
             }
-            (None, Some(f)) => ambient = Ambient::Field(ambient_field(ctx, f)?),
+            (None, Some(f)) => ambient = Ambient::Field(ambient_field(ctx, f, source)?),
             (None, None) => {}
         }
     }
@@ -196,15 +202,14 @@ fn attenuation(ctx: &Ctx, a: &S<RawAttenuation>) -> Result<Attenuation, FileErro
     }
 }
 
-fn ambient_field(ctx: &Ctx, f: &S<RawField>) -> Result<AmbientField, FileError> {
+fn ambient_field(
+    ctx: &Ctx,
+    f: &S<RawField>,
+    source: &MeshSource,
+) -> Result<AmbientField, FileError> {
     let r = f.get_ref();
     if r.fit.is_some() || r.samples.is_some() {
-        return Err(ctx.err(
-            ErrorKind::Unsupported,
-            &f.span(),
-            "fitting the ambient field to measured samples is not supported yet",
-            "give the polynomial's coefficients: field = { r = [c0, cx, cy, cz], g = [...], b = [...] }",
-        ));
+        return fitted_ambient_field(ctx, f, source);
     }
     let (Some(cr), Some(cg), Some(cb)) = (&r.r, &r.g, &r.b) else {
         return Err(ctx.err(
@@ -236,4 +241,72 @@ fn ambient_field(ctx: &Ctx, f: &S<RawField>) -> Result<AmbientField, FileError> 
     } else {
         AmbientField::Quadratic([cr, cg, cb].map(|c| std::array::from_fn(|i| c[i])))
     })
+}
+
+/// `field = { fit = "linear" | "quadratic", samples = "room.csv" }`: the CSV
+/// is read relative to the scene file and fitted by least squares.
+fn fitted_ambient_field(
+    ctx: &Ctx,
+    f: &S<RawField>,
+    source: &MeshSource,
+) -> Result<AmbientField, FileError> {
+    let r = f.get_ref();
+    let example = "field = { fit = \"linear\", samples = \"room.csv\" }";
+    let (Some(fit), Some(samples)) = (&r.fit, &r.samples) else {
+        return Err(if r.fit.is_some() {
+            ctx.err(
+                ErrorKind::Missing,
+                &f.span(),
+                "an ambient field with `fit` needs `samples`, the CSV file of measurements",
+                format!("name the file: {example}"),
+            )
+        } else {
+            ctx.err(
+                ErrorKind::Missing,
+                &f.span(),
+                "an ambient field with `samples` needs `fit`",
+                format!("add fit = \"linear\" or fit = \"quadratic\": {example}"),
+            )
+        });
+    };
+    if r.r.is_some() || r.g.is_some() || r.b.is_some() {
+        return Err(ctx.err(
+            ErrorKind::Conflict,
+            &f.span(),
+            "an ambient field has both `samples` to fit and coefficients r, g, b",
+            "keep one: either fit and samples, or the coefficient lists",
+        ));
+    }
+    let kind = match fit.as_str() {
+        "linear" => FitKind::Linear,
+        "quadratic" => FitKind::Quadratic,
+        other => {
+            return Err(ctx.err(
+                ErrorKind::OutOfRange,
+                &f.span(),
+                format!("unknown ambient fit '{other}'"),
+                "use fit = \"linear\" (4 coefficients a channel) or fit = \"quadratic\" (10)",
+            ));
+        }
+    };
+    let MeshSource::Dir(dir) = source else {
+        return Err(ctx.err(
+            ErrorKind::Unsupported,
+            &f.span(),
+            "this scene has no folder, so its samples file cannot be found",
+            "save the scene to a file beside the samples and load it from there, or paste \
+             the coefficients that `illume fit-ambient` prints",
+        ));
+    };
+    let line = ctx.line(&f.span());
+    fit_ambient_file(&dir.join(samples), kind)
+        .map(|fit| fit.field)
+        .map_err(|e| FileError {
+            fix: format!(
+                "{} (the samples are named at {}:{line})",
+                e.fix,
+                ctx.path.display()
+            ),
+            ..e
+        })
 }

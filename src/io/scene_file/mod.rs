@@ -76,7 +76,7 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
     let image = settings::image(&ctx, raw.image.as_ref())?;
     let camera = settings::camera(&ctx, raw.camera.as_ref())?;
     let render = settings::render(&ctx, raw.render.as_ref())?;
-    let ambient = lighting::ambient(&ctx, raw.ambient.as_ref())?;
+    let ambient = lighting::ambient(&ctx, raw.ambient.as_ref(), &meshes)?;
     let depth_cue = lighting::depth_cue(&ctx, raw.depth_cue.as_ref())?;
     let lights = lighting::lights(&ctx, &raw.lights)?;
     let (mut materials, material_ids) = materials::materials(&ctx, &raw.materials)?;
