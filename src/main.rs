@@ -297,25 +297,66 @@ fn render(args: RenderArgs) -> Result<()> {
     let render_time = times[times.len() / 2];
 
     let t_write = Instant::now();
-    io::write_image(&output.film, &args.output, format, scene.image.encoding)
-        .with_context(|| format!("cannot write '{}'", args.output.display()))?;
-    for (aov, film) in &output.aovs {
-        let path = io::aov_path(&args.output, *aov);
-        let written = match format {
-            ImageFormat::Png => io::write_image(
-                &io::aov_for_8bit(*aov, film, scene.camera.far),
-                &path,
-                format,
-                Encoding::Linear,
-            ),
-            _ => io::write_image(film, &path, format, Encoding::Linear),
-        };
-        written.with_context(|| format!("cannot write '{}'", path.display()))?;
-    }
+    write_outputs(&output, &args.output, format, &scene)?;
     let write = t_write.elapsed();
 
     if args.stats {
         print_stats(&scene, &output, load, render_time, &times, write);
+    }
+    Ok(())
+}
+
+/// Writes the image and its term images: one file each (`OUT.TERM.EXT`), or
+/// for OpenEXR one file with a layer each (depth and object id as single
+/// channels).
+fn write_outputs(
+    output: &illume::RenderOutput,
+    path: &Path,
+    format: ImageFormat,
+    scene: &Scene,
+) -> Result<()> {
+    let cannot = |p: &Path| format!("cannot write '{}'", p.display());
+    if format == ImageFormat::Exr && !output.aovs.is_empty() {
+        let singles: Vec<(Aov, Vec<f32>)> = output
+            .aovs
+            .iter()
+            .filter(|(a, _)| matches!(a, Aov::Depth | Aov::ObjectId | Aov::DepthCue))
+            .map(|(a, f)| (*a, f.pixels.iter().map(|p| p.x).collect()))
+            .collect();
+        let mut layers = vec![io::ExrLayer {
+            name: "",
+            pixels: io::ExrPixels::Rgb(&output.film),
+        }];
+        for (aov, film) in &output.aovs {
+            let pixels = match singles.iter().find(|(a, _)| a == aov) {
+                Some((_, values)) => io::ExrPixels::Single {
+                    width: film.width,
+                    height: film.height,
+                    values,
+                },
+                None => io::ExrPixels::Rgb(film),
+            };
+            layers.push(io::ExrLayer {
+                name: aov.name(),
+                pixels,
+            });
+        }
+        return io::write_exr(path, &layers).with_context(|| cannot(path));
+    }
+    io::write_image(&output.film, path, format, scene.image.encoding)
+        .with_context(|| cannot(path))?;
+    for (aov, film) in &output.aovs {
+        let aov_path = io::aov_path(path, *aov);
+        let written = match format {
+            ImageFormat::Png => io::write_image(
+                &io::aov_for_8bit(*aov, film, scene.camera.far),
+                &aov_path,
+                format,
+                Encoding::Linear,
+            ),
+            _ => io::write_image(film, &aov_path, format, Encoding::Linear),
+        };
+        written.with_context(|| cannot(&aov_path))?;
     }
     Ok(())
 }

@@ -178,3 +178,71 @@ fn term_image_files_are_written_beside_the_output() {
     assert!(!dir.join("u.png").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn openexr_holds_every_term_as_a_layer_of_one_file() {
+    use exr::prelude::{ReadChannels, ReadLayers};
+    let dir = std::env::temp_dir().join(format!("illume-aov-exr-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("s.toml");
+    // A black background and no depth cue: the image is the sum of the terms.
+    std::fs::write(
+        &scene,
+        "[image]\nwidth = 40\nheight = 30\n[camera]\neye = [0, 1, 4]\ntarget = [0, 0.5, 0]\n\
+         [[lights]]\nposition = [2, 3, 3]\n[materials.m]\nks = 0.5\nshininess = 20\n\
+         [[objects]]\nsphere = { center = [0, 0.5, 0], radius = 1 }\nmaterial = \"m\"\n\
+         [[objects]]\nplane = { point = [0, -0.5, 0], normal = [0, 1, 0] }\n",
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_illume"))
+        .arg("render")
+        .arg(&scene)
+        .args(["--aov", "all", "-o"])
+        .arg(dir.join("t.exr"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        !dir.join("t.ambient.exr").exists(),
+        "one file, not one per term"
+    );
+    let image = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(dir.join("t.exr"))
+        .unwrap();
+    let channel = |name: &str| -> Vec<f32> {
+        image
+            .layer_data
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name.to_string() == name)
+            .unwrap_or_else(|| panic!("no channel {name}"))
+            .sample_data
+            .values_as_f32()
+            .collect()
+    };
+    for c in ["R", "G", "B"] {
+        let main = channel(c);
+        let mut sum = vec![0.0f32; main.len()];
+        for term in ["ambient", "diffuse", "specular", "mirror", "emission"] {
+            for (s, v) in sum.iter_mut().zip(channel(&format!("{term}.{c}"))) {
+                *s += v;
+            }
+        }
+        for (a, b) in sum.iter().zip(&main) {
+            assert_eq!(a, b, "channel {c}: terms {a} vs image {b}");
+        }
+    }
+    assert!(channel("depth.Z").iter().all(|d| d.is_finite() && *d > 0.0));
+    assert!(channel("object-id.Y").contains(&1.0));
+    let _ = std::fs::remove_dir_all(&dir);
+}
