@@ -14,7 +14,8 @@
 //! - [`film`]: the linear image, the sample pattern, 8-bit encodings.
 //! - [`raster`]: clip, cull, bin, scan-convert, resolve and shade.
 //! - [`trace`]: BVH, closest hits, shadow rays, mirror recursion.
-//! - [`io`]: scene files, OBJ/MTL, PLY in; PNG, PFM out.
+//! - [`io`]: scene files, OBJ/MTL, PLY in; PNG, PFM out; a mesh's own scene.
+//! - [`batch`]: manifests of many renders, sharded over a cluster.
 //!
 //! ```
 //! let scene = illume::io::parse_scene(illume::io::DEFAULT_SCENE, "default".as_ref(), None).unwrap();
@@ -27,6 +28,7 @@
 
 #![warn(missing_docs)]
 
+pub mod batch;
 pub mod film;
 pub mod illumination;
 pub mod io;

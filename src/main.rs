@@ -4,7 +4,9 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use illume::film::Progress;
 use illume::io::{self, ImageFormat};
-use illume::scene::{Backend, Encoding, Overrides, Scene, Shading, SpecularModel, TermOverrides};
+use illume::scene::{
+    Backend, Encoding, Overrides, Scene, Shading, SpecularModel, TermOverrides, Turntable,
+};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -28,6 +30,37 @@ struct Cli {
 enum Command {
     /// Render a scene file (or the embedded default scene) to a PNG or PFM image.
     Render(RenderArgs),
+    /// Render every job of a JSON-lines manifest, or one shard of it (docs/batch.md).
+    Batch(BatchArgs),
+}
+
+#[derive(Args)]
+struct BatchArgs {
+    /// The manifest: one JSON object a line, `{"scene": "a.toml", ...overrides}`
+    /// or `{"mesh": "m.obj", "views": 8}`; paths relative to the manifest.
+    manifest: PathBuf,
+
+    /// The folder for default outputs (`<k>.png`, `<k>-<view>.png`) and
+    /// report.jsonl [default: the manifest's folder].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+
+    /// Render only shard I of N: the jobs k with k mod N = I
+    /// [default: from SLURM_ARRAY_TASK_ID, or JOB_COMPLETION_INDEX with --shards].
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+
+    /// The number of shards, with the index from JOB_COMPLETION_INDEX (Kubernetes).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    shards: Option<u32>,
+
+    /// Render jobs whose outputs exist too.
+    #[arg(long)]
+    force: bool,
+
+    /// No progress bar and no summary.
+    #[arg(short, long)]
+    quiet: bool,
 }
 
 #[derive(Args)]
@@ -124,6 +157,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(args),
+        Command::Batch(args) => std::process::exit(batch(args)),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -185,7 +219,9 @@ fn render(args: RenderArgs) -> Result<()> {
     }
 
     let t_load = Instant::now();
+    let mesh_alone = args.scene.as_deref().is_some_and(io::is_mesh_path);
     let mut scene = match &args.scene {
+        Some(path) if mesh_alone => io::load_mesh_scene(path, Turntable::STILL)?,
         Some(path) => io::load_scene(path)?,
         None => io::parse_scene(
             io::DEFAULT_SCENE,
@@ -194,6 +230,10 @@ fn render(args: RenderArgs) -> Result<()> {
         )?,
     };
     args.overrides().apply(&mut scene);
+    if mesh_alone {
+        // Frame for the final image size.
+        io::reframe(&mut scene, Turntable::STILL);
+    }
     let load = t_load.elapsed();
 
     let pixels = scene.image.width as u64 * scene.image.height as u64;
@@ -222,6 +262,88 @@ fn render(args: RenderArgs) -> Result<()> {
         print_stats(&scene, &output, load, render_time, &times, write);
     }
     Ok(())
+}
+
+/// `illume batch`: the exit code is 0 if every job succeeded or was skipped,
+/// 1 if any failed (or the output folder cannot be written), 2 if the
+/// manifest or the shard is malformed.
+fn batch(args: BatchArgs) -> i32 {
+    use illume::batch::{self, BatchError, JobStatus, Manifest, RunOptions, Shard};
+    let manifest = match Manifest::load(&args.manifest) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 2;
+        }
+    };
+    let shard = match Shard::select(args.shard.as_deref(), args.shards, |v| std::env::var(v).ok()) {
+        Ok((shard, _)) => shard,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 2;
+        }
+    };
+    let options = RunOptions {
+        out_dir: args.out.unwrap_or_else(|| manifest.dir.clone()),
+        shard,
+        force: args.force,
+    };
+    let total = batch::shard_jobs(&manifest, shard).len() as u64;
+    let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
+        let bar = indicatif::ProgressBar::new(total);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} jobs [{bar:40}] {pos}/{len} {per_sec} (eta {eta}) {msg}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        bar
+    });
+    let say = |text: String| match &bar {
+        Some(b) => b.suspend(|| eprintln!("{text}")),
+        None => eprintln!("{text}"),
+    };
+    let on_job = |job: &batch::Job, report: &batch::JobReport| {
+        if let (JobStatus::Failed, Some(error)) = (report.status, &report.error) {
+            say(format!(
+                "error: {}:{}: job {} failed: {error}",
+                manifest.path.display(),
+                job.line,
+                job.index
+            ));
+        }
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    };
+    let result = batch::run(&manifest, &options, &on_job);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    match result {
+        Ok(s) => {
+            if !args.quiet {
+                eprintln!(
+                    "shard {shard}: {} jobs, {} rendered, {} skipped, {} failed (report: {})",
+                    s.jobs,
+                    s.ok,
+                    s.skipped,
+                    s.failed,
+                    options.out_dir.join(batch::REPORT_FILE).display()
+                );
+            }
+            i32::from(s.failed > 0)
+        }
+        Err(e @ BatchError::Manifest(_)) => {
+            eprintln!("error: {e}");
+            2
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            1
+        }
+    }
 }
 
 fn ms(d: Duration) -> f64 {

@@ -3,14 +3,19 @@
 //! naming the file, the line where the format has lines, and the fix.
 
 mod image_out;
+mod mesh_scene;
 mod obj;
 mod ply;
 mod scene_file;
 
 pub use image_out::{ImageFormat, read_png, write_image};
+pub use mesh_scene::{
+    FILL_LIGHT_INTENSITY, KEY_LIGHT_INTENSITY, MESH_CREASE_ANGLE_DEGREES, MESH_SCENE_AMBIENT,
+    MESH_SCENE_BACKGROUND, default_lights, is_mesh_path, load_mesh_scene, mesh_scene, reframe,
+};
 pub use obj::load_obj;
 pub use ply::load_ply;
-pub use scene_file::{DEFAULT_SCENE, load_scene, parse_scene};
+pub use scene_file::{DEFAULT_SCENE, MeshLoader, load_scene, load_scene_with_meshes, parse_scene};
 
 use crate::scene::{Material, Mesh};
 use std::fmt;

@@ -263,6 +263,19 @@ enum MeshSource<'a> {
     Dir(&'a Path),
     /// From the meshes embedded in the binary.
     Embedded,
+    /// Relative to this directory, read through a caller's loader (a cache).
+    Loader(&'a Path, &'a MeshLoader<'a>),
+}
+
+/// Loads the mesh file at a path with a crease angle in degrees, and with or
+/// without its materials, as [`load_mesh`] does; a batch passes a cache.
+pub type MeshLoader<'a> = dyn Fn(&Path, f32, bool) -> Result<Vec<MeshPart>, FileError> + 'a;
+
+/// [`load_scene`], with every mesh file read through `meshes`.
+pub fn load_scene_with_meshes(path: &Path, meshes: &MeshLoader) -> Result<Scene, FileError> {
+    let text = super::read_text(path)?;
+    let dir = path.parent().unwrap_or(Path::new(""));
+    build(&text, path, MeshSource::Loader(dir, meshes))
 }
 
 /// Reads and checks the scene file at `path`; mesh paths are relative to it.
@@ -1011,7 +1024,7 @@ fn load_object_mesh(
         }
     };
     match source {
-        MeshSource::Dir(dir) => {
+        MeshSource::Dir(dir) | MeshSource::Loader(dir, _) => {
             let full = dir.join(&rel);
             if !full.is_file() {
                 return Err(ctx.err(
@@ -1024,7 +1037,10 @@ fn load_object_mesh(
                     "check the path; it is relative to the scene file",
                 ));
             }
-            load_mesh(&full, crease, materials).map_err(wrap)
+            match source {
+                MeshSource::Loader(_, load) => load(&full, crease, materials).map_err(wrap),
+                _ => load_mesh(&full, crease, materials).map_err(wrap),
+            }
         }
         MeshSource::Embedded => {
             if rel.file_name().and_then(|n| n.to_str()) == Some("teapot.obj") {

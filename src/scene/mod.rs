@@ -7,10 +7,15 @@
 //! index into [`Scene::materials`].
 
 pub(crate) mod camera;
+mod framing;
 mod mesh;
 mod overrides;
 
 pub use camera::{Camera, Projection, View};
+pub use framing::{
+    FRAMING_AZIMUTH_DEGREES, FRAMING_ELEVATION_DEGREES, FRAMING_FOV_Y_DEGREES, FRAMING_MARGIN,
+    Turntable, bounding_sphere, frame_bounds, framing_direction,
+};
 pub use mesh::{Mesh, MeshBuilder, NormalSource};
 pub use overrides::{MAX_DEPTH, MAX_IMAGE_SIZE, MAX_SAMPLES, Overrides, TermOverrides};
 

@@ -1,0 +1,294 @@
+//! Running a shard of a manifest: skip what is done, render the rest in
+//! parallel, and append one report line per job.
+//!
+//! Every image goes through [`write_image`], which renames a complete
+//! temporary file into place, so an output that exists is a finished one:
+//! that is what makes skipping safe, and a run that is killed and started
+//! again (or a shard run twice, on two machines sharing the folder) ends
+//! with the images of one clean run.
+
+use super::cache::MeshCache;
+use super::manifest::{Job, JobSource, Manifest, ManifestError};
+use super::shard::Shard;
+use crate::film::NoProgress;
+use crate::io::{self, FileError, ImageFormat, MESH_CREASE_ANGLE_DEGREES, write_image};
+use crate::scene::{Scene, Turntable};
+use rayon::prelude::*;
+use std::collections::BTreeSet;
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// The name of the report file in the output folder.
+pub const REPORT_FILE: &str = "report.jsonl";
+
+/// How to run a manifest.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// DIR: default outputs and `report.jsonl` go here (created if missing).
+    pub out_dir: PathBuf,
+    /// The jobs this process renders.
+    pub shard: Shard,
+    /// Render even when the outputs exist.
+    pub force: bool,
+}
+
+/// How a job ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JobStatus {
+    /// Rendered and written.
+    Ok,
+    /// Its outputs existed already.
+    Skipped,
+    /// It could not be rendered; see `error`.
+    Failed,
+}
+
+/// One line of `report.jsonl`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct JobReport {
+    /// k, the job's index (the same k as in `<k>.png` and the shard rule).
+    pub line: usize,
+    /// The 1-based line of the manifest.
+    pub manifest_line: usize,
+    /// Ok, skipped or failed.
+    pub status: JobStatus,
+    /// Wall-clock seconds the job took.
+    pub seconds: f64,
+    /// The message of a failed job.
+    pub error: Option<String>,
+    /// The files the job writes.
+    pub outputs: Vec<String>,
+    /// The shard that ran it, `I/N`.
+    pub shard: String,
+}
+
+/// Why one job failed (the others go on).
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    /// The scene or mesh file is missing or invalid.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// An override is out of range.
+    #[error("bad override: {0}\n  fix: change the value on this line of the manifest")]
+    Override(String),
+    /// The image cannot be written.
+    #[error("cannot write '{}': {source}\n  fix: check that the output folder is writable", path.display())]
+    Write {
+        /// The output.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A bug: the renderer panicked on this job.
+    #[error("internal error: the renderer panicked ({0})\n  fix: please report this job as a bug")]
+    Panic(String),
+}
+
+/// Why a run could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum BatchError {
+    /// The manifest is malformed (exit 2).
+    #[error(transparent)]
+    Manifest(#[from] ManifestError),
+    /// The output folder or the report cannot be written (exit 1).
+    #[error("cannot {what} '{}': {source}\n  fix: check the path given to --out and its permissions", path.display())]
+    Io {
+        /// What was being done.
+        what: &'static str,
+        /// The folder or file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+}
+
+/// The totals of a run of one shard.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Summary {
+    /// Jobs this shard owns.
+    pub jobs: usize,
+    /// Rendered.
+    pub ok: usize,
+    /// Already done.
+    pub skipped: usize,
+    /// Failed.
+    pub failed: usize,
+    /// Mesh files read and parsed (each at most once per process, as a rule).
+    pub mesh_loads: usize,
+}
+
+/// The jobs of `manifest` that `shard` owns.
+pub fn shard_jobs<'a>(manifest: &'a Manifest, shard: Shard) -> Vec<&'a Job> {
+    manifest
+        .jobs
+        .iter()
+        .filter(|j| shard.owns(j.index))
+        .collect()
+}
+
+/// Runs the shard's jobs: the ones whose outputs all exist are skipped
+/// (unless `force`), the others rendered in parallel. `on_job` hears of
+/// every job as it ends, from any thread, after its report line is written.
+pub fn run(
+    manifest: &Manifest,
+    options: &RunOptions,
+    on_job: &(dyn Fn(&Job, &JobReport) + Sync),
+) -> Result<Summary, BatchError> {
+    manifest.check_outputs(&options.out_dir)?;
+    std::fs::create_dir_all(&options.out_dir).map_err(|source| BatchError::Io {
+        what: "create the output folder",
+        path: options.out_dir.clone(),
+        source,
+    })?;
+    let report_path = options.out_dir.join(REPORT_FILE);
+    let report = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&report_path)
+        .map_err(|source| BatchError::Io {
+            what: "open the report",
+            path: report_path.clone(),
+            source,
+        })?;
+    let report = Mutex::new(report);
+    let shard = options.shard;
+    let record = |job: &Job, status, seconds, error: Option<String>, outputs: &[PathBuf]| {
+        let line = JobReport {
+            line: job.index,
+            manifest_line: job.line,
+            status,
+            seconds,
+            error,
+            outputs: outputs.iter().map(|p| p.display().to_string()).collect(),
+            shard: shard.to_string(),
+        };
+        append_report(&report, &line);
+        on_job(job, &line);
+        status
+    };
+
+    let mut todo = Vec::new();
+    let mut summary = Summary::default();
+    for job in shard_jobs(manifest, shard) {
+        summary.jobs += 1;
+        let outputs = job.outputs(&options.out_dir);
+        let missing: Vec<u32> = (0..outputs.len() as u32)
+            .filter(|&v| options.force || !outputs[v as usize].exists())
+            .collect();
+        if missing.is_empty() {
+            record(job, JobStatus::Skipped, 0.0, None, &outputs);
+            summary.skipped += 1;
+        } else {
+            todo.push((job, outputs, missing));
+        }
+    }
+
+    let cache = MeshCache::new();
+    // Each mesh of a mesh job once, before any job can ask for it.
+    let mesh_files: BTreeSet<&Path> = todo
+        .iter()
+        .filter_map(|(job, _, _)| match &job.source {
+            JobSource::Mesh { path, .. } => Some(path.as_path()),
+            JobSource::Scene(_) => None,
+        })
+        .collect();
+    mesh_files.par_iter().for_each(|path| {
+        // A failure is reported by each job that needs the file.
+        let _ = cache.load(path, MESH_CREASE_ANGLE_DEGREES, true);
+    });
+
+    let statuses: Vec<JobStatus> = todo
+        .par_iter()
+        .map(|(job, outputs, missing)| {
+            let start = Instant::now();
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                run_job(job, outputs, missing, &cache)
+            }))
+            .unwrap_or_else(|panic| {
+                let message = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_default();
+                Err(JobError::Panic(message))
+            });
+            let seconds = start.elapsed().as_secs_f64();
+            match result {
+                Ok(()) => record(job, JobStatus::Ok, seconds, None, outputs),
+                Err(e) => record(job, JobStatus::Failed, seconds, Some(e.to_string()), outputs),
+            }
+        })
+        .collect();
+    summary.ok = statuses.iter().filter(|s| **s == JobStatus::Ok).count();
+    summary.failed = statuses.iter().filter(|s| **s == JobStatus::Failed).count();
+    summary.mesh_loads = cache.loads();
+    Ok(summary)
+}
+
+fn append_report(report: &Mutex<File>, line: &JobReport) {
+    let mut text = serde_json::to_string(line).unwrap_or_default();
+    text.push('\n');
+    let mut file = report.lock().unwrap_or_else(|e| e.into_inner());
+    // One write per line: with O_APPEND, processes sharing a local folder
+    // then never interleave their lines. A report that cannot be written
+    // must not fail the images, so the error is said once per line.
+    if let Err(e) = file.write_all(text.as_bytes()) {
+        eprintln!("warning: cannot append to {REPORT_FILE}: {e}");
+    }
+}
+
+/// Renders the views `missing` of `job` to their `outputs`.
+fn run_job(
+    job: &Job,
+    outputs: &[PathBuf],
+    missing: &[u32],
+    cache: &MeshCache,
+) -> Result<(), JobError> {
+    job.overrides.validate().map_err(JobError::Override)?;
+    let (JobSource::Scene(input) | JobSource::Mesh { path: input, .. }) = &job.source;
+    if !input.is_file() {
+        return Err(JobError::File(FileError::new(
+            input,
+            None,
+            "the file does not exist",
+            "check the path; paths in a manifest are relative to the manifest",
+        )));
+    }
+    match &job.source {
+        JobSource::Scene(path) => {
+            let loader = |p: &Path, crease: f32, materials: bool| cache.load(p, crease, materials);
+            let mut scene = io::load_scene_with_meshes(path, &loader)?;
+            job.overrides.apply(&mut scene);
+            render_to(&scene, &outputs[0])
+        }
+        JobSource::Mesh { path, .. } => {
+            let parts = cache.load(path, MESH_CREASE_ANGLE_DEGREES, true)?;
+            let mut scene = io::mesh_scene(parts, Turntable::STILL);
+            job.overrides.apply(&mut scene);
+            let count = job.view_count();
+            for &index in missing {
+                io::reframe(&mut scene, Turntable { index, count });
+                render_to(&scene, &outputs[index as usize])?;
+            }
+            Ok(())
+        }
+    }
+}
+
+fn render_to(scene: &Scene, path: &Path) -> Result<(), JobError> {
+    let write_error = |source| JobError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    // The manifest parser refused other extensions; default names are .png.
+    let format = ImageFormat::from_path(path).unwrap_or(ImageFormat::Png);
+    let film = crate::render(scene, &NoProgress).film;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(write_error)?;
+    }
+    write_image(&film, path, format, scene.image.encoding).map_err(write_error)
+}

@@ -1,0 +1,182 @@
+//! A mesh file rendered on its own: the scene around it.
+//!
+//! `illume render model.obj` and the mesh jobs of `illume batch` have no
+//! scene file, so this module supplies what one would: the camera of
+//! [`frame_bounds`](crate::scene::frame_bounds), a default pair of lights, and
+//! the mesh file's own materials (or the default material). The lights are
+//! fixed to the camera, so every view of a turntable is lit alike, as an
+//! object turning on a stand under studio lights would be.
+
+use super::{FileError, MeshPart, load_mesh};
+use crate::math::{Aabb, Frame, Rgb};
+use crate::scene::{
+    Ambient, ImageSettings, Light, Material, MaterialId, Object, RenderSettings, Scene, Shape,
+    Turntable, frame_bounds,
+};
+use glam::Vec3;
+use std::path::Path;
+
+/// The crease angle for normals a mesh file lacks, in degrees (as in a scene file).
+pub const MESH_CREASE_ANGLE_DEGREES: f32 = 60.0;
+
+/// The key light's intensity: warm white.
+pub const KEY_LIGHT_INTENSITY: Rgb = Vec3::new(0.95, 0.88, 0.78);
+/// The fill light's intensity: a dimmer cool blue.
+pub const FILL_LIGHT_INTENSITY: Rgb = Vec3::new(0.28, 0.34, 0.45);
+/// The constant ambient light.
+pub const MESH_SCENE_AMBIENT: Rgb = Vec3::new(0.18, 0.18, 0.2);
+/// The background colour.
+pub const MESH_SCENE_BACKGROUND: Rgb = Vec3::new(0.1, 0.1, 0.12);
+
+/// Whether `path` names a mesh file rather than a scene, by its extension
+/// (`.obj`, `.ply`, `.gltf`, `.glb`, any case). Everything else is a scene file.
+pub fn is_mesh_path(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .is_some_and(|e| matches!(e.as_str(), "obj" | "ply" | "gltf" | "glb"))
+}
+
+/// Loads a mesh file (with its MTL materials) and builds the scene that
+/// shows it on its own, from the turntable's view.
+pub fn load_mesh_scene(path: &Path, turntable: Turntable) -> Result<Scene, FileError> {
+    let parts = load_mesh(path, MESH_CREASE_ANGLE_DEGREES, true)?;
+    Ok(mesh_scene(parts, turntable))
+}
+
+/// The scene showing a loaded mesh on its own: 640 × 480, one sample per
+/// pixel, the raster backend with Phong shading and no back-face culling (a
+/// mesh file need not be closed, and its back faces are then lit from their
+/// own side), the file's materials or the default one, framed and lit by
+/// [`reframe`].
+pub fn mesh_scene(parts: Vec<MeshPart>, turntable: Turntable) -> Scene {
+    let mut materials = vec![Material::default()];
+    let mut objects = Vec::with_capacity(parts.len());
+    for part in parts {
+        let material = match part.material {
+            Some(m) => {
+                materials.push(m);
+                (materials.len() - 1) as MaterialId
+            }
+            None => 0,
+        };
+        objects.push(Object {
+            name: part.name,
+            shape: Shape::Mesh(part.mesh),
+            material,
+        });
+    }
+    let mut scene = Scene {
+        image: ImageSettings {
+            background: MESH_SCENE_BACKGROUND,
+            ..ImageSettings::default()
+        },
+        camera: Default::default(),
+        render: RenderSettings {
+            cull_backfaces: false,
+            ..RenderSettings::default()
+        },
+        ambient: Ambient::Constant(MESH_SCENE_AMBIENT),
+        depth_cue: None,
+        lights: Vec::new(),
+        materials,
+        objects,
+    };
+    reframe(&mut scene, turntable);
+    scene
+}
+
+/// Points the camera at everything in the scene for its current image size
+/// (call it again after changing the width or height) and sets the default
+/// lights for that camera.
+pub fn reframe(scene: &mut Scene, turntable: Turntable) {
+    let bounds = scene
+        .objects
+        .iter()
+        .fold(Aabb::EMPTY, |b, o| match &o.shape {
+            Shape::Mesh(m) => b.union(m.bounds()),
+            Shape::Sphere { center, radius } => b
+                .grow(*center - Vec3::splat(*radius))
+                .grow(*center + Vec3::splat(*radius)),
+            // An infinite plane has no bounds to frame.
+            Shape::Plane { .. } => b,
+        });
+    let aspect = scene.image.width as f32 / scene.image.height.max(1) as f32;
+    scene.camera = frame_bounds(bounds, aspect, turntable);
+    scene.lights = default_lights(&scene.camera.eye, &scene.camera.target);
+}
+
+/// The default pair of directional lights for a camera at `eye` looking at
+/// `target`: a warm key light from the upper left, behind the camera, and a
+/// cool fill light from the right, a little below.
+///
+/// # Formula
+///
+/// ```text
+/// (r, u, f) = the camera's right, up and forward vectors
+/// key  travels along normalize( 0.55·r − 0.65·u + 0.5·f), intensity (0.95, 0.88, 0.78)
+/// fill travels along normalize(−0.8·r + 0.15·u + 0.6·f),  intensity (0.28, 0.34, 0.45)
+/// ```
+pub fn default_lights(eye: &Vec3, target: &Vec3) -> Vec<Light> {
+    let frame = Frame::from_look_at(*eye, *target, Vec3::Y).unwrap_or(Frame {
+        right: Vec3::X,
+        up: Vec3::Y,
+        forward: Vec3::NEG_Z,
+    });
+    let along = |r: f32, u: f32, f: f32| {
+        (frame.right * r + frame.up * u + frame.forward * f)
+            .try_normalize()
+            .unwrap_or(frame.forward)
+    };
+    vec![
+        Light::Directional {
+            direction: along(0.55, -0.65, 0.5),
+            intensity: KEY_LIGHT_INTENSITY,
+        },
+        Light::Directional {
+            direction: along(-0.8, 0.15, 0.6),
+            intensity: FILL_LIGHT_INTENSITY,
+        },
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mesh_paths_are_told_by_extension() {
+        for p in ["a.obj", "b.PLY", "dir/c.gltf", "d.glb"] {
+            assert!(is_mesh_path(Path::new(p)), "{p}");
+        }
+        for p in ["a.toml", "b", "c.obj.toml", "d.txt"] {
+            assert!(!is_mesh_path(Path::new(p)), "{p}");
+        }
+    }
+
+    #[test]
+    fn a_mesh_scene_shows_the_mesh_lit_by_two_lights() {
+        let parts = super::super::load_obj(
+            "v 0 0 0\nv 2 0 0\nv 2 2 0\nv 0 2 0\nf 1 2 3 4\n",
+            Path::new("square.obj"),
+            60.0,
+            None,
+        )
+        .unwrap();
+        let mut scene = mesh_scene(parts, Turntable::STILL);
+        assert_eq!(scene.lights.len(), 2);
+        assert_eq!(scene.objects.len(), 1);
+        assert_eq!(scene.objects[0].material, 0);
+        let c = scene.camera.target;
+        assert!((c - Vec3::new(1.0, 1.0, 0.0)).length() < 1e-6);
+        scene.image.width = 64;
+        scene.image.height = 64;
+        reframe(&mut scene, Turntable::STILL);
+        let film = crate::render(&scene, &crate::film::NoProgress).film;
+        let centre = film.get(32, 32);
+        assert!(
+            centre.max_element() > MESH_SCENE_BACKGROUND.max_element() + 0.1,
+            "the triangle is in view and lit: {centre}"
+        );
+    }
+}
