@@ -2,6 +2,7 @@
 
 mod agreement;
 mod analytic;
+mod batch;
 mod cli;
 mod golden;
 mod models;
