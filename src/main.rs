@@ -276,7 +276,9 @@ fn batch(args: BatchArgs) -> i32 {
             return 2;
         }
     };
-    let shard = match Shard::select(args.shard.as_deref(), args.shards, |v| std::env::var(v).ok()) {
+    let shard = match Shard::select(args.shard.as_deref(), args.shards, |v| {
+        std::env::var(v).ok()
+    }) {
         Ok((shard, _)) => shard,
         Err(e) => {
             eprintln!("error: {e}");

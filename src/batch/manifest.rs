@@ -236,7 +236,9 @@ fn normalize(path: &Path) -> PathBuf {
     for c in path.components() {
         match c {
             Component::CurDir => {}
-            Component::ParentDir if matches!(out.components().next_back(), Some(Component::Normal(_))) => {
+            Component::ParentDir
+                if matches!(out.components().next_back(), Some(Component::Normal(_))) =>
+            {
                 out.pop();
             }
             other => out.push(other),
@@ -249,9 +251,7 @@ impl Job {
     /// The number of images the job writes.
     pub fn view_count(&self) -> u32 {
         match self.source {
-            JobSource::Mesh {
-                views: Some(n), ..
-            } => n,
+            JobSource::Mesh { views: Some(n), .. } => n,
             _ => 1,
         }
     }
@@ -293,7 +293,12 @@ impl Job {
 fn parse_job(raw: &str, dir: &Path, index: usize, line: usize) -> Result<Job, ManifestErrorKind> {
     let value: Value = serde_json::from_str(raw).map_err(|e| ManifestErrorKind::Json {
         column: e.column(),
-        message: e.to_string().split(" at line ").next().unwrap_or("").to_string(),
+        message: e
+            .to_string()
+            .split(" at line ")
+            .next()
+            .unwrap_or("")
+            .to_string(),
     })?;
     let Value::Object(mut map) = value else {
         return Err(ManifestErrorKind::NotObject(json_kind(&value)));
@@ -389,15 +394,24 @@ mod tests {
         let outs = m.jobs[1].outputs(Path::new("out"));
         assert_eq!(outs.len(), 8);
         assert_eq!(outs[3], PathBuf::from("jobs/t/3.png"));
-        assert_eq!(m.jobs[0].outputs(Path::new("out")), [PathBuf::from("out/0.png")]);
+        assert_eq!(
+            m.jobs[0].outputs(Path::new("out")),
+            [PathBuf::from("out/0.png")]
+        );
     }
 
     #[test]
     fn default_and_templated_outputs() {
         let m = parse("{\"mesh\": \"m.obj\", \"views\": 2}\n{\"mesh\": \"m.obj\", \"views\": 2, \"output\": \"x.png\"}\n{\"mesh\": \"m.obj\"}").unwrap();
         let o = |k: usize| m.jobs[k].outputs(Path::new("d"));
-        assert_eq!(o(0), [PathBuf::from("d/0-0.png"), PathBuf::from("d/0-1.png")]);
-        assert_eq!(o(1), [PathBuf::from("jobs/x-0.png"), PathBuf::from("jobs/x-1.png")]);
+        assert_eq!(
+            o(0),
+            [PathBuf::from("d/0-0.png"), PathBuf::from("d/0-1.png")]
+        );
+        assert_eq!(
+            o(1),
+            [PathBuf::from("jobs/x-0.png"), PathBuf::from("jobs/x-1.png")]
+        );
         assert_eq!(o(2), [PathBuf::from("d/2.png")]);
         m.check_outputs(Path::new("d")).unwrap();
     }
@@ -406,8 +420,14 @@ mod tests {
     fn malformed_lines_are_refused_with_their_line() {
         use ManifestErrorKind as K;
         let ok = "{\"scene\": \"a.toml\"}\n";
-        assert!(matches!(kind(&format!("{ok}not json")), (Some(2), K::Json { .. })));
-        assert_eq!(kind(&format!("{ok}\n[1, 2]")), (Some(3), K::NotObject("an array")));
+        assert!(matches!(
+            kind(&format!("{ok}not json")),
+            (Some(2), K::Json { .. })
+        ));
+        assert_eq!(
+            kind(&format!("{ok}\n[1, 2]")),
+            (Some(3), K::NotObject("an array"))
+        );
         assert_eq!(kind("{\"samples\": 2}"), (Some(1), K::NoSource));
         assert_eq!(
             kind("{\"scene\": \"a\", \"mesh\": \"b\"}"),
@@ -439,6 +459,9 @@ mod tests {
         assert_eq!(e.line, Some(2));
         assert!(matches!(e.kind, K::DuplicateOutput { first_line: 1, .. }));
         let shown = parse("{}").unwrap_err().to_string();
-        assert!(shown.starts_with("jobs/m.jsonl:1: ") && shown.contains("\n  fix: "), "{shown}");
+        assert!(
+            shown.starts_with("jobs/m.jsonl:1: ") && shown.contains("\n  fix: "),
+            "{shown}"
+        );
     }
 }

@@ -19,7 +19,17 @@ use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
+
+/// How many jobs run at once: `ILLUME_BATCH_JOBS`, or four per rayon thread.
+fn job_threads() -> usize {
+    std::env::var("ILLUME_BATCH_JOBS")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or(4 * rayon::current_num_threads())
+}
 
 /// The name of the report file in the output folder.
 pub const REPORT_FILE: &str = "report.jsonl";
@@ -122,7 +132,7 @@ pub struct Summary {
 }
 
 /// The jobs of `manifest` that `shard` owns.
-pub fn shard_jobs<'a>(manifest: &'a Manifest, shard: Shard) -> Vec<&'a Job> {
+pub fn shard_jobs(manifest: &Manifest, shard: Shard) -> Vec<&Job> {
     manifest
         .jobs
         .iter()
@@ -201,28 +211,58 @@ pub fn run(
         let _ = cache.load(path, MESH_CREASE_ANGLE_DEGREES, true);
     });
 
-    let statuses: Vec<JobStatus> = todo
-        .par_iter()
-        .map(|(job, outputs, missing)| {
-            let start = Instant::now();
-            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                run_job(job, outputs, missing, &cache)
-            }))
-            .unwrap_or_else(|panic| {
-                let message = panic
-                    .downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| panic.downcast_ref::<String>().cloned())
-                    .unwrap_or_default();
-                Err(JobError::Panic(message))
+    let run_one = |(job, outputs, missing): &(&Job, Vec<PathBuf>, Vec<u32>)| {
+        let start = Instant::now();
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            run_job(job, outputs, missing, &cache)
+        }))
+        .unwrap_or_else(|panic| {
+            let message = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            Err(JobError::Panic(message))
+        });
+        let seconds = start.elapsed().as_secs_f64();
+        match result {
+            Ok(()) => record(job, JobStatus::Ok, seconds, None, outputs),
+            Err(e) => record(
+                job,
+                JobStatus::Failed,
+                seconds,
+                Some(e.to_string()),
+                outputs,
+            ),
+        }
+    };
+    // Jobs are taken in order by a few plain threads, and each render runs
+    // on rayon's pool across all cores. More job threads than cores keep the
+    // cores busy while other jobs wait on the disk (write_image syncs every
+    // file): on 2 vCPU, 1,000 64 × 64 thumbnails took 2.4 s as rayon tasks
+    // (one job per core) and 0.55 to 0.8 s with eight job threads
+    // (bench/batch.sh; two and sixteen were slower). Plain threads rather than rayon
+    // tasks, because a rayon worker waiting inside a render may start another
+    // job on its own stack, without bound.
+    let workers = job_threads().min(todo.len());
+    let next = AtomicUsize::new(0);
+    let statuses = Mutex::new(Vec::with_capacity(todo.len()));
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(item) = todo.get(i) else { break };
+                    let status = run_one(item);
+                    statuses
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push(status);
+                }
             });
-            let seconds = start.elapsed().as_secs_f64();
-            match result {
-                Ok(()) => record(job, JobStatus::Ok, seconds, None, outputs),
-                Err(e) => record(job, JobStatus::Failed, seconds, Some(e.to_string()), outputs),
-            }
-        })
-        .collect();
+        }
+    });
+    let statuses = statuses.into_inner().unwrap_or_else(|e| e.into_inner());
     summary.ok = statuses.iter().filter(|s| **s == JobStatus::Ok).count();
     summary.failed = statuses.iter().filter(|s| **s == JobStatus::Failed).count();
     summary.mesh_loads = cache.loads();

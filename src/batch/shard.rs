@@ -126,8 +126,10 @@ impl Shard {
         if let Some(id) = number("SLURM_ARRAY_TASK_ID")? {
             let min = number("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
             let step = number("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
-            let count = match (number("SLURM_ARRAY_TASK_COUNT")?, number("SLURM_ARRAY_TASK_MAX")?)
-            {
+            let count = match (
+                number("SLURM_ARRAY_TASK_COUNT")?,
+                number("SLURM_ARRAY_TASK_MAX")?,
+            ) {
                 (Some(c), _) => c,
                 (None, Some(max)) if max >= min => (max - min) / step + 1,
                 _ => {
@@ -140,7 +142,9 @@ impl Shard {
             let fix = "use a range for the array (--array=0-7 or 1-16:2), or pass --shard I/N";
             if id < min || (id - min) % step != 0 {
                 return Err(shard_error(
-                    format!("SLURM_ARRAY_TASK_ID {id} is not in the array's range from {min} in steps of {step}"),
+                    format!(
+                        "SLURM_ARRAY_TASK_ID {id} is not in the array's range from {min} in steps of {step}"
+                    ),
                     fix,
                 ));
             }
@@ -150,7 +154,9 @@ impl Shard {
                 .and_then(|c| Shard::new(u32::try_from(index).ok()?, c))
                 .ok_or_else(|| {
                     shard_error(
-                        format!("Slurm array task {id} is shard {index}, not below the count {count}"),
+                        format!(
+                            "Slurm array task {id} is shard {index}, not below the count {count}"
+                        ),
                         fix,
                     )
                 })?;
@@ -176,7 +182,9 @@ impl Shard {
         }
         if let Some(n) = shards {
             return Err(shard_error(
-                format!("--shards {n} is given, but no shard index (JOB_COMPLETION_INDEX or SLURM_ARRAY_TASK_ID)"),
+                format!(
+                    "--shards {n} is given, but no shard index (JOB_COMPLETION_INDEX or SLURM_ARRAY_TASK_ID)"
+                ),
                 "pass --shard I/N instead",
             ));
         }
@@ -211,10 +219,19 @@ mod tests {
     fn the_environment_gives_the_shard() {
         let sel = |flag, shards, vars: &[(&str, &str)]| Shard::select(flag, shards, with(vars));
         assert_eq!(sel(None, None, &[]).unwrap().1, ShardSource::Whole);
-        let slurm = [("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "4")];
-        assert_eq!(sel(None, None, &slurm).unwrap(), (Shard { index: 2, count: 4 }, ShardSource::Slurm));
+        let slurm = [
+            ("SLURM_ARRAY_TASK_ID", "2"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
+        assert_eq!(
+            sel(None, None, &slurm).unwrap(),
+            (Shard { index: 2, count: 4 }, ShardSource::Slurm)
+        );
         // The flag wins over the environment.
-        assert_eq!(sel(Some("0/2"), None, &slurm).unwrap().0, Shard { index: 0, count: 2 });
+        assert_eq!(
+            sel(Some("0/2"), None, &slurm).unwrap().0,
+            Shard { index: 0, count: 2 }
+        );
         // An array 1-7:2 (ids 1, 3, 5, 7) from its bounds.
         let stepped = [
             ("SLURM_ARRAY_TASK_ID", "5"),
@@ -222,14 +239,33 @@ mod tests {
             ("SLURM_ARRAY_TASK_MAX", "7"),
             ("SLURM_ARRAY_TASK_STEP", "2"),
         ];
-        assert_eq!(sel(None, None, &stepped).unwrap().0, Shard { index: 2, count: 4 });
+        assert_eq!(
+            sel(None, None, &stepped).unwrap().0,
+            Shard { index: 2, count: 4 }
+        );
         assert!(sel(None, Some(3), &slurm).is_err(), "--shards must agree");
         let k8s = [("JOB_COMPLETION_INDEX", "1")];
-        assert_eq!(sel(None, Some(3), &k8s).unwrap(), (Shard { index: 1, count: 3 }, ShardSource::Kubernetes));
+        assert_eq!(
+            sel(None, Some(3), &k8s).unwrap(),
+            (Shard { index: 1, count: 3 }, ShardSource::Kubernetes)
+        );
         assert!(sel(None, None, &k8s).unwrap_err().fix.contains("--shards"));
         assert!(sel(None, Some(1), &k8s).is_err(), "index 1 of 1");
-        assert!(sel(None, Some(3), &[]).is_err(), "--shards without an index");
+        assert!(
+            sel(None, Some(3), &[]).is_err(),
+            "--shards without an index"
+        );
         assert!(sel(None, None, &[("SLURM_ARRAY_TASK_ID", "x")]).is_err());
-        assert!(sel(None, None, &[("SLURM_ARRAY_TASK_ID", "4"), ("SLURM_ARRAY_TASK_COUNT", "4")]).is_err());
+        assert!(
+            sel(
+                None,
+                None,
+                &[
+                    ("SLURM_ARRAY_TASK_ID", "4"),
+                    ("SLURM_ARRAY_TASK_COUNT", "4")
+                ]
+            )
+            .is_err()
+        );
     }
 }

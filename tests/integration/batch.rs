@@ -44,20 +44,28 @@ fn write_manifest(dir: &Path) -> PathBuf {
     let teapot = r.join("assets/teapot.obj").display().to_string();
     let cube = scenes.join("models/cube.obj").display().to_string();
     let lines = [
-        format!(r#"{{"scene": "{}", "width": 48, "height": 32}}"#, s("default.toml")),
+        format!(
+            r#"{{"scene": "{}", "width": 48, "height": 32}}"#,
+            s("default.toml")
+        ),
         format!(
             r#"{{"scene": "{}", "width": 40, "height": 30, "backend": "trace", "samples": 2}}"#,
             s("spheres.toml")
         ),
         format!(r#"{{"mesh": "{teapot}", "width": 32, "height": 32}}"#),
         String::new(),
-        format!(r#"{{"mesh": "{cube}", "views": 3, "width": 24, "height": 24, "shading": "flat"}}"#),
+        format!(
+            r#"{{"mesh": "{cube}", "views": 3, "width": 24, "height": 24, "shading": "flat"}}"#
+        ),
         format!(
             r#"{{"scene": "{}", "width": 32, "height": 24, "terms": {{"specular": false}}, "output": "named/mirror.png"}}"#,
             s("mirror.toml")
         ),
         format!(r#"{{"mesh": "{teapot}", "width": 24, "height": 20, "samples": 4}}"#),
-        format!(r#"{{"scene": "{}", "width": 30, "height": 30}}"#, s("shading.toml")),
+        format!(
+            r#"{{"scene": "{}", "width": 30, "height": 30}}"#,
+            s("shading.toml")
+        ),
     ];
     let path = dir.join("jobs.jsonl");
     std::fs::write(&path, lines.join("\n") + "\n").unwrap();
@@ -71,8 +79,13 @@ fn images(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
             let p = e.unwrap().path();
             if p.is_dir() {
                 walk(root, &p, out);
-            } else if p.file_name().unwrap() != "report.jsonl" && p.file_name().unwrap() != "jobs.jsonl" {
-                out.insert(p.strip_prefix(root).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
+            } else if p.file_name().unwrap() != "report.jsonl"
+                && p.file_name().unwrap() != "jobs.jsonl"
+            {
+                out.insert(
+                    p.strip_prefix(root).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                );
             }
         }
     }
@@ -98,7 +111,12 @@ fn run(cmd: &mut Command) -> Output {
 }
 
 fn batch(manifest: &Path, out: &Path, extra: &[&str]) -> Output {
-    run(illume().arg("batch").arg(manifest).arg("--out").arg(out).args(extra))
+    run(illume()
+        .arg("batch")
+        .arg(manifest)
+        .arg("--out")
+        .arg(out)
+        .args(extra))
 }
 
 /// The images of one unsharded run of the standard manifest (the reference
@@ -107,7 +125,12 @@ fn reference_run(name: &str) -> (PathBuf, PathBuf, BTreeMap<PathBuf, Vec<u8>>) {
     let dir = temp_dir(name);
     let manifest = write_manifest(&dir);
     let out = batch(&manifest, &dir.join("out"), &[]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // `output` is relative to the manifest, so named/ lands beside it.
     let mut all = images(&dir.join("out"));
     for (k, v) in images(&dir.join("named")) {
@@ -129,7 +152,11 @@ fn assert_same_images(dir: &Path, reference: &BTreeMap<PathBuf, Vec<u8>>, what: 
         "{what}: the same files"
     );
     for (k, v) in reference {
-        assert!(all[k] == *v, "{what}: {} differs from the single run", k.display());
+        assert!(
+            all[k] == *v,
+            "{what}: {} differs from the single run",
+            k.display()
+        );
     }
     let mut ok: BTreeMap<u64, usize> = BTreeMap::new();
     for line in report(&dir.join("out")) {
@@ -138,8 +165,15 @@ fn assert_same_images(dir: &Path, reference: &BTreeMap<PathBuf, Vec<u8>>, what: 
         }
         assert_ne!(line["status"], "failed", "{what}: {line}");
     }
-    assert_eq!(ok.keys().copied().collect::<Vec<_>>(), (0..7).collect::<Vec<_>>(), "{what}: every job");
-    assert!(ok.values().all(|&n| n == 1), "{what}: each job rendered once: {ok:?}");
+    assert_eq!(
+        ok.keys().copied().collect::<Vec<_>>(),
+        (0..7).collect::<Vec<_>>(),
+        "{what}: every job"
+    );
+    assert!(
+        ok.values().all(|&n| n == 1),
+        "{what}: each job rendered once: {ok:?}"
+    );
 }
 
 #[test]
@@ -148,12 +182,26 @@ fn a_second_run_skips_and_force_renders_again() {
     let manifest = write_manifest(&dir);
     let out_dir = dir.join("out");
     let first = batch(&manifest, &out_dir, &[]);
-    assert_eq!(first.status.code(), Some(0), "{}", String::from_utf8_lossy(&first.stderr));
+    assert_eq!(
+        first.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
     let before = images(&out_dir);
-    assert_eq!(before.len(), 1 + 1 + 1 + 3 + 1 + 1, "0, 1, 2, 3-0..3-2, 5, 6 .png");
+    assert_eq!(
+        before.len(),
+        1 + 1 + 1 + 3 + 1 + 1,
+        "0, 1, 2, 3-0..3-2, 5, 6 .png"
+    );
     let mtimes: Vec<_> = before
         .keys()
-        .map(|p| std::fs::metadata(out_dir.join(p)).unwrap().modified().unwrap())
+        .map(|p| {
+            std::fs::metadata(out_dir.join(p))
+                .unwrap()
+                .modified()
+                .unwrap()
+        })
         .collect();
     assert!(report(&out_dir).iter().all(|l| l["status"] == "ok"));
 
@@ -161,11 +209,19 @@ fn a_second_run_skips_and_force_renders_again() {
     assert_eq!(second.status.code(), Some(0));
     let lines = report(&out_dir);
     assert_eq!(lines.len(), 14, "one line per job and run");
-    assert!(lines[7..].iter().all(|l| l["status"] == "skipped"), "{lines:?}");
+    assert!(
+        lines[7..].iter().all(|l| l["status"] == "skipped"),
+        "{lines:?}"
+    );
     assert_eq!(images(&out_dir), before, "files untouched");
     let after: Vec<_> = before
         .keys()
-        .map(|p| std::fs::metadata(out_dir.join(p)).unwrap().modified().unwrap())
+        .map(|p| {
+            std::fs::metadata(out_dir.join(p))
+                .unwrap()
+                .modified()
+                .unwrap()
+        })
         .collect();
     assert_eq!(after, mtimes, "not rewritten");
 
@@ -184,7 +240,11 @@ fn a_second_run_skips_and_force_renders_again() {
     assert!(lines[21..].iter().all(|l| l["status"] == "ok") && lines.len() == 28);
     assert_eq!(images(&out_dir), before, "re-rendered to the same bytes");
     assert!(
-        std::fs::read_dir(&out_dir).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().ends_with(".partial")),
+        std::fs::read_dir(&out_dir).unwrap().all(|e| !e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .ends_with(".partial")),
         "no temporary files left"
     );
 }
@@ -219,11 +279,19 @@ fn slurm_and_kubernetes_variables_choose_the_shard() {
             .arg(dir.join("out"))
             .env("SLURM_ARRAY_TASK_ID", id.to_string())
             .env("SLURM_ARRAY_TASK_COUNT", "4"));
-        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
     assert_same_images(&dir, &reference, "SLURM_ARRAY_TASK_ID");
     for line in report(&dir.join("out")) {
-        assert_eq!(line["shard"], format!("{}/4", line["line"].as_u64().unwrap() % 4));
+        assert_eq!(
+            line["shard"],
+            format!("{}/4", line["line"].as_u64().unwrap() % 4)
+        );
     }
 
     // An array given by its bounds, 1-2 (no count).
@@ -262,7 +330,10 @@ fn slurm_and_kubernetes_variables_choose_the_shard() {
         .env("JOB_COMPLETION_INDEX", "0"));
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("--shards") && stderr.contains("fix:"), "{stderr}");
+    assert!(
+        stderr.contains("--shards") && stderr.contains("fix:"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -280,15 +351,28 @@ fn a_failing_job_is_reported_and_the_others_go_on() {
     assert_eq!(out.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("jobs.jsonl:2: job 1 failed"), "{stderr}");
-    assert!(stderr.contains("missing.toml") && stderr.contains("fix:"), "{stderr}");
-    assert!(stderr.contains("jobs.jsonl:3: job 2 failed") && stderr.contains("samples"), "{stderr}");
+    assert!(
+        stderr.contains("missing.toml") && stderr.contains("fix:"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("jobs.jsonl:3: job 2 failed") && stderr.contains("samples"),
+        "{stderr}"
+    );
     let lines = report(&dir.join("out"));
-    let by_job: BTreeMap<u64, &serde_json::Value> =
-        lines.iter().map(|l| (l["line"].as_u64().unwrap(), l)).collect();
+    let by_job: BTreeMap<u64, &serde_json::Value> = lines
+        .iter()
+        .map(|l| (l["line"].as_u64().unwrap(), l))
+        .collect();
     assert_eq!(by_job.len(), 4);
     assert_eq!(by_job[&0]["status"], "ok");
     assert_eq!(by_job[&1]["status"], "failed");
-    assert!(by_job[&1]["error"].as_str().unwrap().contains("missing.toml"));
+    assert!(
+        by_job[&1]["error"]
+            .as_str()
+            .unwrap()
+            .contains("missing.toml")
+    );
     assert_eq!(by_job[&1]["manifest_line"], 2);
     assert!(by_job[&1]["seconds"].as_f64().unwrap() >= 0.0);
     assert_eq!(by_job[&2]["status"], "failed");
@@ -304,10 +388,22 @@ fn a_malformed_manifest_stops_before_any_render() {
     let cases = [
         ("json", "{\"scene\": ".to_string(), "not valid JSON"),
         ("array", "[1, 2]".to_string(), "JSON object"),
-        ("unknown", format!("{{\"scene\": \"{scene}\", \"sampels\": 4}}"), "sampels"),
+        (
+            "unknown",
+            format!("{{\"scene\": \"{scene}\", \"sampels\": 4}}"),
+            "sampels",
+        ),
         ("neither", "{\"samples\": 4}".to_string(), "neither"),
-        ("both", format!("{{\"scene\": \"{scene}\", \"mesh\": \"m.obj\"}}"), "both"),
-        ("type", format!("{{\"scene\": \"{scene}\", \"samples\": \"four\"}}"), "samples"),
+        (
+            "both",
+            format!("{{\"scene\": \"{scene}\", \"mesh\": \"m.obj\"}}"),
+            "both",
+        ),
+        (
+            "type",
+            format!("{{\"scene\": \"{scene}\", \"samples\": \"four\"}}"),
+            "samples",
+        ),
     ];
     for (name, bad, words) in cases {
         let dir = temp_dir(&format!("malformed-{name}"));
@@ -317,7 +413,10 @@ fn a_malformed_manifest_stops_before_any_render() {
         assert_eq!(out.status.code(), Some(2), "{name}");
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(stderr.contains("jobs.jsonl:3: "), "{name}: {stderr}");
-        assert!(stderr.contains(words) && stderr.contains("fix: "), "{name}: {stderr}");
+        assert!(
+            stderr.contains(words) && stderr.contains("fix: "),
+            "{name}: {stderr}"
+        );
         assert!(!dir.join("out").exists(), "{name}: nothing rendered");
     }
     let out = run(illume().arg("batch").arg("/nonexistent/jobs.jsonl"));
@@ -337,7 +436,12 @@ fn a_mesh_turntable_writes_one_distinct_image_per_view() {
     )
     .unwrap();
     let out = batch(&manifest, &dir.join("out"), &[]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let imgs = images(&dir.join("out"));
     let names: Vec<_> = imgs.keys().map(|p| p.display().to_string()).collect();
     assert_eq!(names, ["0-0.png", "0-1.png", "0-2.png", "0-3.png"]);
@@ -348,7 +452,10 @@ fn a_mesh_turntable_writes_one_distinct_image_per_view() {
             assert_eq!((w, h), (48, 40));
             let background = code(illume::io::MESH_SCENE_BACKGROUND);
             let covered = rgb.chunks(3).filter(|p| *p != background).count();
-            assert!(covered > 48 * 40 / 10, "{n}: the teapot fills part of the view");
+            assert!(
+                covered > 48 * 40 / 10,
+                "{n}: the teapot fills part of the view"
+            );
             rgb
         })
         .collect();
@@ -371,11 +478,20 @@ fn render_takes_a_mesh_file_in_place_of_a_scene() {
             .arg(&mesh)
             .args(["--width", "64", "--height", "48", "-o"])
             .arg(&out));
-        assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+        assert!(
+            status.status.success(),
+            "{}",
+            String::from_utf8_lossy(&status.stderr)
+        );
         let (w, h, rgb) = illume::io::read_png(&out).unwrap();
         assert_eq!((w, h), (64, 48));
         let centre = &rgb[(24 * 64 + 32) * 3..][..3];
-        assert_ne!(centre, code(illume::io::MESH_SCENE_BACKGROUND), "{}: the mesh is in the middle", mesh.display());
+        assert_ne!(
+            centre,
+            code(illume::io::MESH_SCENE_BACKGROUND),
+            "{}: the mesh is in the middle",
+            mesh.display()
+        );
         // The frame's border is background: the margin keeps the mesh inside.
         let background = code(illume::io::MESH_SCENE_BACKGROUND);
         for x in 0..64 {
@@ -418,13 +534,22 @@ fn the_kubernetes_recipe_is_an_indexed_job_running_illume_batch() {
         .as_vec()
         .expect("command")
         .iter()
-        .chain(container["args"].as_vec().map(|v| v.as_slice()).unwrap_or(&[]))
+        .chain(
+            container["args"]
+                .as_vec()
+                .map(|v| v.as_slice())
+                .unwrap_or(&[]),
+        )
         .map(|a| a.as_str().expect("string arguments").to_string())
         .collect();
     assert_eq!(argv[0], "illume");
     assert_eq!(argv[1], "batch");
     let shards = argv.iter().position(|a| a == "--shards").expect("--shards");
-    assert_eq!(argv[shards + 1], completions.to_string(), "--shards equals completions");
+    assert_eq!(
+        argv[shards + 1],
+        completions.to_string(),
+        "--shards equals completions"
+    );
     assert_eq!(
         yaml(spec, &["template", "spec", "restartPolicy"]).as_str(),
         Some("Never")
@@ -441,13 +566,21 @@ fn the_kubernetes_recipe_is_an_indexed_job_running_illume_batch() {
         ),
     )
     .unwrap();
-    let manifest_at = argv.iter().position(|a| a.ends_with(".jsonl")).expect("a manifest argument");
+    let manifest_at = argv
+        .iter()
+        .position(|a| a.ends_with(".jsonl"))
+        .expect("a manifest argument");
     argv[manifest_at] = manifest.display().to_string();
     if let Some(o) = argv.iter().position(|a| a == "--out") {
         argv[o + 1] = dir.join("out").display().to_string();
     }
     let out = run(illume().args(&argv[1..]).env("JOB_COMPLETION_INDEX", "0"));
-    assert_eq!(out.status.code(), Some(0), "{argv:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{argv:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
@@ -477,7 +610,11 @@ fn the_slurm_recipe_runs_an_array_on_a_one_node_cluster() {
     struct Stop<'a>(&'a Path, &'a Path);
     impl Drop for Stop<'_> {
         fn drop(&mut self) {
-            let _ = Command::new("bash").arg(self.0).arg("stop").arg(self.1).status();
+            let _ = Command::new("bash")
+                .arg(self.0)
+                .arg("stop")
+                .arg(self.1)
+                .status();
         }
     }
     let _stop = Stop(&script, &cluster);
