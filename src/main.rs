@@ -327,11 +327,12 @@ fn batch(args: BatchArgs) -> i32 {
         Ok(s) => {
             if !args.quiet {
                 eprintln!(
-                    "shard {shard}: {} jobs, {} rendered, {} skipped, {} failed (report: {})",
+                    "shard {shard}: {} jobs, {} rendered, {} skipped, {} failed; {} mesh files parsed (report: {})",
                     s.jobs,
                     s.ok,
                     s.skipped,
                     s.failed,
+                    s.mesh_loads,
                     options.out_dir.join(batch::REPORT_FILE).display()
                 );
             }

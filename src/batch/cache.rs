@@ -2,28 +2,27 @@
 //! jobs use is read and parsed once per process and cloned for each job (a
 //! job's scene transforms its meshes in place).
 //!
-//! The cache never makes a thread wait for another's load. Jobs run on
-//! rayon's pool, and a worker waiting inside a load's parallel loop may pick
-//! up another job that wants the same mesh; a blocking "load once" cell would
-//! then deadlock on itself. Instead a miss loads outside the lock and the
-//! first result stored wins. The runner loads the mesh files of mesh jobs
-//! before the jobs start, one task per file, so those are never read twice;
-//! a mesh named only inside scene files can be read by as many jobs as start
-//! at the same moment (at most one per thread), and then once.
+//! The first job to ask for a file loads it; the others that ask meanwhile
+//! wait for that load rather than repeat it. Waiting is safe because the
+//! runner calls the cache from its own job threads, never from inside a rayon
+//! task: a rayon worker that waits can run other tasks on its stack, and one
+//! of them could wait for the very load it sits on.
 
 use crate::io::{FileError, MeshPart, load_mesh};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 
 type Key = (PathBuf, u32, bool);
+type Slot = Arc<OnceLock<Result<Arc<Vec<MeshPart>>, FileError>>>;
 
 /// A cache of parsed mesh files keyed by canonical path, crease angle and
-/// whether materials were read. Failed loads are not kept.
+/// whether materials were read. A failed load is kept too (the same file
+/// fails the same way for every job that names it).
 #[derive(Default)]
 pub struct MeshCache {
-    meshes: Mutex<HashMap<Key, Arc<Vec<MeshPart>>>>,
+    slots: Mutex<HashMap<Key, Slot>>,
     loads: AtomicUsize,
 }
 
@@ -33,8 +32,9 @@ impl MeshCache {
         Self::default()
     }
 
-    /// The mesh file's parts, as [`load_mesh`] gives them, read at most once
-    /// for every later call (see the module docs for simultaneous first calls).
+    /// The mesh file's parts, as [`load_mesh`] gives them; the file is read
+    /// and parsed by the first call only. Not to be called from inside a
+    /// rayon task (see the module docs): a wait there may deadlock.
     pub fn load(
         &self,
         path: &Path,
@@ -43,24 +43,28 @@ impl MeshCache {
     ) -> Result<Vec<MeshPart>, FileError> {
         let canonical = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
         let key = (canonical, crease_angle_degrees.to_bits(), materials);
-        if let Some(parts) = self.lock().get(&key) {
-            return Ok(parts.as_ref().clone());
+        let slot = Arc::clone(
+            self.slots
+                .lock()
+                // A panic while holding the lock cannot leave the map
+                // half-changed (insertions are single calls).
+                .unwrap_or_else(|e| e.into_inner())
+                .entry(key)
+                .or_default(),
+        );
+        let parts = slot.get_or_init(|| {
+            self.loads.fetch_add(1, Ordering::Relaxed);
+            load_mesh(path, crease_angle_degrees, materials).map(Arc::new)
+        });
+        match parts {
+            Ok(parts) => Ok(parts.as_ref().clone()),
+            Err(e) => Err(e.clone()),
         }
-        let parts = Arc::new(load_mesh(path, crease_angle_degrees, materials)?);
-        self.loads.fetch_add(1, Ordering::Relaxed);
-        let parts = Arc::clone(self.lock().entry(key).or_insert(parts));
-        Ok(parts.as_ref().clone())
     }
 
     /// How many times a mesh file was actually read and parsed.
     pub fn loads(&self) -> usize {
         self.loads.load(Ordering::Relaxed)
-    }
-
-    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<Key, Arc<Vec<MeshPart>>>> {
-        // A panic while holding the lock cannot leave the map half-changed
-        // (insertions are single calls), so a poisoned lock is still usable.
-        self.meshes.lock().unwrap_or_else(|e| e.into_inner())
     }
 }
 
@@ -84,6 +88,16 @@ mod tests {
         cache.load(&path, 30.0, true).unwrap();
         assert_eq!(cache.loads(), 2, "another crease angle is another mesh");
         assert!(cache.load(&dir.join("missing.obj"), 60.0, true).is_err());
+        assert!(cache.load(&dir.join("missing.obj"), 60.0, true).is_err());
+        assert_eq!(cache.loads(), 3, "a failure is kept");
+        // Threads asking at once share one load.
+        let cache = MeshCache::new();
+        std::thread::scope(|s| {
+            for _ in 0..8 {
+                s.spawn(|| cache.load(&path, 60.0, true).unwrap());
+            }
+        });
+        assert_eq!(cache.loads(), 1);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

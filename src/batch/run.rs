@@ -13,8 +13,6 @@ use super::shard::Shard;
 use crate::film::NoProgress;
 use crate::io::{self, FileError, ImageFormat, MESH_CREASE_ANGLE_DEGREES, write_image};
 use crate::scene::{Scene, Turntable};
-use rayon::prelude::*;
-use std::collections::BTreeSet;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -127,7 +125,7 @@ pub struct Summary {
     pub skipped: usize,
     /// Failed.
     pub failed: usize,
-    /// Mesh files read and parsed (each at most once per process, as a rule).
+    /// Mesh files read and parsed (each once per process).
     pub mesh_loads: usize,
 }
 
@@ -198,19 +196,6 @@ pub fn run(
     }
 
     let cache = MeshCache::new();
-    // Each mesh of a mesh job once, before any job can ask for it.
-    let mesh_files: BTreeSet<&Path> = todo
-        .iter()
-        .filter_map(|(job, _, _)| match &job.source {
-            JobSource::Mesh { path, .. } => Some(path.as_path()),
-            JobSource::Scene(_) => None,
-        })
-        .collect();
-    mesh_files.par_iter().for_each(|path| {
-        // A failure is reported by each job that needs the file.
-        let _ = cache.load(path, MESH_CREASE_ANGLE_DEGREES, true);
-    });
-
     let run_one = |(job, outputs, missing): &(&Job, Vec<PathBuf>, Vec<u32>)| {
         let start = Instant::now();
         let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {

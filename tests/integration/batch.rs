@@ -424,6 +424,40 @@ fn a_malformed_manifest_stops_before_any_render() {
 }
 
 #[test]
+fn a_mesh_shared_by_jobs_is_parsed_once() {
+    let dir = temp_dir("cache");
+    let cube = repo().join("scenes/models/cube.obj");
+    std::fs::copy(&cube, dir.join("cube.obj")).unwrap();
+    // A scene naming the mesh without a material reads it as a mesh job does
+    // (with its materials, crease angle 60°): one cache entry for both.
+    std::fs::write(
+        dir.join("cube.toml"),
+        "[image]\nwidth = 24\nheight = 24\n\n[[lights]]\nposition = [2.0, 3.0, 4.0]\n\n[[objects]]\nmesh = \"cube.obj\"\n",
+    )
+    .unwrap();
+    let mut lines = String::new();
+    for k in 0..12 {
+        lines += &if k % 2 == 0 {
+            format!(
+                "{{\"mesh\": \"cube.obj\", \"width\": {}, \"height\": 16}}\n",
+                16 + k
+            )
+        } else {
+            format!("{{\"scene\": \"cube.toml\", \"samples\": {}}}\n", 1 + k % 3)
+        };
+    }
+    std::fs::write(dir.join("jobs.jsonl"), lines).unwrap();
+    let out = batch(&dir.join("jobs.jsonl"), &dir.join("out"), &[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("12 rendered") && stderr.contains("1 mesh files parsed"),
+        "{stderr}"
+    );
+    assert_eq!(images(&dir.join("out")).len(), 12);
+}
+
+#[test]
 fn a_mesh_turntable_writes_one_distinct_image_per_view() {
     let dir = temp_dir("turntable");
     let manifest = dir.join("jobs.jsonl");
