@@ -66,6 +66,7 @@ struct BatchArgs {
 #[derive(Args)]
 struct RenderArgs {
     /// The scene file (TOML). Without it, the embedded default scene is rendered.
+    /// A mesh file (.obj, .ply) renders on its own: automatic camera, default lights.
     scene: Option<PathBuf>,
 
     /// The output image: .png (8-bit) or .pfm (linear floats, unclamped).
@@ -295,9 +296,15 @@ fn batch(args: BatchArgs) -> i32 {
         let bar = indicatif::ProgressBar::new(total);
         bar.set_style(
             indicatif::ProgressStyle::with_template(
-                "{spinner} jobs [{bar:40}] {pos}/{len} {per_sec} (eta {eta}) {msg}",
+                "{spinner} jobs [{bar:40}] {pos}/{len} {rate} (eta {eta})",
             )
             .expect("valid template")
+            .with_key(
+                "rate",
+                |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                    let _ = write!(w, "{:.1} jobs/s", state.per_sec());
+                },
+            )
             .progress_chars("=> "),
         );
         bar

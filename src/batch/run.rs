@@ -225,10 +225,11 @@ pub fn run(
     // on rayon's pool across all cores. More job threads than cores keep the
     // cores busy while other jobs wait on the disk (write_image syncs every
     // file): on 2 vCPU, 1,000 64 × 64 thumbnails took 2.4 s as rayon tasks
-    // (one job per core) and 0.55 to 0.8 s with eight job threads
-    // (bench/batch.sh; two and sixteen were slower). Plain threads rather than rayon
-    // tasks, because a rayon worker waiting inside a render may start another
-    // job on its own stack, without bound.
+    // (one job per core) and 0.3 to 0.8 s with eight job threads (two were
+    // slower, sixteen no faster; bench/batch.sh). Plain threads rather than
+    // rayon tasks also because a rayon worker waiting inside a render may
+    // start another job on its own stack, without bound, and the mesh cache
+    // must not wait on such a worker (cache.rs).
     let workers = job_threads().min(todo.len());
     let next = AtomicUsize::new(0);
     let statuses = Mutex::new(Vec::with_capacity(todo.len()));
