@@ -17,6 +17,7 @@
 //! - `trace` (private): BVH, closest hits, shadow rays, mirror recursion.
 //! - [`io`]: scene files, OBJ/MTL, PLY, ambient samples in; PNG, PFM, OpenEXR out.
 //! - [`explain()`]: every quantity of the model behind one pixel.
+//! - [`batch`]: manifests of many renders, sharded over a cluster.
 //!
 //! ```
 //! let scene = illume::io::parse_scene(illume::io::DEFAULT_SCENE, "default".as_ref(), None).unwrap();
@@ -29,6 +30,7 @@
 
 #![warn(missing_docs)]
 
+pub mod batch;
 mod explain;
 pub mod film;
 pub mod illumination;

@@ -5,7 +5,9 @@ use clap::{Args, Parser, Subcommand};
 use illume::Progress;
 use illume::film::Encoding;
 use illume::io::{self, ImageFormat};
-use illume::scene::{Aov, Backend, Overrides, Scene, Shading, SpecularModel, TermOverrides};
+use illume::scene::{
+    Aov, Backend, Overrides, Scene, Shading, SpecularModel, TermOverrides, Turntable,
+};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -31,6 +33,8 @@ enum Command {
     Render(RenderArgs),
     /// Explain one pixel: what each sample hit and every term of the model there.
     Explain(ExplainArgs),
+    /// Render every job of a JSON-lines manifest, or one shard of it (docs/batch.md).
+    Batch(BatchArgs),
     /// Fit an ambient field to measured samples and print it as a scene's `[ambient]` table.
     FitAmbient(FitAmbientArgs),
 }
@@ -46,8 +50,38 @@ struct FitAmbientArgs {
 }
 
 #[derive(Args)]
+struct BatchArgs {
+    /// The manifest: one JSON object a line, `{"scene": "a.toml", ...overrides}`
+    /// or `{"mesh": "m.obj", "views": 8}`; paths relative to the manifest.
+    manifest: PathBuf,
+
+    /// The folder for default outputs (`<k>.png`, `<k>-<view>.png`) and
+    /// report.jsonl [default: the manifest's folder].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+
+    /// Render only shard I of N: the jobs k with k mod N = I
+    /// [default: from SLURM_ARRAY_TASK_ID, or JOB_COMPLETION_INDEX with --shards].
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+
+    /// The number of shards, with the index from JOB_COMPLETION_INDEX (Kubernetes).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    shards: Option<u32>,
+
+    /// Render jobs whose outputs exist too.
+    #[arg(long)]
+    force: bool,
+
+    /// No progress bar and no summary.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
 struct RenderArgs {
     /// The scene file (TOML). Without it, the embedded default scene is rendered.
+    /// A mesh file (.obj, .ply) renders on its own: automatic camera, default lights.
     scene: Option<PathBuf>,
 
     /// The output image: .png (8-bit), .pfm or .exr (linear floats, unclamped).
@@ -203,6 +237,7 @@ fn main() {
     let result = match cli.command {
         Command::Render(args) => render(args),
         Command::Explain(args) => explain(args),
+        Command::Batch(args) => std::process::exit(batch(args)),
         Command::FitAmbient(args) => fit_ambient(&args),
     };
     if let Err(e) = result {
@@ -363,7 +398,9 @@ fn write_outputs(
 
 /// The scene file (or the embedded default) with the command line's settings applied.
 fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
+    let mesh_alone = path.is_some_and(io::is_mesh_path);
     let mut scene = match path {
+        Some(path) if mesh_alone => io::load_mesh_scene(path, Turntable::STILL)?,
         Some(path) => io::load_scene(path)?,
         None => io::parse_scene(
             io::DEFAULT_SCENE,
@@ -372,6 +409,10 @@ fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
         )?,
     };
     settings.overrides().apply(&mut scene);
+    if mesh_alone {
+        // Frame for the final image size.
+        io::reframe(&mut scene, Turntable::STILL);
+    }
     Ok(scene)
 }
 
@@ -450,6 +491,97 @@ fn toml_f32(v: f32) -> String {
         text
     } else {
         format!("{text}.0")
+    }
+}
+
+/// `illume batch`: the exit code is 0 if every job succeeded or was skipped,
+/// 1 if any failed (or the output folder cannot be written), 2 if the
+/// manifest or the shard is malformed.
+fn batch(args: BatchArgs) -> i32 {
+    use illume::batch::{self, BatchError, JobStatus, Manifest, RunOptions, Shard};
+    let manifest = match Manifest::load(&args.manifest) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 2;
+        }
+    };
+    let shard = match Shard::select(args.shard.as_deref(), args.shards, |v| {
+        std::env::var(v).ok()
+    }) {
+        Ok((shard, _)) => shard,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 2;
+        }
+    };
+    let options = RunOptions {
+        out_dir: args.out.unwrap_or_else(|| manifest.dir.clone()),
+        shard,
+        force: args.force,
+    };
+    let total = batch::shard_jobs(&manifest, shard).len() as u64;
+    let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
+        let bar = indicatif::ProgressBar::new(total);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} jobs [{bar:40}] {pos}/{len} {rate} (eta {eta})",
+            )
+            .expect("valid template")
+            .with_key(
+                "rate",
+                |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                    let _ = write!(w, "{:.1} jobs/s", state.per_sec());
+                },
+            )
+            .progress_chars("=> "),
+        );
+        bar
+    });
+    let say = |text: String| match &bar {
+        Some(b) => b.suspend(|| eprintln!("{text}")),
+        None => eprintln!("{text}"),
+    };
+    let on_job = |job: &batch::Job, report: &batch::JobReport| {
+        if let (JobStatus::Failed, Some(error)) = (report.status, &report.error) {
+            say(format!(
+                "error: {}:{}: job {} failed: {error}",
+                manifest.path.display(),
+                job.line,
+                job.index
+            ));
+        }
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    };
+    let result = batch::run(&manifest, &options, &on_job);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    match result {
+        Ok(s) => {
+            if !args.quiet {
+                eprintln!(
+                    "shard {shard}: {} jobs, {} rendered, {} skipped, {} failed; {} mesh files parsed (report: {})",
+                    s.jobs,
+                    s.ok,
+                    s.skipped,
+                    s.failed,
+                    s.mesh_loads,
+                    options.out_dir.join(batch::REPORT_FILE).display()
+                );
+            }
+            i32::from(s.failed > 0)
+        }
+        Err(e @ BatchError::Manifest(_)) => {
+            eprintln!("error: {e}");
+            2
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            1
+        }
     }
 }
 

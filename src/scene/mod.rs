@@ -7,11 +7,16 @@
 //! index into [`Scene::materials`].
 
 pub(crate) mod camera;
+mod framing;
 mod mesh;
 mod overrides;
 mod surface;
 
 pub use camera::{Camera, Projection, View, clip_to_raster};
+pub use framing::{
+    FRAMING_AZIMUTH_DEGREES, FRAMING_ELEVATION_DEGREES, FRAMING_FOV_Y_DEGREES, FRAMING_MARGIN,
+    Turntable, bounding_sphere, frame_bounds, framing_direction,
+};
 pub use mesh::{Mesh, MeshBuilder, NormalSource};
 pub use overrides::{MAX_DEPTH, MAX_IMAGE_SIZE, MAX_SAMPLES, Overrides, TermOverrides};
 pub use surface::{ShapeHit, SurfaceGeometry, TriangleRanges};

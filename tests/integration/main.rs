@@ -3,6 +3,7 @@
 mod agreement;
 mod analytic;
 mod aov;
+mod batch;
 mod cli;
 mod explain;
 mod fit;

@@ -289,7 +289,7 @@ fn fitted_ambient_field(
             ));
         }
     };
-    let MeshSource::Dir(dir) = source else {
+    let Some(dir) = source.dir() else {
         return Err(ctx.err(
             ErrorKind::Unsupported,
             &f.span(),

@@ -30,6 +30,29 @@ pub(super) enum MeshSource<'a> {
     Dir(&'a Path),
     /// From the meshes embedded in the binary.
     Embedded,
+    /// Relative to this directory, read through a caller's loader (a cache).
+    Loader(&'a Path, &'a MeshLoader<'a>),
+}
+
+impl MeshSource<'_> {
+    /// The folder that relative paths start from, if the scene has one.
+    pub(super) fn dir(&self) -> Option<&Path> {
+        match self {
+            MeshSource::Dir(dir) | MeshSource::Loader(dir, _) => Some(dir),
+            MeshSource::Embedded => None,
+        }
+    }
+}
+
+/// Loads the mesh file at a path with a crease angle in degrees, and with or
+/// without its materials, as [`super::load_mesh`] does; a batch passes a cache.
+pub type MeshLoader<'a> = dyn Fn(&Path, f32, bool) -> Result<Vec<super::MeshPart>, FileError> + 'a;
+
+/// [`load_scene`], with every mesh file read through `meshes`.
+pub fn load_scene_with_meshes(path: &Path, meshes: &MeshLoader) -> Result<Scene, FileError> {
+    let text = super::read_text(path)?;
+    let dir = path.parent().unwrap_or(Path::new(""));
+    build(&text, path, MeshSource::Loader(dir, meshes))
 }
 
 /// Reads and checks the scene file at `path`; mesh paths are relative to it.

@@ -209,7 +209,7 @@ fn load_object_mesh(
         }
     };
     match source {
-        MeshSource::Dir(dir) => {
+        MeshSource::Dir(dir) | MeshSource::Loader(dir, _) => {
             let full = dir.join(&rel);
             if !full.is_file() {
                 return Err(ctx.err(
@@ -223,7 +223,10 @@ fn load_object_mesh(
                     "check the path; it is relative to the scene file",
                 ));
             }
-            load_mesh(&full, crease, materials).map_err(wrap)
+            match source {
+                MeshSource::Loader(_, load) => load(&full, crease, materials).map_err(wrap),
+                _ => load_mesh(&full, crease, materials).map_err(wrap),
+            }
         }
         MeshSource::Embedded => {
             if rel.file_name().and_then(|n| n.to_str()) == Some("teapot.obj") {
