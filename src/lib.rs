@@ -15,6 +15,7 @@
 //! - [`raster`]: clip, cull, bin, scan-convert, resolve and shade.
 //! - [`trace`]: BVH, closest hits, shadow rays, mirror recursion.
 //! - [`io`]: scene files, OBJ/MTL, PLY in; PNG, PFM out.
+//! - [`plot`]: SVG/PNG charts of f_att(d), s_o(z) and a scanline's intensity.
 //!
 //! ```
 //! let scene = illume::io::parse_scene(illume::io::DEFAULT_SCENE, "default".as_ref(), None).unwrap();
@@ -31,6 +32,7 @@ pub mod film;
 pub mod illumination;
 pub mod io;
 pub mod math;
+pub mod plot;
 pub mod raster;
 pub mod scene;
 pub mod trace;

@@ -28,6 +28,8 @@ struct Cli {
 enum Command {
     /// Render a scene file (or the embedded default scene) to a PNG or PFM image.
     Render(RenderArgs),
+    /// Plot f_att(d), the depth cue s_o(z), or one scanline's intensity, as SVG or PNG.
+    Plot(PlotArgs),
 }
 
 #[derive(Args)]
@@ -124,6 +126,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(args),
+        Command::Plot(args) => plot(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -399,4 +402,109 @@ impl Progress for Bar {
             b.inc(done);
         }
     }
+}
+
+/// What `illume plot` draws.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum PlotKind {
+    /// f_att(d) of every point light, and the guard near d = 0.
+    Attenuation,
+    /// s_o(z) of the depth cue, beside the linear and sigmoid curves.
+    DepthCue,
+    /// The linear, unclamped R, G, B along one row of the rendered image.
+    Scanline,
+}
+
+#[derive(Args)]
+struct PlotArgs {
+    /// What to plot.
+    #[arg(value_enum)]
+    kind: PlotKind,
+
+    /// The scene file (TOML). Without it, the embedded default scene.
+    scene: Option<PathBuf>,
+
+    /// The output: .svg, or .png (the same chart rasterized).
+    #[arg(short, long)]
+    output: PathBuf,
+
+    /// The image row for `scanline`, 0 at the top.
+    #[arg(long, required_if_eq("kind", "scanline"))]
+    row: Option<u32>,
+
+    /// Shading method for `scanline` (overrides the scene's).
+    #[arg(long, value_enum)]
+    shading: Option<Shading>,
+}
+
+/// `illume plot`: bad input (a scene, a row, an output name) exits 2.
+fn plot(args: PlotArgs) -> Result<()> {
+    use illume::plot;
+    let bad_input = |message: String| -> ! {
+        eprintln!("error: {message}");
+        std::process::exit(2);
+    };
+    let ext = args
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let png = match ext.as_deref() {
+        Some("svg") => false,
+        Some("png") => true,
+        _ => bad_input(format!(
+            "cannot tell the plot format of '{}'\n  fix: name the output .svg or .png",
+            args.output.display()
+        )),
+    };
+    let (mut scene, name) = match &args.scene {
+        Some(path) => match io::load_scene(path) {
+            Ok(scene) => (scene, path.display().to_string()),
+            Err(e) => bad_input(e.to_string()),
+        },
+        None => (
+            io::parse_scene(
+                io::DEFAULT_SCENE,
+                Path::new("<embedded default scene>"),
+                None,
+            )?,
+            "the embedded default scene".to_string(),
+        ),
+    };
+    let chart = match args.kind {
+        PlotKind::Attenuation => plot::scene_attenuation_chart(&scene, &name),
+        PlotKind::DepthCue => plot::depth_cue_chart(&scene, &name)
+            .unwrap_or_else(|e| bad_input(format!("{e}\n  fix: add a [depth_cue] table"))),
+        PlotKind::Scanline => {
+            let row = args.row.expect("clap requires --row for scanline");
+            if row >= scene.image.height {
+                bad_input(format!(
+                    "--row {row} is outside the image, whose rows are 0 to {}\n  fix: give a row below the image height",
+                    scene.image.height - 1
+                ));
+            }
+            Overrides {
+                shading: args.shading,
+                ..Overrides::default()
+            }
+            .apply(&mut scene);
+            let film = illume::render(&scene, &illume::film::NoProgress).film;
+            plot::scanline_chart(&film, row, &name)?
+        }
+    };
+    let svg = chart.to_svg();
+    let bytes = if png {
+        let image = plot::svg_to_png(&svg)?;
+        if !image.has_text {
+            eprintln!(
+                "warning: no system font was found, so the PNG has no text\n  fix: install a font (apt-get install fonts-dejavu-core) or write .svg"
+            );
+        }
+        image.bytes
+    } else {
+        svg.into_bytes()
+    };
+    std::fs::write(&args.output, bytes)
+        .with_context(|| format!("cannot write '{}'", args.output.display()))?;
+    Ok(())
 }

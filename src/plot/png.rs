@@ -1,0 +1,86 @@
+//! SVG to PNG through resvg, with the machine's fonts.
+
+use super::PlotError;
+use std::sync::OnceLock;
+
+/// A rasterized chart.
+#[derive(Clone, Debug)]
+pub struct Png {
+    /// The encoded PNG file.
+    pub bytes: Vec<u8>,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Whether a font was found; without one the PNG has no text (no crash).
+    pub has_text: bool,
+}
+
+/// The system fonts, loaded once per process (the scan takes tens of ms).
+fn fonts() -> &'static std::sync::Arc<resvg::usvg::fontdb::Database> {
+    static FONTS: OnceLock<std::sync::Arc<resvg::usvg::fontdb::Database>> = OnceLock::new();
+    FONTS.get_or_init(|| {
+        let mut db = resvg::usvg::fontdb::Database::new();
+        db.load_system_fonts();
+        // usvg's generic `sans-serif` means Arial unless told otherwise; point
+        // it at a family this machine has.
+        for family in ["DejaVu Sans", "Liberation Sans", "Noto Sans"] {
+            let query = resvg::usvg::fontdb::Query {
+                families: &[resvg::usvg::fontdb::Family::Name(family)],
+                ..Default::default()
+            };
+            if db.query(&query).is_some() {
+                db.set_sans_serif_family(family);
+                break;
+            }
+        }
+        std::sync::Arc::new(db)
+    })
+}
+
+/// Renders an SVG document to an RGBA PNG of the document's own size.
+pub fn svg_to_png(svg: &str) -> Result<Png, PlotError> {
+    let fontdb = fonts().clone();
+    let has_text = !fontdb.is_empty();
+    let options = resvg::usvg::Options {
+        fontdb,
+        ..Default::default()
+    };
+    let tree =
+        resvg::usvg::Tree::from_str(svg, &options).map_err(|e| PlotError::Svg(e.to_string()))?;
+    let size = tree.size().to_int_size();
+    let (width, height) = (size.width(), size.height());
+    let mut pixmap = resvg::tiny_skia::Pixmap::new(width, height)
+        .ok_or_else(|| PlotError::Svg(format!("cannot make a {width} × {height} image")))?;
+    resvg::render(
+        &tree,
+        resvg::tiny_skia::Transform::default(),
+        &mut pixmap.as_mut(),
+    );
+    let rgba: Vec<u8> = pixmap
+        .pixels()
+        .iter()
+        .flat_map(|p| {
+            let c = p.demultiply();
+            [c.red(), c.green(), c.blue(), c.alpha()]
+        })
+        .collect();
+    let mut bytes = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut bytes, width, height);
+        encoder.set_color(png::ColorType::Rgba);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder
+            .write_header()
+            .map_err(|e| PlotError::Svg(e.to_string()))?;
+        writer
+            .write_image_data(&rgba)
+            .map_err(|e| PlotError::Svg(e.to_string()))?;
+    }
+    Ok(Png {
+        bytes,
+        width,
+        height,
+        has_text,
+    })
+}
