@@ -16,6 +16,7 @@
 //! - [`trace`]: BVH, closest hits, shadow rays, mirror recursion.
 //! - [`io`]: scene files, OBJ/MTL, PLY in; PNG, PFM out.
 //! - [`plot`]: SVG/PNG charts of f_att(d), s_o(z) and a scanline's intensity.
+//! - [`gallery`]: the eight demonstrations of SPEC §7, rendered with a page.
 //!
 //! ```
 //! let scene = illume::io::parse_scene(illume::io::DEFAULT_SCENE, "default".as_ref(), None).unwrap();
@@ -29,6 +30,7 @@
 #![warn(missing_docs)]
 
 pub mod film;
+pub mod gallery;
 pub mod illumination;
 pub mod io;
 pub mod math;

@@ -30,6 +30,8 @@ enum Command {
     Render(RenderArgs),
     /// Plot f_att(d), the depth cue s_o(z), or one scanline's intensity, as SVG or PNG.
     Plot(PlotArgs),
+    /// Render the eight built-in demonstrations, their plots and an index.html.
+    Gallery(GalleryArgs),
 }
 
 #[derive(Args)]
@@ -127,6 +129,7 @@ fn main() {
     let result = match cli.command {
         Command::Render(args) => render(args),
         Command::Plot(args) => plot(args),
+        Command::Gallery(args) => gallery(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -506,5 +509,27 @@ fn plot(args: PlotArgs) -> Result<()> {
     };
     std::fs::write(&args.output, bytes)
         .with_context(|| format!("cannot write '{}'", args.output.display()))?;
+    Ok(())
+}
+
+#[derive(Args)]
+struct GalleryArgs {
+    /// The folder to write (created if missing).
+    #[arg(default_value = "gallery")]
+    dir: PathBuf,
+}
+
+/// `illume gallery`: the demonstrations of SPEC §7.
+fn gallery(args: GalleryArgs) -> Result<()> {
+    let t = Instant::now();
+    let report = illume::gallery::write_gallery(&args.dir)
+        .with_context(|| format!("cannot write the gallery to '{}'", args.dir.display()))?;
+    println!(
+        "wrote {} ({} images, {} plots) in {:.1} s",
+        report.index.display(),
+        report.images,
+        report.plots,
+        t.elapsed().as_secs_f64()
+    );
     Ok(())
 }

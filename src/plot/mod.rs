@@ -526,6 +526,56 @@ pub fn scanline_chart(film: &Film, row: u32, name: &str) -> Result<Chart, PlotEr
     })
 }
 
+/// One channel (0 = R, 1 = G, 2 = B) along row `row` of several films of
+/// the same size, one curve each: shading methods compared on one scanline.
+pub fn scanline_comparison_chart(
+    title: &str,
+    films: &[(String, &Film)],
+    row: u32,
+    channel: usize,
+) -> Result<Chart, PlotError> {
+    let (width, height) = films.first().map_or((0, 0), |(_, f)| (f.width, f.height));
+    if row >= height {
+        return Err(PlotError::RowOutOfRange { row, height });
+    }
+    let channel = channel.min(2);
+    let mut peak: f64 = 0.0;
+    let mut series = Vec::new();
+    for (i, (label, film)) in films.iter().enumerate() {
+        let points: Vec<[f64; 2]> = (0..film.width.min(width))
+            .map(|x| [x as f64 + 0.5, film.get(x, row).to_array()[channel] as f64])
+            .collect();
+        peak = points
+            .iter()
+            .map(|p| p[1])
+            .filter(|v| v.is_finite())
+            .fold(peak, f64::max);
+        series.push(
+            Series::line(label, PALETTE[i % PALETTE.len()], points).stroked(stroke_of(i), 2.0),
+        );
+    }
+    let name = ["R", "G", "B"][channel];
+    let panel = Panel {
+        title: format!("Channel {name} along row y = {row}: the linear film, unclamped"),
+        x: Axis::linear("x, pixel column", 0.0, width as f64),
+        y: Axis::linear(format!("intensity I_{name}"), 0.0, (peak * 1.08).max(1.1)),
+        guides: vec![Guide {
+            vertical: false,
+            value: 1.0,
+            label: "1.0: clamped to 255 in 8-bit output".into(),
+        }],
+        series,
+        notes: Vec::new(),
+    };
+    let (w, h) = CHART_SIZE;
+    Ok(Chart {
+        title: title.into(),
+        width: w,
+        height: h,
+        panels: vec![panel],
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
