@@ -3,8 +3,10 @@
 mod agreement;
 mod analytic;
 mod cli;
+mod gallery;
 mod golden;
 mod models;
+mod plot;
 mod properties;
 mod scenes;
 mod trace;
