@@ -18,12 +18,14 @@ p.text { max-width: 62em; }
 nav a { margin-right: 14px; }
 code { background: #e8e8ee; padding: 1px 4px; border-radius: 3px; }
 .images, .plots { display: flex; flex-wrap: wrap; gap: 18px; align-items: flex-start; }
-figure { margin: 0; background: white; padding: 8px; border: 1px solid #dde; border-radius: 4px; }
-figure img { display: block; max-width: 100%; height: auto; }
-figcaption { font-size: 0.9em; margin-top: 6px; max-width: 36em; }
+figure { margin: 0; background: white; padding: 8px; border: 1px solid #dde; border-radius: 4px;
+         width: min-content; }
+figure img { display: block; }
+figcaption { font-size: 0.9em; margin-top: 6px; min-width: 16em; }
 figcaption a { color: #555; font-size: 0.9em; }
-.plots figure { flex: 1 1 640px; max-width: 1200px; }
-.plots img { width: 100%; }
+.plots { margin-top: 18px; }
+.plots figure { flex: 1 1 640px; max-width: 1000px; width: auto; }
+.plots img { width: 100%; height: auto; }
 .marked { position: relative; }
 .marked .row { position: absolute; left: 0; right: 0; height: 0; border-top: 1px dashed #00ffff; }
 table.grid { border-collapse: collapse; }

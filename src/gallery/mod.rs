@@ -313,11 +313,14 @@ pub const DEMONSTRATIONS: &[Demonstration] = &[
     Demonstration {
         id: "specular",
         title: "5. Specular reflection",
-        text: "The highlight k_s·max(R·V, 0)^n (Phong) under one directional light from the upper \
-               left, ambient 0.2. The shininess n sets the size of the highlight; the colour of \
-               k_s tells plastics (white highlight) from metals (a highlight in the metal's \
-               colour); Blinn–Phong's max(N·H, 0)^n, with the same n, gives a wider highlight \
-               that stretches along a surface seen at a grazing angle.",
+        text: "The highlight k_s·max(R·V, 0)^n (Phong). In the first two images one directional \
+               light comes from the upper left, ambient 0.2: the shininess n sets the size of the \
+               highlight, and the colour of k_s tells plastics (a white highlight) from metals (a \
+               highlight in the metal's colour, little diffuse light). The last two compare \
+               Phong's R·V with Blinn–Phong's N·H at the same n = 40, on a glossy floor lit by a \
+               point light behind the spheres: Blinn–Phong's highlight is broader on the spheres \
+               (n_Blinn ≈ 4·n_Phong would match their sizes) and stretches into a streak on the \
+               floor seen at a grazing angle, as on a wet road, where Phong's stays round.",
         images: &[
             Image {
                 scene: "specular_shininess.toml",
@@ -330,12 +333,12 @@ pub const DEMONSTRATIONS: &[Demonstration] = &[
             },
             Image {
                 scene: "specular_phong.toml",
-                caption: "Phong, max(R·V, 0)^40: a point light behind, a round highlight on the floor.",
+                caption: "Phong, max(R·V, 0)^40: a round highlight on the floor.",
             },
             Image {
                 scene: "specular_blinn.toml",
-                caption: "Blinn–Phong, max(N·H, 0)^40: the same scene; the highlight is larger and \
-                          stretched towards the viewer.",
+                caption: "Blinn–Phong, max(N·H, 0)^40, the same scene: a long streak on the floor, \
+                          broader highlights on the spheres.",
             },
         ],
         plots: &[],
@@ -369,15 +372,15 @@ pub const DEMONSTRATIONS: &[Demonstration] = &[
         images: &[
             Image {
                 scene: "shading_flat.toml",
-                caption: "flat",
+                caption: "flat: one intensity per polygon.",
             },
             Image {
                 scene: "shading_gouraud.toml",
-                caption: "Gouraud",
+                caption: "Gouraud: vertex intensities, interpolated.",
             },
             Image {
                 scene: "shading_phong.toml",
-                caption: "Phong",
+                caption: "Phong: normals interpolated, lit per pixel.",
             },
         ],
         plots: &[PlotSpec::Scanline {
