@@ -40,7 +40,13 @@ fn fonts() -> &'static std::sync::Arc<resvg::usvg::fontdb::Database> {
 
 /// Renders an SVG document to an RGBA PNG of the document's own size.
 pub fn svg_to_png(svg: &str) -> Result<Png, PlotError> {
-    let fontdb = fonts().clone();
+    rasterize(svg, fonts().clone())
+}
+
+fn rasterize(
+    svg: &str,
+    fontdb: std::sync::Arc<resvg::usvg::fontdb::Database>,
+) -> Result<Png, PlotError> {
     let has_text = !fontdb.is_empty();
     let options = resvg::usvg::Options {
         fontdb,
@@ -83,4 +89,18 @@ pub fn svg_to_png(svg: &str) -> Result<Png, PlotError> {
         height,
         has_text,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_font_means_no_text_not_a_crash() {
+        let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="40" height="20"><rect width="40" height="20" fill="white"/><text x="2" y="15" font-size="12">f_att</text></svg>"#;
+        let empty = std::sync::Arc::new(resvg::usvg::fontdb::Database::new());
+        let png = rasterize(svg, empty).unwrap();
+        assert!(!png.has_text);
+        assert_eq!((png.width, png.height), (40, 20));
+    }
 }
