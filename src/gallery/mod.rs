@@ -400,7 +400,8 @@ pub const DEMONSTRATIONS: &[Demonstration] = &[
         title: "8. A scanned model: the Stanford bunny",
         text: "The Stanford bunny (16,301 triangles, Stanford's res2 decimation of the 1994 range \
                scan; normals computed by illume) under two coloured point lights: a warm key \
-               light (1, 0.6, 0.25) from the left and a cool fill (0.25, 0.5, 1) from the right, \
+               light (1, 0.55, 0.2) from the front left and a cool rim light (0.2, 0.45, 1) \
+               from behind on the right, which edges the ears and the back, \
                both with the safe attenuation min(1/(1 + 0.05·d + 0.01·d²), 1). Model: Stanford \
                University Computer Graphics Laboratory, The Stanford 3D Scanning Repository.",
         images: &[Image {
