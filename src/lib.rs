@@ -18,6 +18,8 @@
 //! - [`io`]: scene files, OBJ/MTL, PLY, ambient samples in; PNG, PFM, OpenEXR out.
 //! - [`explain()`]: every quantity of the model behind one pixel.
 //! - [`batch`]: manifests of many renders, sharded over a cluster.
+//! - [`plot`]: SVG/PNG charts of f_att(d), s_o(z) and a scanline's intensity.
+//! - [`gallery`]: the eight demonstrations of SPEC §7, rendered with a page.
 //!
 //! ```
 //! let scene = illume::io::parse_scene(illume::io::DEFAULT_SCENE, "default".as_ref(), None).unwrap();
@@ -33,9 +35,11 @@
 pub mod batch;
 mod explain;
 pub mod film;
+pub mod gallery;
 pub mod illumination;
 pub mod io;
 pub mod math;
+pub mod plot;
 mod progress;
 mod raster;
 pub mod scene;

@@ -35,6 +35,10 @@ enum Command {
     Explain(ExplainArgs),
     /// Render every job of a JSON-lines manifest, or one shard of it (docs/batch.md).
     Batch(BatchArgs),
+    /// Plot f_att(d), the depth cue s_o(z), or one scanline's intensity, as SVG or PNG.
+    Plot(PlotArgs),
+    /// Render the eight built-in demonstrations, their plots and an index.html.
+    Gallery(GalleryArgs),
     /// Fit an ambient field to measured samples and print it as a scene's `[ambient]` table.
     FitAmbient(FitAmbientArgs),
 }
@@ -238,6 +242,8 @@ fn main() {
         Command::Render(args) => render(args),
         Command::Explain(args) => explain(args),
         Command::Batch(args) => std::process::exit(batch(args)),
+        Command::Plot(args) => plot(args),
+        Command::Gallery(args) => gallery(args),
         Command::FitAmbient(args) => fit_ambient(&args),
     };
     if let Err(e) = result {
@@ -690,4 +696,131 @@ impl Progress for Bar {
             b.inc(done);
         }
     }
+}
+
+/// What `illume plot` draws.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum PlotKind {
+    /// f_att(d) of every point light, and the guard near d = 0.
+    Attenuation,
+    /// s_o(z) of the depth cue, beside the linear and sigmoid curves.
+    DepthCue,
+    /// The linear, unclamped R, G, B along one row of the rendered image.
+    Scanline,
+}
+
+#[derive(Args)]
+struct PlotArgs {
+    /// What to plot.
+    #[arg(value_enum)]
+    kind: PlotKind,
+
+    /// The scene file (TOML). Without it, the embedded default scene.
+    scene: Option<PathBuf>,
+
+    /// The output: .svg, or .png (the same chart rasterized).
+    #[arg(short, long)]
+    output: PathBuf,
+
+    /// The image row for `scanline`, 0 at the top.
+    #[arg(long, required_if_eq("kind", "scanline"))]
+    row: Option<u32>,
+
+    /// Shading method for `scanline` (overrides the scene's).
+    #[arg(long, value_enum)]
+    shading: Option<Shading>,
+}
+
+/// `illume plot`: bad input (a scene, a row, an output name) exits 2.
+fn plot(args: PlotArgs) -> Result<()> {
+    use illume::plot;
+    let bad_input = |message: String| -> ! {
+        eprintln!("error: {message}");
+        std::process::exit(2);
+    };
+    let ext = args
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let png = match ext.as_deref() {
+        Some("svg") => false,
+        Some("png") => true,
+        _ => bad_input(format!(
+            "cannot tell the plot format of '{}'\n  fix: name the output .svg or .png",
+            args.output.display()
+        )),
+    };
+    let (mut scene, name) = match &args.scene {
+        Some(path) => match io::load_scene(path) {
+            Ok(scene) => (scene, path.display().to_string()),
+            Err(e) => bad_input(e.to_string()),
+        },
+        None => (
+            io::parse_scene(
+                io::DEFAULT_SCENE,
+                Path::new("<embedded default scene>"),
+                None,
+            )?,
+            "the embedded default scene".to_string(),
+        ),
+    };
+    let chart = match args.kind {
+        PlotKind::Attenuation => plot::scene_attenuation_chart(&scene, &name),
+        PlotKind::DepthCue => plot::depth_cue_chart(&scene, &name)
+            .unwrap_or_else(|e| bad_input(format!("{e}\n  fix: add a [depth_cue] table"))),
+        PlotKind::Scanline => {
+            let row = args.row.expect("clap requires --row for scanline");
+            if row >= scene.image.height {
+                bad_input(format!(
+                    "--row {row} is outside the image, whose rows are 0 to {}\n  fix: give a row below the image height",
+                    scene.image.height - 1
+                ));
+            }
+            Overrides {
+                shading: args.shading,
+                ..Overrides::default()
+            }
+            .apply(&mut scene);
+            let film = illume::render(&scene, &illume::NoProgress).film;
+            plot::scanline_chart(&film, row, &name)?
+        }
+    };
+    let svg = chart.to_svg();
+    let bytes = if png {
+        let image = plot::svg_to_png(&svg)?;
+        if !image.has_text {
+            eprintln!(
+                "warning: no system font was found, so the PNG has no text\n  fix: install a font (apt-get install fonts-dejavu-core) or write .svg"
+            );
+        }
+        image.bytes
+    } else {
+        svg.into_bytes()
+    };
+    std::fs::write(&args.output, bytes)
+        .with_context(|| format!("cannot write '{}'", args.output.display()))?;
+    Ok(())
+}
+
+#[derive(Args)]
+struct GalleryArgs {
+    /// The folder to write (created if missing).
+    #[arg(default_value = "gallery")]
+    dir: PathBuf,
+}
+
+/// `illume gallery`: the demonstrations of SPEC §7.
+fn gallery(args: GalleryArgs) -> Result<()> {
+    let t = Instant::now();
+    let report = illume::gallery::write_gallery(&args.dir)
+        .with_context(|| format!("cannot write the gallery to '{}'", args.dir.display()))?;
+    println!(
+        "wrote {} ({} images, {} plots) in {:.1} s",
+        report.index.display(),
+        report.images,
+        report.plots,
+        t.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
