@@ -338,7 +338,8 @@ impl Mesh {
         for i in 0..=stacks {
             let theta = PI * i as f32 / stacks as f32;
             for j in 0..=slices {
-                let phi = 2.0 * PI * j as f32 / slices as f32;
+                // The seam column repeats the first (φ = 0, not 2π) bit for bit.
+                let phi = 2.0 * PI * (j % slices) as f32 / slices as f32;
                 let n = Vec3::new(
                     theta.sin() * phi.cos(),
                     theta.cos(),
