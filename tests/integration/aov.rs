@@ -141,8 +141,7 @@ material = "m"
 
 #[test]
 fn term_image_files_are_written_beside_the_output() {
-    let dir = std::env::temp_dir().join(format!("illume-aov-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir_in("aov", "files");
     let bin = env!("CARGO_BIN_EXE_illume");
     let out = std::process::Command::new(bin)
         .args([
@@ -182,8 +181,7 @@ fn term_image_files_are_written_beside_the_output() {
 #[test]
 fn openexr_holds_every_term_as_a_layer_of_one_file() {
     use exr::prelude::{ReadChannels, ReadLayers};
-    let dir = std::env::temp_dir().join(format!("illume-aov-exr-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir_in("aov", "exr");
     let scene = dir.join("s.toml");
     // A black background and no depth cue: the image is the sum of the terms.
     std::fs::write(
@@ -194,7 +192,7 @@ fn openexr_holds_every_term_as_a_layer_of_one_file() {
          [[objects]]\nplane = { point = [0, -0.5, 0], normal = [0, 1, 0] }\n",
     )
     .unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_illume"))
+    let out = illume_command()
         .arg("render")
         .arg(&scene)
         .args(["--aov", "all", "-o"])

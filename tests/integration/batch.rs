@@ -28,10 +28,7 @@ fn illume() -> Command {
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("illume-batch-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    temp_dir_in("batch", name)
 }
 
 /// A manifest of seven small jobs over the repository's scenes and meshes

@@ -5,14 +5,11 @@ use super::*;
 use std::process::Command;
 
 fn illume() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_illume"))
+    illume_command()
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("illume-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    temp_dir_in("test", name)
 }
 
 #[test]

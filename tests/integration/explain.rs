@@ -202,8 +202,7 @@ fn gouraud_explanation_interpolates_its_vertices() {
 
 #[test]
 fn explain_through_the_command_line_matches_the_png() {
-    let dir = std::env::temp_dir().join(format!("illume-explain-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir_in("explain", "cli");
     let png = dir.join("d.png");
     let bin = env!("CARGO_BIN_EXE_illume");
     let size = ["--width", "64", "--height", "36"];

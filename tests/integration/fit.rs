@@ -6,14 +6,11 @@ use illume::scene::{Ambient, AmbientField};
 use std::process::Command;
 
 fn illume() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_illume"))
+    illume_command()
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("illume-fit-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    temp_dir_in("fit", name)
 }
 
 /// Runs `illume fit-ambient` and returns its stdout.

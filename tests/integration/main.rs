@@ -61,6 +61,19 @@ pub fn psnr(a: &Film, b: &Film) -> f64 {
     a.psnr(b)
 }
 
+/// A fresh, empty folder for one test (`area` and `name` keep tests apart).
+pub fn temp_dir_in(area: &str, name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("illume-{area}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The `illume` binary built for these tests.
+pub fn illume_command() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_illume"))
+}
+
 /// The repository root.
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -198,14 +198,11 @@ fn png_output_has_the_charts_size() {
 }
 
 fn illume() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_illume"))
+    illume_command()
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("illume-plot-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    temp_dir_in("plot", name)
 }
 
 #[test]
