@@ -119,15 +119,12 @@ impl Ray {
         (t > t_min && t < t_max).then_some((t, u, v))
     }
 
-    /// The nearest `t` in `(t_min, t_max)` where the ray meets the sphere.
+    /// The two parameters `(near, far)` where the ray's line meets the
+    /// sphere (`near ≤ far`; either may be negative), or `None` if it misses.
+    /// The ray enters the sphere at `near` (the outside, a front face) and
+    /// leaves it at `far` (the inside).
     #[inline]
-    pub fn intersect_sphere(
-        &self,
-        center: Vec3,
-        radius: f32,
-        t_min: f32,
-        t_max: f32,
-    ) -> Option<f32> {
+    pub fn sphere_roots(&self, center: Vec3, radius: f32) -> Option<(f32, f32)> {
         // Solve |o + t·d − c|² = r² with |d| = 1, in the numerically stable form
         // (the discriminant from the perpendicular distance, Hearn & Baker / RTG ch. 7).
         let oc = self.origin - center;
@@ -138,8 +135,19 @@ impl Ray {
             return None;
         }
         let root = disc.sqrt();
-        let near = -b - root;
-        let far = -b + root;
+        Some((-b - root, -b + root))
+    }
+
+    /// The nearest `t` in `(t_min, t_max)` where the ray meets the sphere.
+    #[inline]
+    pub fn intersect_sphere(
+        &self,
+        center: Vec3,
+        radius: f32,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<f32> {
+        let (near, far) = self.sphere_roots(center, radius)?;
         if near > t_min && near < t_max {
             Some(near)
         } else if far > t_min && far < t_max {
@@ -147,6 +155,21 @@ impl Ray {
         } else {
             None
         }
+    }
+
+    /// The `t` in `(t_min, t_max)` where the ray enters the sphere from
+    /// outside: its front face only, as back-face culling sees it (a sphere
+    /// cut open by the near plane shows no inside).
+    #[inline]
+    pub fn intersect_sphere_front(
+        &self,
+        center: Vec3,
+        radius: f32,
+        t_min: f32,
+        t_max: f32,
+    ) -> Option<f32> {
+        let (near, _) = self.sphere_roots(center, radius)?;
+        (near > t_min && near < t_max).then_some(near)
     }
 
     /// The `t` in `(t_min, t_max)` where the ray meets the plane through

@@ -618,9 +618,11 @@ impl Resolver<'_> {
             Shading::Phong => {
                 // Spheres and planes are shaded on their exact surface.
                 let exact = match *part.shape {
-                    Shape::Sphere { center, radius } => {
-                        ray.intersect_sphere(center, radius, 0.0, f32::INFINITY)
-                    }
+                    // A back face of the tessellation (seen through a cut by the
+                    // near plane, culling off) stands for where the ray leaves.
+                    Shape::Sphere { center, radius } => ray
+                        .sphere_roots(center, radius)
+                        .map(|(near, far)| if back { far } else { near }),
                     Shape::Plane { point, normal } => {
                         ray.intersect_plane(point, normal, 0.0, f32::INFINITY)
                     }

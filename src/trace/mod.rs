@@ -233,11 +233,14 @@ impl<'a> Tracer<'a> {
         });
         self.sphere_bvh.traverse(ray, t_min, t_best, |i, t_limit| {
             let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
-            let far_only = cull && (ray.origin - c).length_squared() < r * r;
-            if far_only {
-                return false;
-            }
-            if let Some(t) = ray.intersect_sphere(c, r, t_min, *t_limit) {
+            // Culling keeps only where the ray enters a sphere (its front face),
+            // as the rasterizer does with the tessellation's back faces.
+            let hit = if cull {
+                ray.intersect_sphere_front(c, r, t_min, *t_limit)
+            } else {
+                ray.intersect_sphere(c, r, t_min, *t_limit)
+            };
+            if let Some(t) = hit {
                 *t_limit = t;
                 t_best = t;
                 best = Some((t, Hit::Sphere { index: i }));
