@@ -122,6 +122,9 @@ mod tests {
             height: 64,
             cull_backfaces: cull,
             pattern: &pattern,
+            orthographic: false,
+            near: 0.5,
+            far: 2.0,
         };
         let clip: Vec<Vec4> = ndc
             .iter()

@@ -151,7 +151,8 @@ fn run(
                 Cow::Owned(tessellate::sphere(center, radius, slices))
             }
             &Shape::Plane { point, normal } => {
-                Cow::Owned(tessellate::plane(point, normal, view.eye, 2.0 * view.far))
+                let reach = tessellate::plane_reach(point, normal, &view);
+                Cow::Owned(tessellate::plane(point, normal, view.eye, reach))
             }
         };
         if !matches!(shape, Shape::Mesh(_)) {
@@ -192,6 +193,9 @@ fn run(
         height: image.height,
         cull_backfaces: settings.cull_backfaces,
         pattern: &pattern,
+        orthographic: view.is_orthographic(),
+        near: view.near,
+        far: view.far,
     };
     let jobs: Vec<(usize, usize)> = parts
         .iter()

@@ -26,7 +26,8 @@ pub struct RasterTri {
     pub x: [i32; 3],
     /// Vertex y in fixed point.
     pub y: [i32; 3],
-    /// Depth in [0, 1].
+    /// Depth: −1/w (w the view depth) in perspective, z/w in parallel
+    /// projection; smaller is nearer.
     pub z: [f32; 3],
     /// Pixel bounds of the samples it may cover: x0, y0, x1, y1 inclusive.
     pub pixels: [u16; 4],
@@ -121,6 +122,12 @@ pub struct Target<'a> {
     pub cull_backfaces: bool,
     /// The sample positions.
     pub pattern: &'a SamplePattern,
+    /// Parallel projection: w = 1 everywhere, so depth is the projection's z.
+    pub orthographic: bool,
+    /// The near and far distances along the view axis.
+    pub near: f32,
+    /// See `near`.
+    pub far: f32,
 }
 
 impl Target<'_> {
@@ -144,15 +151,48 @@ const OUT_NEAR: u32 = 1 << 4;
 const OUT_FAR: u32 = 1 << 5;
 const OUT_GUARD: u32 = 0b1111 << 6;
 
+/// How far inside the near and far planes a clip-space point is (≥ 0 inside).
+///
+/// In perspective w is the view depth itself, so the planes are tested on w:
+/// the projection's z = a·(w − near) has a = far/(far − near), which rounds
+/// to 1 in f32 once near/far < 6·10⁻⁸, and then nothing beyond the far plane
+/// was ever clipped. A parallel projection has w = 1 and a z linear in depth.
+#[derive(Clone, Copy)]
+struct DepthPlanes {
+    orthographic: bool,
+    near: f32,
+    far: f32,
+}
+
+impl DepthPlanes {
+    #[inline]
+    fn near(self, c: Vec4) -> f32 {
+        if self.orthographic {
+            c.z
+        } else {
+            c.w - self.near
+        }
+    }
+
+    #[inline]
+    fn far(self, c: Vec4) -> f32 {
+        if self.orthographic {
+            c.w - c.z
+        } else {
+            self.far - c.w
+        }
+    }
+}
+
 #[inline]
-fn outcode(c: Vec4, guard: f32) -> u32 {
+fn outcode(c: Vec4, guard: f32, depth: DepthPlanes) -> u32 {
     let gw = guard * c.w;
     (c.x < -c.w) as u32
         | ((c.x > c.w) as u32) << 1
         | ((c.y < -c.w) as u32) << 2
         | ((c.y > c.w) as u32) << 3
-        | ((c.z < 0.0) as u32) << 4
-        | ((c.z > c.w) as u32) << 5
+        | ((depth.near(c) < 0.0) as u32) << 4
+        | ((depth.far(c) < 0.0) as u32) << 5
         | ((c.x < -gw) as u32) << 6
         | ((c.x > gw) as u32) << 7
         | ((c.y < -gw) as u32) << 8
@@ -163,6 +203,11 @@ fn outcode(c: Vec4, guard: f32) -> u32 {
 /// are already in clip space, and bins them.
 pub fn setup_chunk(clip: &[Vec4], triangles: &[[u32; 3]], first_id: u32, target: &Target) -> Bins {
     let guard = target.guard();
+    let depth = DepthPlanes {
+        orthographic: target.orthographic,
+        near: target.near,
+        far: target.far,
+    };
     let tiles_x = target.tiles_x() as usize;
     let n_tiles = tiles_x * target.tiles_y() as usize;
     let mut tris = Vec::with_capacity(triangles.len() / 2);
@@ -171,7 +216,21 @@ pub fn setup_chunk(clip: &[Vec4], triangles: &[[u32; 3]], first_id: u32, target:
         ..Default::default()
     };
     let (width, height) = (target.width as f32, target.height as f32);
-    let to_raster = |c: Vec4| clip_to_raster(c, width, height);
+    // x and y in pixels; for depth, −1/w instead of the projection's z/w:
+    // linear in screen space like z/w (so the plane interpolation in `fill` is
+    // exact) but with f32's relative precision at every distance, however small
+    // the near plane. z/w crowds every depth against 1 as near → 0 (near = 1e-7
+    // gave z-fighting over a sixth of an image); the clip planes still use z.
+    // (An orthographic camera has w = 1: its z is linear in depth already.)
+    let orthographic = target.orthographic;
+    let to_raster = |c: Vec4| {
+        let r = clip_to_raster(c, width, height);
+        if orthographic {
+            r
+        } else {
+            Vec3::new(r.x, r.y, -1.0 / c.w)
+        }
+    };
     for (k, t) in triangles.iter().enumerate() {
         let id = first_id + k as u32;
         let v = [
@@ -180,9 +239,9 @@ pub fn setup_chunk(clip: &[Vec4], triangles: &[[u32; 3]], first_id: u32, target:
             clip[t[2] as usize],
         ];
         let codes = [
-            outcode(v[0], guard),
-            outcode(v[1], guard),
-            outcode(v[2], guard),
+            outcode(v[0], guard, depth),
+            outcode(v[1], guard, depth),
+            outcode(v[2], guard, depth),
         ];
         if codes[0] & codes[1] & codes[2] & OUT_VIEW != 0 {
             stats.outside += 1;
@@ -200,8 +259,8 @@ pub fn setup_chunk(clip: &[Vec4], triangles: &[[u32; 3]], first_id: u32, target:
         }
         stats.clipped += 1;
         let mut poly = ClipPolygon::new(v);
-        poly.clip(|c| c.z);
-        poly.clip(|c| c.w - c.z);
+        poly.clip(|c| depth.near(c));
+        poly.clip(|c| depth.far(c));
         poly.clip(|c| c.x + guard * c.w);
         poly.clip(|c| guard * c.w - c.x);
         poly.clip(|c| c.y + guard * c.w);

@@ -42,6 +42,33 @@ pub fn sphere(center: Vec3, radius: f32, slices: u32) -> Mesh {
     Mesh::uv_sphere(center, radius * (step / step.sin()).sqrt(), slices)
 }
 
+/// How far from the eye's foot a plane's grid reaches: past the far plane
+/// (so clipping cuts it to the view volume), but no farther than where the
+/// rest of the plane lies within a twentieth of a pixel of the horizon.
+///
+/// # Why
+/// With a far plane of 10⁹ or more, a grid reaching 2·far has cells of
+/// millions of units and clip coordinates beyond f32's precision, and whole
+/// regions went missing. Beyond a distance D the plane at height h under the
+/// eye is seen less than h/D radians below the horizon; with the view's
+/// pixels per radian P, D = 20·h·P leaves out less than 1/20 pixel, whatever
+/// `far` is.
+pub fn plane_reach(point: Vec3, normal: Vec3, view: &View) -> f32 {
+    let full = 2.0 * view.far;
+    if view.is_orthographic() {
+        return full;
+    }
+    let height = (view.eye - point).dot(normal).abs();
+    // Pixels per radian at the view's edge (the corner of the image sees the
+    // most pixels per radian: 1 + tan² of its half-diagonal).
+    let centre = view.pixels_per_unit(1.0);
+    let half_diagonal = (view.width.hypot(view.height) * 0.5) / centre;
+    let per_radian = centre * (1.0 + half_diagonal * half_diagonal);
+    let horizon =
+        (height.max(view.near) * per_radian / SILHOUETTE_TOLERANCE_PX).max(4.0 * view.near);
+    full.min(horizon)
+}
+
 /// A square grid on the plane through `point` with unit `normal`, centred at
 /// the eye's foot, reaching `reach` from it, with cell edges at
 /// `±reach·(k/half)²` (the nearest cells are `reach/half²` wide).

@@ -92,3 +92,87 @@ material = "m"
         assert!(db > 40.0, "cull {cull}: raster vs trace {db:.1} dB");
     }
 }
+
+/// A floor and a sphere on it, with the camera's near, far and fov given.
+fn floor_and_sphere(near: &str, far: &str, fov: &str) -> Scene {
+    scene(&format!(
+        r#"
+[image]
+width = 160
+height = 120
+background = [0.2, 0.3, 0.5]
+[camera]
+eye = [0.0, 1.0, 5.0]
+target = [0.0, 0.8, 0.0]
+near = {near}
+far = {far}
+fov = {fov}
+[[lights]]
+kind = "directional"
+direction = [0.2, -1.0, -0.3]
+[[objects]]
+plane = {{ point = [0.0, 0.0, 0.0], normal = [0.0, 1.0, 0.0] }}
+[[objects]]
+sphere = {{ center = [0.0, 0.8, 0.0], radius = 0.8 }}
+"#
+    ))
+}
+
+/// Pixels whose 8-bit codes differ by more than 8 in some channel.
+fn differing(a: &Film, b: &Film) -> usize {
+    let (a, b) = (
+        a.to_rgb8(illume::film::Encoding::Linear),
+        b.to_rgb8(illume::film::Encoding::Linear),
+    );
+    a.chunks(3)
+        .zip(b.chunks(3))
+        .filter(|(p, q)| p.iter().zip(*q).any(|(x, y)| x.abs_diff(*y) > 8))
+        .count()
+}
+
+#[test]
+fn infinite_planes_with_far_planes_at_any_distance_agree() {
+    // A grid reaching 2·far lost whole regions of the floor from far ≈ 2·10⁹ on
+    // (4713 of 19200 pixels wrong at 3·10⁹).
+    for far in ["100.0", "1e6", "3e9", "1e12", "1e30"] {
+        let s = floor_and_sphere("0.1", far, "45.0");
+        let (r, t) = (render(&s, Backend::Raster), render(&s, Backend::Trace));
+        let bad = differing(&r, &t);
+        assert!(
+            bad <= 4,
+            "far = {far}: {bad} pixels differ between the backends"
+        );
+    }
+}
+
+#[test]
+fn tiny_near_planes_keep_depth_order() {
+    // With z/w depth, near = 1e-7 made the sphere and the floor fight over 1188 pixels.
+    for near in ["1e-3", "1e-5", "1e-6", "3e-7", "1e-7", "1e-9"] {
+        let s = floor_and_sphere(near, "100.0", "45.0");
+        let (r, t) = (render(&s, Backend::Raster), render(&s, Backend::Trace));
+        let bad = differing(&r, &t);
+        eprintln!("near = {near}: {bad}");
+        assert!(
+            bad <= 4,
+            "near = {near}: {bad} pixels differ between the backends"
+        );
+    }
+}
+
+#[test]
+fn narrow_fields_of_view_agree_or_are_refused() {
+    for fov in ["1.0", "1e-3", "1e-6"] {
+        let s = floor_and_sphere("0.1", "100.0", fov);
+        let (r, t) = (render(&s, Backend::Raster), render(&s, Backend::Trace));
+        let bad = differing(&r, &t);
+        assert!(
+            bad <= 4,
+            "fov = {fov}: {bad} pixels differ between the backends"
+        );
+    }
+    let e = illume::io::parse_scene("[camera]\nfov = 1e-11\n", Path::new("narrow.toml"), None)
+        .unwrap_err();
+    assert_eq!(e.line, Some(2));
+    assert!(e.fix.contains("orthographic"), "{e}");
+}

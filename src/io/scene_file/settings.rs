@@ -30,6 +30,10 @@ pub(super) fn image(ctx: &Ctx, raw: Option<&RawImage>) -> Result<ImageSettings, 
     Ok(image)
 }
 
+/// The narrowest vertical field of view accepted, in degrees: both backends
+/// agree down to 1e-9° (tested at 1e-3 … 1e-9), and break near 1e-11°.
+pub(super) const MIN_FOV_DEGREES: f32 = 1e-6;
+
 /// The `[camera]` table.
 pub(super) fn camera(ctx: &Ctx, raw: Option<&RawCamera>) -> Result<Camera, FileError> {
     let mut camera = Camera::default();
@@ -62,6 +66,16 @@ pub(super) fn camera(ctx: &Ctx, raw: Option<&RawCamera>) -> Result<Camera, FileE
                     &v.span(),
                     format!("fov must lie strictly between 0 and 180 degrees, not {f}"),
                     "use e.g. fov = 45.0",
+                ));
+            }
+            if f < MIN_FOV_DEGREES {
+                // Below about 1e-10° the projection's scale overflows what f32
+                // positions can resolve and the rasterizer's image is wrong.
+                return Err(ctx.err(
+                    ErrorKind::OutOfRange,
+                    &v.span(),
+                    format!("fov = {f}° is too narrow to render (the smallest is {MIN_FOV_DEGREES}°)"),
+                    "for an extreme telephoto view use projection = \"orthographic\" with view_height",
                 ));
             }
             camera.fov_y_degrees = f;
