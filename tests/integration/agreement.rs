@@ -4,7 +4,10 @@
 use super::*;
 use illume::scene::Shading;
 
-fn agreement(path: &str, width: u32, height: u32, min_db: f64) {
+/// Raster (Phong) against trace: PSNR at least `min_db` (set 3 dB under the
+/// measured value) and at most `max_off` pixels more than 8 codes apart (a
+/// silhouette sample may fall on either side of a tessellated edge).
+fn agreement(path: &str, width: u32, height: u32, min_db: f64, max_off: usize) {
     let mut s = illume::io::load_scene(&repo().join(path)).unwrap();
     s.image.width = width;
     s.image.height = height;
@@ -12,21 +15,54 @@ fn agreement(path: &str, width: u32, height: u32, min_db: f64) {
     let raster = render(&s, Backend::Raster);
     let trace = render(&s, Backend::Trace);
     let db = psnr(&raster, &trace);
-    eprintln!("{path}: raster vs trace PSNR {db:.1} dB");
+    let (a, b) = (
+        raster.to_rgb8(illume::film::Encoding::Linear),
+        trace.to_rgb8(illume::film::Encoding::Linear),
+    );
+    let off = a
+        .chunks(3)
+        .zip(b.chunks(3))
+        .filter(|(p, q)| p.iter().zip(*q).any(|(x, y)| x.abs_diff(*y) > 8))
+        .count();
+    eprintln!("{path}: raster vs trace PSNR {db:.1} dB, {off} pixels more than 8 codes apart");
     assert!(
         db >= min_db,
         "{path}: raster and trace differ, PSNR {db:.1} dB < {min_db}"
     );
+    assert!(
+        off <= max_off,
+        "{path}: {off} pixels differ by more than 8 codes (cap {max_off})"
+    );
 }
+
+// Measured on 2026-12-13 (the commit that set them): default 61.9 dB with 18
+// pixels (of 57,600) more than 8 codes apart; the 5 × 5 grid at one sample per
+// pixel 43.0 dB with 42 (of 40,000) — silhouette pixels, all of them.
+const MEASURED_DEFAULT_DB: f64 = 61.9;
+const MAX_OFF_DEFAULT: usize = 30;
+const MEASURED_SPHERES_DB: f64 = 43.0;
+const MAX_OFF_SPHERES: usize = 60;
 
 #[test]
 fn default_scene_agrees() {
-    agreement("scenes/default.toml", 320, 180, 40.0);
+    agreement(
+        "scenes/default.toml",
+        320,
+        180,
+        MEASURED_DEFAULT_DB - 3.0,
+        MAX_OFF_DEFAULT,
+    );
 }
 
 #[test]
 fn sphere_grid_agrees() {
-    agreement("scenes/spheres.toml", 200, 200, 40.0);
+    agreement(
+        "scenes/spheres.toml",
+        200,
+        200,
+        MEASURED_SPHERES_DB - 3.0,
+        MAX_OFF_SPHERES,
+    );
 }
 
 #[test]
