@@ -1,10 +1,16 @@
-//! Golden images, one per shading method, in `tests/images/shading/`.
+//! Golden images in `tests/images/`: one per shading method of the
+//! rasterizer, the ray tracer, mirrors with shadows, and supersampling.
 //!
 //! Tolerance: a pixel differs when any channel is more than 2 codes off; at
 //! most 0.5 % of pixels may differ (edges move with floating-point details
 //! across compilers and CPUs, interiors must not). On failure the actual image
-//! and a diff (differing pixels in red) are written under
-//! `target/golden/`. Regenerate with `UPDATE_GOLDEN=1 cargo test golden`.
+//! and a diff (differing pixels in red) are written under `target/golden/`.
+//!
+//! Changing a golden takes two steps, so that nobody accepts a change unseen:
+//! `UPDATE_GOLDEN=1 cargo test golden` creates missing goldens and, for each
+//! one that would change, writes the candidate and the diff under
+//! `target/golden/` and fails saying how many pixels change; after looking at
+//! them, `UPDATE_GOLDEN=accept cargo test golden` writes the candidates.
 
 use super::*;
 use illume::film::Film;
@@ -16,7 +22,8 @@ const MAX_DIFFERING: f64 = 0.005;
 
 fn check(name: &str, film: &Film) {
     let golden = repo().join("tests/images").join(format!("{name}.png"));
-    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+    let update = std::env::var("UPDATE_GOLDEN").ok();
+    if update.as_deref() == Some("accept") || (update.is_some() && !golden.exists()) {
         std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
         write_image(film, &golden, ImageFormat::Png, Encoding::Linear).unwrap();
         return;
@@ -42,7 +49,8 @@ fn check(name: &str, film: &Film) {
         }
     }
     let fraction = differing as f64 / (w * h) as f64;
-    if fraction > MAX_DIFFERING {
+    let reviewing = update.is_some() && differing > 0;
+    if fraction > MAX_DIFFERING || reviewing {
         let out = repo().join("target/golden");
         std::fs::create_dir_all(&out).unwrap();
         let stem = name.replace('/', "-");
@@ -60,6 +68,12 @@ fn check(name: &str, film: &Film) {
             Encoding::Linear,
         )
         .unwrap();
+        if reviewing {
+            panic!(
+                "{name}: the golden would change in {differing} pixels ({:.2} %); look at target/golden/{stem}-actual.png and -diff.png, then accept with UPDATE_GOLDEN=accept",
+                fraction * 100.0
+            );
+        }
         panic!(
             "{name}: {differing} pixels ({:.2} %) differ by more than {CHANNEL_TOLERANCE}; see target/golden/{stem}-actual.png and -diff.png",
             fraction * 100.0
@@ -88,4 +102,33 @@ fn golden_gouraud() {
 #[test]
 fn golden_phong() {
     check("shading/phong", &shading_scene(Shading::Phong));
+}
+
+fn scene_file(name: &str, width: u32, height: u32) -> Scene {
+    let mut s = illume::io::load_scene(&repo().join("scenes").join(name)).unwrap();
+    s.image.width = width;
+    s.image.height = height;
+    s
+}
+
+#[test]
+fn golden_trace_default() {
+    let mut s = scene_file("default.toml", 192, 108);
+    s.image.samples = 1;
+    check("trace/default", &render(&s, Backend::Trace));
+}
+
+#[test]
+fn golden_trace_mirror_with_shadows() {
+    let s = scene_file("mirror.toml", 160, 120);
+    assert!(s.render.shadows, "the mirror scene casts shadows");
+    check("trace/mirror", &render(&s, Backend::Trace));
+}
+
+#[test]
+fn golden_supersampled_both_backends() {
+    let mut s = scene_file("spheres.toml", 120, 120);
+    s.image.samples = 9;
+    check("supersampled/raster", &render(&s, Backend::Raster));
+    check("supersampled/trace", &render(&s, Backend::Trace));
 }

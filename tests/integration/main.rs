@@ -79,17 +79,25 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// `../shared/data/models`, or `None` (with a message) when it is absent.
+/// `../shared/data/models`, or `None` when it is absent: the test then skips,
+/// saying so on the terminal (written to stderr directly, which the test
+/// harness does not capture). In CI (`CI` set), where `../shared` is always
+/// laid beside the clone, its absence is a failure rather than a skip.
 pub fn shared_models() -> Option<PathBuf> {
     let dir = repo().join("../shared/data/models");
     if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "skipped: ../shared/data/models is absent (this test needs the shared test models)"
-        );
-        None
+        return Some(dir);
     }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "../shared/data/models is absent in CI; the model tests must run there"
+    );
+    use std::io::Write as _;
+    let _ = writeln!(
+        std::io::stderr(),
+        "skipped: ../shared/data/models is absent (this test needs the shared test models)"
+    );
+    None
 }
 
 /// A UV sphere mesh with `slices` around y (the one builder, exact normals).
