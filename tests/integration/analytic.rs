@@ -132,24 +132,28 @@ fn attenuation_forms_at_the_pixel() {
                 (1.0 / (1.0 + 0.5 * d + 0.25 * d * d)).min(1.0),
             ),
         ];
-        let mut values = Vec::new();
+        // The rendered values, per backend, to check the lecture's ordering on them.
+        let mut rendered = [Vec::new(), Vec::new()];
         for (form, f) in forms {
             let s = scene(&lambert_scene(form, d));
-            for backend in [Backend::Raster, Backend::Trace] {
+            for (k, backend) in [Backend::Raster, Backend::Trace].into_iter().enumerate() {
                 let got = render(&s, backend).get(20, 20).x;
                 let expected = 0.1 + f * 0.4;
                 assert!(
                     (got - expected).abs() < 1e-3,
                     "{form} at d = {d} ({backend:?}): {got} vs {expected}"
                 );
+                rendered[k].push(got);
             }
-            values.push(0.1 + f * 0.4);
         }
-        if d == 0.5 {
-            assert!(values[2] > values[1] && values[1] > values[0] && values[0] > values[3]);
-        }
-        if d == 4.0 {
-            assert!(values[0] > values[1] && values[1] > values[2] && values[3] > values[2]);
+        for v in &rendered {
+            // Near the light 1/d² > 1/d > none > safe; far from it none > 1/d > 1/d².
+            if d == 0.5 {
+                assert!(v[2] > v[1] && v[1] > v[0] && v[0] > v[3], "{v:?}");
+            }
+            if d == 4.0 {
+                assert!(v[0] > v[1] && v[1] > v[2] && v[3] > v[2], "{v:?}");
+            }
         }
     }
 }
