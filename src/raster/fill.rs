@@ -138,6 +138,53 @@ mod tests {
         (tile, bins)
     }
 
+    /// Whether the pixel centre `(x + ½, y + ½)` lies inside the convex polygon
+    /// `ndc` (any winding), and how far from its nearest edge in pixels.
+    fn inside_convex(ndc: &[[f32; 2]], x: usize, y: usize) -> (bool, f64) {
+        let p = (x as f64 + 0.5, y as f64 + 0.5);
+        let v: Vec<(f64, f64)> = ndc
+            .iter()
+            .map(|q| ((q[0] as f64 + 1.0) * 32.0, (1.0 - q[1] as f64) * 32.0))
+            .collect();
+        let mut sign = 0.0;
+        let mut nearest = f64::INFINITY;
+        let mut inside = true;
+        for i in 0..v.len() {
+            let (a, b) = (v[i], v[(i + 1) % v.len()]);
+            let (ex, ey) = (b.0 - a.0, b.1 - a.1);
+            let cross = ex * (p.1 - a.1) - ey * (p.0 - a.0);
+            nearest = nearest.min(cross.abs() / ex.hypot(ey));
+            if cross != 0.0 {
+                if sign == 0.0 {
+                    sign = cross.signum();
+                } else if cross.signum() != sign {
+                    inside = false;
+                }
+            }
+        }
+        (inside, nearest)
+    }
+
+    /// Every pixel centre clearly inside the convex polygon is covered exactly once,
+    /// every one clearly outside not at all (a crack or an overlap fails).
+    fn assert_exact_coverage(ndc: &[[f32; 2]], counts: &[u32]) {
+        for y in 0..64 {
+            for x in 0..64 {
+                let (inside, distance) = inside_convex(ndc, x, y);
+                // Snapping moves vertices by up to 1/512 px.
+                if distance < 0.01 {
+                    continue;
+                }
+                assert_eq!(
+                    counts[y * 64 + x],
+                    inside as u32,
+                    "pixel {x},{y} (inside: {inside}) covered {} times",
+                    counts[y * 64 + x]
+                );
+            }
+        }
+    }
+
     #[test]
     fn shared_edge_is_covered_exactly_once() {
         // A quad split along its diagonal; count coverage per pixel with both triangles
@@ -146,11 +193,15 @@ mod tests {
         let (a, _) = raster(&v, &[[0, 1, 2]], true);
         let (b, _) = raster(&v, &[[0, 2, 3]], true);
         let (both, _) = raster(&v, &[[0, 1, 2], [0, 2, 3]], true);
-        for i in 0..a.id.len() {
-            let count = (a.id[i] != EMPTY) as u32 + (b.id[i] != EMPTY) as u32;
-            assert!(count <= 1, "pixel {i} covered twice");
-            assert_eq!(count == 1, both.id[i] != EMPTY);
-        }
+        let counts: Vec<u32> = (0..a.id.len())
+            .map(|i| {
+                let count = (a.id[i] != EMPTY) as u32 + (b.id[i] != EMPTY) as u32;
+                assert!(count <= 1, "pixel {i} covered twice");
+                assert_eq!(count == 1, both.id[i] != EMPTY);
+                count
+            })
+            .collect();
+        assert_exact_coverage(&v, &counts);
     }
 
     #[test]
@@ -209,6 +260,25 @@ mod tests {
                 }
             }
             prop_assert!(counts.iter().all(|&c| c <= 1));
+            // The fan's union is star-shaped, not convex: check it triangle by
+            // triangle (each convex), summing the exact coverage.
+            let mut expected = vec![Some(0u32); 64 * 64];
+            for t in &tris {
+                let corners: Vec<[f32; 2]> = t.iter().map(|&i| v[i as usize]).collect();
+                for (i, e) in expected.iter_mut().enumerate() {
+                    let (inside, distance) = inside_convex(&corners, i % 64, i / 64);
+                    *e = match *e {
+                        Some(_) if distance < 0.01 => None,
+                        Some(c) => Some(c + inside as u32),
+                        None => None,
+                    };
+                }
+            }
+            for (i, e) in expected.iter().enumerate() {
+                if let Some(e) = e {
+                    prop_assert_eq!(counts[i], *e, "pixel {} covered {} times, expected {}", i, counts[i], e);
+                }
+            }
             // The pixel at the fan centre is covered.
             let px = ((cx + 1.0) * 32.0) as usize;
             let py = ((1.0 - cy) * 32.0) as usize;
