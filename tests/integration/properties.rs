@@ -2,6 +2,7 @@
 //! negative, whatever the lights, materials and geometry.
 
 use super::*;
+use illume::scene::Shape;
 use proptest::prelude::*;
 
 fn random_scene(seed: &[f32]) -> String {
@@ -95,6 +96,39 @@ proptest! {
                 }
             }
         }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+    /// Raster (Phong) and trace agree on random scenes of spheres and a mesh
+    /// under random lights, and neither depends on the thread count.
+    #[test]
+    fn backends_agree_on_random_scenes_for_any_thread_count(seed in proptest::collection::vec(0.0f32..1.0, 20)) {
+        let mut s = scene(&random_scene(&seed));
+        s.depth_cue = None;
+        s.objects.retain(|o| !matches!(o.shape, Shape::Plane { .. }));
+        s.image.width = 64;
+        s.image.height = 48;
+        s.image.samples = 4;
+        s.render.shading = illume::scene::Shading::Phong;
+        let mut films = Vec::new();
+        for backend in [Backend::Raster, Backend::Trace] {
+            let mut per_threads = Vec::new();
+            for threads in [1, 2, 8] {
+                let film = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| render(&s, backend));
+                per_threads.push(film);
+            }
+            prop_assert!(per_threads[0] == per_threads[1] && per_threads[1] == per_threads[2], "{:?} depends on the thread count", backend);
+            films.push(per_threads.swap_remove(0));
+        }
+        let db = psnr(&films[0], &films[1]);
+        // 16 random cases measured from 45 to 60 dB; 40 leaves room for a worse seed.
+        prop_assert!(db > 40.0, "raster vs trace {:.1} dB", db);
     }
 }
 
