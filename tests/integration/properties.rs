@@ -176,3 +176,43 @@ proptest! {
         let _ = illume::io::load_ply(&bytes, Path::new("fuzz.ply"), 60.0);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// A random triangle around the eye, often straddling the near plane or
+    /// behind the eye: every sample the rasterizer covers lies in front of the
+    /// near plane on the triangle itself, and the tracer sees the triangle there.
+    #[test]
+    fn triangles_straddling_the_near_plane_draw_only_what_is_in_front(
+        coords in proptest::collection::vec(-3.0f32..3.0, 9),
+    ) {
+        let mut s = scene("[image]\nwidth = 40\nheight = 30\n[camera]\neye = [0.0, 0.0, 0.0]\ntarget = [0.0, 0.0, -1.0]\nnear = 0.5\nfar = 50.0\n[render]\ncull_backfaces = false\n");
+        let p: Vec<Vec3> = coords.chunks(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect();
+        prop_assume!((p[1] - p[0]).cross(p[2] - p[0]).length() > 1e-3);
+        let mesh = Mesh {
+            positions: p.clone(),
+            normals: vec![Vec3::Z; 3],
+            triangles: vec![[0, 1, 2]],
+            polygons: Vec::new(),
+        };
+        s.materials.push(illume::scene::Material { name: "m".into(), ..Default::default() });
+        add_mesh(&mut s, mesh, "m");
+        s.render.aovs = vec![illume::scene::Aov::ObjectId, illume::scene::Aov::Depth];
+        let raster = illume::render(&s, &NoProgress);
+        s.render.backend = Backend::Trace;
+        let trace = illume::render(&s, &NoProgress);
+        let (ids, depth) = (&raster.aovs[0].1, &raster.aovs[1].1);
+        let traced = &trace.aovs[0].1;
+        let mut covered = 0;
+        let mut disagree = 0;
+        for i in 0..ids.pixels.len() {
+            if ids.pixels[i].x > 0.0 {
+                covered += 1;
+                prop_assert!(depth.pixels[i].x >= 0.5 * (1.0 - 1e-3), "a fragment at depth {} before the near plane", depth.pixels[i].x);
+            }
+            disagree += ((ids.pixels[i].x > 0.0) != (traced.pixels[i].x > 0.0)) as usize;
+        }
+        // Coverage may differ only along edges (where a centre falls on either side).
+        prop_assert!(disagree <= 2 + covered / 10 + 40, "{} of {} covered pixels disagree", disagree, covered);
+    }
+}
