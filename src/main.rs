@@ -1,6 +1,6 @@
 //! The `illume` command line: the only place that knows every module.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use illume::Progress;
 use illume::film::Encoding;
@@ -10,6 +10,7 @@ use illume::scene::{
 };
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// illume renders scenes with the classic illumination model: ambient,
@@ -25,6 +26,11 @@ then `illume render scenes/spheres.toml -o spheres.png`. Scene keys: docs/scene-
 struct Cli {
     #[command(subcommand)]
     command: Command,
+
+    /// Print errors as JSON, one object a line on stderr: file, line, column,
+    /// key, message, fix, kind (docs/exit-codes.md).
+    #[arg(long, global = true)]
+    json_errors: bool,
 }
 
 #[derive(Subcommand)]
@@ -88,9 +94,14 @@ struct RenderArgs {
     /// A mesh file (.obj, .ply) renders on its own: automatic camera, default lights.
     scene: Option<PathBuf>,
 
-    /// The output image: .png (8-bit), .pfm or .exr (linear floats, unclamped).
+    /// The output image: .png (8-bit), .pfm or .exr (linear floats, unclamped);
+    /// `-` writes it to standard output (PNG unless --format says otherwise).
     #[arg(short, long, default_value = "illume.png")]
     output: PathBuf,
+
+    /// The output's format, whatever its name says (needed for `-o -` to write PFM or EXR).
+    #[arg(long, value_enum)]
+    format: Option<FormatArg>,
 
     #[command(flatten)]
     settings: SettingArgs,
@@ -237,7 +248,23 @@ struct SettingArgs {
 }
 
 fn main() {
-    let cli = Cli::parse();
+    handle_signals();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // Help and --version go to stdout with exit 0; usage errors exit 2.
+            if e.use_stderr() && std::env::args_os().any(|a| a == "--json-errors") {
+                JSON_ERRORS.store(true, Ordering::Relaxed);
+                let text = e.to_string();
+                let text = text.trim().trim_start_matches("error: ");
+                let (message, fix) = text.split_once("\n").unwrap_or((text, ""));
+                report(&bad_input(message.trim(), fix.trim()));
+                std::process::exit(2);
+            }
+            e.exit();
+        }
+    };
+    JSON_ERRORS.store(cli.json_errors, Ordering::Relaxed);
     let result = match cli.command {
         Command::Render(args) => render(args),
         Command::Explain(args) => explain(args),
@@ -247,9 +274,107 @@ fn main() {
         Command::FitAmbient(args) => fit_ambient(&args),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
-        std::process::exit(1);
+        report(&e);
+        std::process::exit(exit_code(&e));
     }
+}
+
+/// Whether errors are printed as JSON (`--json-errors`).
+static JSON_ERRORS: AtomicBool = AtomicBool::new(false);
+
+/// An error of the command line itself, or of an output, with its fix. Input
+/// files report a [`io::FileError`] instead.
+#[derive(Debug)]
+struct CliError {
+    /// Bad input (exit 2), or a failure (exit 1).
+    bad_input: bool,
+    /// The file concerned, if any (an output).
+    file: Option<PathBuf>,
+    message: String,
+    fix: String,
+}
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.message)?;
+        if !self.fix.is_empty() {
+            write!(f, "\n  fix: {}", self.fix)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for CliError {}
+
+/// A bad command line (exit 2).
+fn bad_input(message: impl Into<String>, fix: impl Into<String>) -> anyhow::Error {
+    anyhow::Error::new(CliError {
+        bad_input: true,
+        file: None,
+        message: message.into(),
+        fix: fix.into(),
+    })
+}
+
+/// The exit code of SPEC §4 for an error: 2 for bad input (the command line,
+/// or any input file: every [`io::FileError`]), 1 for any other failure.
+fn exit_code(e: &anyhow::Error) -> i32 {
+    let bad = e.chain().any(|c| {
+        c.is::<io::FileError>() || c.downcast_ref::<CliError>().is_some_and(|c| c.bad_input)
+    });
+    if bad { 2 } else { 1 }
+}
+
+/// Prints an error on stderr: as text (`error: …` and a `fix:` line), or
+/// with `--json-errors` as one JSON object on one line.
+fn report(e: &anyhow::Error) {
+    if !JSON_ERRORS.load(Ordering::Relaxed) {
+        eprintln!("error: {e:#}");
+        return;
+    }
+    let object = if let Some(f) = e.chain().find_map(|c| c.downcast_ref::<io::FileError>()) {
+        serde_json::json!({
+            "file": f.path.display().to_string(),
+            "line": f.line,
+            "column": null,
+            "key": null,
+            "message": f.message,
+            "fix": (!f.fix.is_empty()).then_some(&f.fix),
+            "kind": f.kind.name(),
+        })
+    } else {
+        let text = format!("{e:#}");
+        let (message, fix) = match text.split_once("\n  fix: ") {
+            Some((m, f)) => (m.to_string(), Some(f.to_string())),
+            None => (text.clone(), None),
+        };
+        let cli = e.chain().find_map(|c| c.downcast_ref::<CliError>());
+        serde_json::json!({
+            "file": cli.and_then(|c| c.file.as_ref()).map(|p| p.display().to_string()),
+            "line": null,
+            "column": null,
+            "key": null,
+            "message": message,
+            "fix": fix,
+            "kind": if exit_code(e) == 2 { "usage" } else { "failure" },
+        })
+    };
+    eprintln!("{object}");
+}
+
+/// SIGINT and SIGTERM: remove every partial output file, then exit with
+/// 128 + the signal's number (130, 143), from a thread of its own.
+fn handle_signals() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            let _no_more_renames = io::remove_partial_files();
+            std::process::exit(128 + signal);
+        }
+    });
 }
 
 impl SettingArgs {
@@ -286,24 +411,38 @@ impl SettingArgs {
 }
 
 fn render(args: RenderArgs) -> Result<()> {
-    let format = ImageFormat::from_path(&args.output).with_context(|| {
-        format!(
-            "cannot tell the image format of '{}'\n  fix: name the output .png (8-bit), or .pfm or .exr (HDR floats)",
-            args.output.display()
-        )
-    })?;
-    if let Some(dir) = args
-        .output
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty() && !d.is_dir())
-    {
-        {
-            bail!(
-                "the output folder '{}' does not exist\n  fix: create it, or write the image elsewhere with -o",
-                dir.display()
-            );
-        }
+    let to_stdout = args.output == Path::new("-");
+    if !to_stdout && args.output.is_dir() {
+        return Err(output_error(
+            &args.output,
+            &std::io::Error::from(std::io::ErrorKind::IsADirectory),
+        ));
     }
+    let format = match (args.format, to_stdout) {
+        (Some(f), _) => f.into(),
+        (None, true) => ImageFormat::Png,
+        (None, false) => ImageFormat::from_path(&args.output).ok_or_else(|| {
+            bad_input(
+                format!(
+                    "cannot tell the image format of '{}'",
+                    args.output.display()
+                ),
+                "name the output .png (8-bit), or .pfm or .exr (HDR floats), or give --format",
+            )
+        })?,
+    };
+    if to_stdout && std::io::stdout().is_terminal() {
+        return Err(bad_input(
+            "-o - writes the image to standard output, which is a terminal",
+            "redirect it to a file or a pipe: illume render -o - > out.png",
+        ));
+    }
+    // The output is created (as its temporary file) before anything is
+    // loaded or rendered, so that a bad output path fails at once.
+    let main_output = match to_stdout {
+        true => None,
+        false => Some(create_output(&args.output)?),
+    };
 
     let t_load = Instant::now();
     let mut scene = load(args.scene.as_deref(), &args.settings)?;
@@ -319,6 +458,24 @@ fn render(args: RenderArgs) -> Result<()> {
         }
     }
     let load = t_load.elapsed();
+    let mut outputs = Outputs {
+        main: main_output,
+        aovs: Vec::new(),
+    };
+    if !scene.render.aovs.is_empty() {
+        if to_stdout {
+            return Err(bad_input(
+                "term images (--aov or the scene's [render] aovs) cannot go to standard output",
+                "write to a file with -o out.png (the term images go beside it)",
+            ));
+        }
+        if format != ImageFormat::Exr {
+            for &aov in &scene.render.aovs {
+                let path = io::aov_path(&args.output, aov);
+                outputs.aovs.push((aov, create_output(&path)?));
+            }
+        }
+    }
 
     let pixels = scene.image.width as u64 * scene.image.height as u64;
     let work = pixels * scene.image.samples as u64 + scene.triangle_count() as u64 * 2;
@@ -338,7 +495,7 @@ fn render(args: RenderArgs) -> Result<()> {
     let render_time = times[times.len() / 2];
 
     let t_write = Instant::now();
-    write_outputs(&output, &args.output, format, &scene)?;
+    write_outputs(&output, outputs, format, &scene)?;
     let write = t_write.elapsed();
 
     if args.stats {
@@ -347,16 +504,95 @@ fn render(args: RenderArgs) -> Result<()> {
     Ok(())
 }
 
+/// The `--format` choices (the output's extension decides without it).
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum FormatArg {
+    /// 8-bit PNG.
+    Png,
+    /// Portable float map (linear, unclamped).
+    Pfm,
+    /// OpenEXR (linear, unclamped).
+    Exr,
+}
+
+impl From<FormatArg> for ImageFormat {
+    fn from(f: FormatArg) -> Self {
+        match f {
+            FormatArg::Png => ImageFormat::Png,
+            FormatArg::Pfm => ImageFormat::Pfm,
+            FormatArg::Exr => ImageFormat::Exr,
+        }
+    }
+}
+
+/// The files a render writes, created before it starts; `main` is `None`
+/// for standard output.
+struct Outputs {
+    main: Option<io::OutputFile>,
+    aovs: Vec<(Aov, io::OutputFile)>,
+}
+
+/// Creates the temporary file of an output, or says why it cannot be.
+fn create_output(path: &Path) -> Result<io::OutputFile> {
+    io::OutputFile::create(path).map_err(|e| output_error(path, &e))
+}
+
+/// Why an output cannot be written, with its fix (exit 1).
+fn output_error(path: &Path, e: &std::io::Error) -> anyhow::Error {
+    use std::io::ErrorKind as K;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.display().to_string(),
+        _ => ".".to_string(),
+    };
+    let (message, fix) = match e.kind() {
+        K::IsADirectory => (
+            format!("the output '{}' is a folder", path.display()),
+            format!(
+                "name an image file, e.g. -o {}",
+                path.join("out.png").display()
+            ),
+        ),
+        K::NotFound => (
+            format!("the output folder '{dir}' does not exist"),
+            format!("create it (mkdir -p {dir}), or write the image elsewhere with -o"),
+        ),
+        K::PermissionDenied | K::ReadOnlyFilesystem => (
+            format!(
+                "cannot create '{}' in the folder '{dir}': {e}",
+                path.display()
+            ),
+            "write the image to a folder you may write to (-o), or change the folder's permissions"
+                .to_string(),
+        ),
+        _ => (
+            format!("cannot write '{}': {e}", path.display()),
+            "check the path and the free space".to_string(),
+        ),
+    };
+    anyhow::Error::new(CliError {
+        bad_input: false,
+        file: Some(path.to_path_buf()),
+        message,
+        fix,
+    })
+}
+
 /// Writes the image and its term images: one file each (`OUT.TERM.EXT`), or
 /// for OpenEXR one file with a layer each (depth and object id as single
-/// channels).
+/// channels); the image goes to standard output when `outputs.main` is `None`.
 fn write_outputs(
     output: &illume::RenderOutput,
-    path: &Path,
+    outputs: Outputs,
     format: ImageFormat,
     scene: &Scene,
 ) -> Result<()> {
-    let cannot = |p: &Path| format!("cannot write '{}'", p.display());
+    let Some(main) = outputs.main else {
+        let mut stdout = std::io::stdout().lock();
+        return io::encode_image(&output.film, format, scene.image.encoding, &mut stdout)
+            .and_then(|()| std::io::Write::flush(&mut stdout))
+            .context("cannot write the image to standard output");
+    };
+    let path = main.path().to_path_buf();
     if format == ImageFormat::Exr && !output.aovs.is_empty() {
         let singles: Vec<(Aov, Vec<f32>)> = output
             .aovs
@@ -382,31 +618,46 @@ fn write_outputs(
                 pixels,
             });
         }
-        return io::write_exr(path, &layers).with_context(|| cannot(path));
+        return io::encode_exr(&layers)
+            .and_then(|bytes| main.write_bytes(&bytes))
+            .map_err(|e| output_error(&path, &e));
     }
-    io::write_image(&output.film, path, format, scene.image.encoding)
-        .with_context(|| cannot(path))?;
-    for (aov, film) in &output.aovs {
-        let aov_path = io::aov_path(path, *aov);
+    main.write_image(&output.film, format, scene.image.encoding)
+        .map_err(|e| output_error(&path, &e))?;
+    for (aov, file) in outputs.aovs {
+        let film = output
+            .aovs
+            .iter()
+            .find(|(a, _)| *a == aov)
+            .map(|(_, f)| f)
+            .context("the renderer returned no such term image")?;
+        let aov_path = file.path().to_path_buf();
         let written = match format {
-            ImageFormat::Png => io::write_image(
-                &io::aov_for_8bit(*aov, film, scene.camera.far),
-                &aov_path,
+            ImageFormat::Png => file.write_image(
+                &io::aov_for_8bit(aov, film, scene.camera.far),
                 format,
                 Encoding::Linear,
             ),
-            _ => io::write_image(film, &aov_path, format, Encoding::Linear),
+            _ => file.write_image(film, format, Encoding::Linear),
         };
-        written.with_context(|| cannot(&aov_path))?;
+        written.map_err(|e| output_error(&aov_path, &e))?;
     }
     Ok(())
 }
 
-/// The scene file (or the embedded default) with the command line's settings applied.
+/// The scene file (or the embedded default, or TOML on standard input for
+/// `-`) with the command line's settings applied.
 fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
-    let mesh_alone = path.is_some_and(io::is_mesh_path);
+    let stdin = Path::new("-");
+    let mesh_alone = path.is_some_and(|p| p != stdin && io::is_mesh_path(p));
     let mut scene = match path {
         Some(path) if mesh_alone => io::load_mesh_scene(path, Turntable::STILL)?,
+        // Mesh paths of a scene on standard input are relative to the current folder.
+        Some(path) if path == stdin => io::read_scene_from(
+            &mut std::io::stdin().lock(),
+            Path::new("<stdin>"),
+            Path::new(""),
+        )?,
         Some(path) => io::load_scene(path)?,
         None => io::parse_scene(
             io::DEFAULT_SCENE,
@@ -419,14 +670,55 @@ fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
         // Frame for the final image size.
         io::reframe(&mut scene, Turntable::STILL);
     }
+    if scene.objects.is_empty() {
+        let name = path.map_or(Path::new("<embedded default scene>"), |p| {
+            if p == stdin { Path::new("<stdin>") } else { p }
+        });
+        return Err(io::FileError::new(
+            name,
+            None,
+            "the scene has no objects, so the image would be only the background",
+            "add an [[objects]] table: a mesh, a sphere or a plane (docs/scene-format.md)",
+        )
+        .kind(io::ErrorKind::Missing)
+        .into());
+    }
+    warn_unhonoured(&scene);
     Ok(scene)
+}
+
+/// Says once on stderr what the scene asks that its backend cannot do
+/// (SPEC §2), rather than dropping it silently.
+fn warn_unhonoured(scene: &Scene) {
+    if scene.render.backend != Backend::Raster {
+        return;
+    }
+    if scene.render.shadows {
+        eprintln!("warning: the rasterizer has no shadows; use --backend trace");
+    }
+    let mirrors = scene.render.terms.mirror
+        && scene.render.max_depth > 0
+        && scene.objects.iter().any(|o| {
+            scene
+                .materials
+                .get(o.material as usize)
+                .is_some_and(|m| m.mirror.max_element() > 0.0)
+        });
+    if mirrors {
+        eprintln!(
+            "warning: the rasterizer has no mirror reflection (materials with `mirror` are drawn without it); use --backend trace"
+        );
+    }
 }
 
 fn explain(args: ExplainArgs) -> Result<()> {
     let scene = load(args.scene.as_deref(), &args.settings)?;
     let (x, y) = args.pixel;
     let explanation = illume::explain(&scene, x, y).map_err(|e| {
-        anyhow::anyhow!("{e}\n  fix: pick a pixel inside the image, or change --width/--height")
+        bad_input(
+            e.to_string(),
+            "pick a pixel inside the image, or change --width/--height",
+        )
     })?;
     let text = if args.json {
         let mut t = serde_json::to_string_pretty(&explanation.to_json(&scene))?;
@@ -443,13 +735,7 @@ fn explain(args: ExplainArgs) -> Result<()> {
 /// `illume fit-ambient`: prints the fitted field as TOML to paste into a
 /// scene. A bad samples file exits with code 2.
 fn fit_ambient(args: &FitAmbientArgs) -> Result<()> {
-    let fit = match io::fit_ambient_file(&args.samples, args.fit) {
-        Ok(fit) => fit,
-        Err(e) => {
-            eprintln!("error: {e}");
-            std::process::exit(2);
-        }
-    };
+    let fit = io::fit_ambient_file(&args.samples, args.fit)?;
     let channels: Vec<Vec<f32>> = match &fit.field {
         illume::scene::AmbientField::Linear(c) => c.iter().map(|c| c.to_vec()).collect(),
         illume::scene::AmbientField::Quadratic(c) => c.iter().map(|c| c.to_vec()).collect(),
@@ -508,7 +794,7 @@ fn batch(args: BatchArgs) -> i32 {
     let manifest = match Manifest::load(&args.manifest) {
         Ok(m) => m,
         Err(e) => {
-            eprintln!("error: {e}");
+            report(&bad_input(e.to_string(), ""));
             return 2;
         }
     };
@@ -517,7 +803,7 @@ fn batch(args: BatchArgs) -> i32 {
     }) {
         Ok((shard, _)) => shard,
         Err(e) => {
-            eprintln!("error: {e}");
+            report(&bad_input(e.to_string(), ""));
             return 2;
         }
     };
@@ -581,11 +867,11 @@ fn batch(args: BatchArgs) -> i32 {
             i32::from(s.failed > 0)
         }
         Err(e @ BatchError::Manifest(_)) => {
-            eprintln!("error: {e}");
+            report(&bad_input(e.to_string(), ""));
             2
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            report(&anyhow::anyhow!(e.to_string()));
             1
         }
     }
@@ -735,7 +1021,8 @@ struct PlotArgs {
 fn plot(args: PlotArgs) -> Result<()> {
     use illume::plot;
     let bad_input = |message: String| -> ! {
-        eprintln!("error: {message}");
+        let (message, fix) = message.split_once("\n  fix: ").unwrap_or((&message, ""));
+        report(&bad_input(message, fix));
         std::process::exit(2);
     };
     let ext = args
@@ -754,7 +1041,7 @@ fn plot(args: PlotArgs) -> Result<()> {
     let (mut scene, name) = match &args.scene {
         Some(path) => match io::load_scene(path) {
             Ok(scene) => (scene, path.display().to_string()),
-            Err(e) => bad_input(e.to_string()),
+            Err(e) => return Err(e.into()),
         },
         None => (
             io::parse_scene(

@@ -11,6 +11,9 @@
 //! | `depth` (one value a pixel) | `depth.Z` (Nuke's and OpenEXR's name for depth) |
 //! | any other single-value layer, e.g. `object-id` | `object-id.Y` (a grey channel that viewers show as such) |
 //!
+//! Every value is clamped to ±`f32::MAX` as PFM's are
+//! ([`super::image_out::finite_for_file`]), so no file holds an infinity.
+//!
 //! Rows are stored top row first (OpenEXR's increasing line order; unlike
 //! PFM there is no flip), with lossless ZIP compression, so every value reads
 //! back bit for bit. The file is written whole or not at all, like every
@@ -76,7 +79,7 @@ pub fn write_exr(path: &Path, layers: &[ExrLayer]) -> std::io::Result<()> {
 }
 
 /// The bytes of the OpenEXR file holding `layers`.
-pub(super) fn encode_exr(layers: &[ExrLayer]) -> std::io::Result<Vec<u8>> {
+pub fn encode_exr(layers: &[ExrLayer]) -> std::io::Result<Vec<u8>> {
     let invalid = |m: String| Error::new(ErrorKind::InvalidInput, m);
     let Some(first) = layers.first() else {
         return Err(invalid("an OpenEXR file needs at least one layer".into()));
@@ -94,7 +97,10 @@ pub(super) fn encode_exr(layers: &[ExrLayer]) -> std::io::Result<Vec<u8>> {
                 layer.size().1
             )));
         }
-        let mut add = |name: String, values: Vec<f32>| {
+        let mut add = |name: String, mut values: Vec<f32>| {
+            values
+                .iter_mut()
+                .for_each(|v| *v = super::image_out::finite_for_file(*v));
             names.push(name.clone());
             channels.push(AnyChannel::new(name.as_str(), FlatSamples::F32(values)));
         };
@@ -176,6 +182,26 @@ mod tests {
             })
             .collect();
         (size.0, size.1, channels)
+    }
+
+    #[test]
+    fn exr_values_are_clamped_to_finite() {
+        let dir = std::env::temp_dir().join(format!("illume-exr-inf-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let film = Film::new(1, 1, Rgb::new(f32::INFINITY, f32::NEG_INFINITY, 2.0));
+        let path = dir.join("inf.exr");
+        write_exr(
+            &path,
+            &[ExrLayer {
+                name: "",
+                pixels: ExrPixels::Rgb(&film),
+            }],
+        )
+        .unwrap();
+        let (_, _, channels) = read_channels(&path);
+        let get = |n: &str| channels.iter().find(|c| c.0 == n).unwrap().1[0];
+        assert_eq!((get("R"), get("G"), get("B")), (f32::MAX, -f32::MAX, 2.0));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

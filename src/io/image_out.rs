@@ -8,6 +8,7 @@ use crate::math::Rgb;
 use crate::scene::Aov;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 /// The kind of image file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -71,31 +72,131 @@ pub fn write_image(
     format: ImageFormat,
     encoding: Encoding,
 ) -> std::io::Result<()> {
-    let bytes = match format {
-        ImageFormat::Png => encode_png(film, encoding)?,
-        ImageFormat::Pfm => encode_pfm(film),
-        ImageFormat::Exr => super::exr::encode_exr(&[super::ExrLayer {
-            name: "",
-            pixels: super::ExrPixels::Rgb(film),
-        }])?,
-    };
-    write_atomically(path, &bytes)
+    OutputFile::create(path)?.write_image(film, format, encoding)
+}
+
+/// The files being written now (their temporary names), so that a signal
+/// handler can remove them: see [`remove_partial_files`].
+static PARTIAL_FILES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn partial_files() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    // A panic while the lock was held leaves the list as it was: still usable.
+    PARTIAL_FILES.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Removes every temporary output file of this process that is not yet
+/// complete, and keeps any more from being renamed into place: the lock is
+/// held until the process ends. Meant for a SIGINT/SIGTERM handler, which
+/// calls it and then exits (SPEC §5: an interrupted render leaves no partial
+/// file).
+pub fn remove_partial_files() -> impl Drop {
+    let guard = partial_files();
+    for tmp in guard.iter() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    guard
+}
+
+/// An output image being written: a temporary file `.NAME.PID.partial`
+/// beside the target, created up front (so that an unwritable output is
+/// found before a long render), renamed over the target only once complete.
+///
+/// # Guarantees
+///
+/// The target is either left untouched or replaced by the complete file.
+/// The temporary file is removed on any error, when the `OutputFile` is
+/// dropped unwritten, and by [`remove_partial_files`].
+#[derive(Debug)]
+pub struct OutputFile {
+    target: PathBuf,
+    tmp: PathBuf,
+    file: Option<std::fs::File>,
+}
+
+impl OutputFile {
+    /// Creates the temporary file beside `path`. Fails, before any work is
+    /// done, if `path` is a folder or its folder is missing or not writable.
+    pub fn create(path: &Path) -> std::io::Result<OutputFile> {
+        if path.is_dir() {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::IsADirectory,
+                "it is a folder",
+            ));
+        }
+        let tmp = temporary_path(path);
+        let mut list = partial_files();
+        let file = std::fs::File::create(&tmp)?;
+        list.push(tmp.clone());
+        Ok(OutputFile {
+            target: path.to_path_buf(),
+            tmp,
+            file: Some(file),
+        })
+    }
+
+    /// The file this will become.
+    pub fn path(&self) -> &Path {
+        &self.target
+    }
+
+    /// The temporary file, `.NAME.PID.partial` beside the target.
+    pub fn temporary_path(&self) -> &Path {
+        &self.tmp
+    }
+
+    /// Encodes `film` into the file and renames it into place.
+    pub fn write_image(
+        self,
+        film: &Film,
+        format: ImageFormat,
+        encoding: Encoding,
+    ) -> std::io::Result<()> {
+        self.write_with(|w| encode_image(film, format, encoding, w))
+    }
+
+    /// Writes `bytes` and renames the file into place.
+    pub fn write_bytes(self, bytes: &[u8]) -> std::io::Result<()> {
+        self.write_with(|w| w.write_all(bytes))
+    }
+
+    /// Lets `write` fill the file (buffered), then syncs it and renames it
+    /// over the target; on any error the temporary file is removed.
+    pub fn write_with(
+        mut self,
+        write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+    ) -> std::io::Result<()> {
+        let file = self.file.take().expect("an OutputFile is written once");
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+        write(&mut w)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        drop(file);
+        // Under the lock, so that a signal handler either sees the file
+        // still partial (and removes it) or not at all.
+        let mut list = partial_files();
+        std::fs::rename(&self.tmp, &self.target)?;
+        list.retain(|p| *p != self.tmp);
+        self.tmp = PathBuf::new();
+        Ok(())
+    }
+}
+
+impl Drop for OutputFile {
+    fn drop(&mut self) {
+        if self.tmp.as_os_str().is_empty() {
+            return;
+        }
+        self.file = None;
+        let mut list = partial_files();
+        let _ = std::fs::remove_file(&self.tmp);
+        list.retain(|p| *p != self.tmp);
+    }
 }
 
 /// Writes `bytes` to a temporary file beside `path`, then renames it over
 /// `path`; on any error the temporary file is removed.
 pub(super) fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = temporary_path(path);
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    OutputFile::create(path)?.write_bytes(bytes)
 }
 
 fn temporary_path(path: &Path) -> PathBuf {
@@ -104,6 +205,23 @@ fn temporary_path(path: &Path) -> PathBuf {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     path.with_file_name(format!(".{name}.{}.partial", std::process::id()))
+}
+
+/// Encodes `film` as `format` into `out` (also standard output, `-o -`).
+pub fn encode_image(
+    film: &Film,
+    format: ImageFormat,
+    encoding: Encoding,
+    out: &mut dyn Write,
+) -> std::io::Result<()> {
+    match format {
+        ImageFormat::Png => out.write_all(&encode_png(film, encoding)?),
+        ImageFormat::Pfm => write_pfm(film, out),
+        ImageFormat::Exr => out.write_all(&super::exr::encode_exr(&[super::ExrLayer {
+            name: "",
+            pixels: super::ExrPixels::Rgb(film),
+        }])?),
+    }
 }
 
 fn encode_png(film: &Film, encoding: Encoding) -> std::io::Result<Vec<u8>> {
@@ -124,16 +242,34 @@ fn encode_png(film: &Film, encoding: Encoding) -> std::io::Result<Vec<u8>> {
     Ok(out)
 }
 
-fn encode_pfm(film: &Film) -> Vec<u8> {
+/// A linear value as HDR files store it: clamped to ±`f32::MAX`, so that a
+/// huge but finite intensity (whose sum overflowed to infinity) is written as
+/// the largest finite float, never as inf, which many readers reject.
+pub(super) fn finite_for_file(v: f32) -> f32 {
+    v.clamp(-f32::MAX, f32::MAX)
+}
+
+/// Writes `film` as PFM, row by row (a large image streams to the file).
+fn write_pfm(film: &Film, out: &mut dyn Write) -> std::io::Result<()> {
     // PFM stores rows bottom to top; a negative scale means little-endian.
-    let mut out = format!("PF\n{} {}\n-1.0\n", film.width, film.height).into_bytes();
+    write!(out, "PF\n{} {}\n-1.0\n", film.width, film.height)?;
+    let mut row = Vec::with_capacity(film.width as usize * 12);
     for y in (0..film.height).rev() {
+        row.clear();
         for x in 0..film.width {
             for c in film.get(x, y).to_array() {
-                out.extend(c.to_le_bytes());
+                row.extend(finite_for_file(c).to_le_bytes());
             }
         }
+        out.write_all(&row)?;
     }
+    Ok(())
+}
+
+#[cfg(test)]
+fn encode_pfm(film: &Film) -> Vec<u8> {
+    let mut out = Vec::new();
+    write_pfm(film, &mut out).expect("writing to memory");
     out
 }
 
@@ -172,6 +308,25 @@ mod tests {
         let value =
             |k: usize| f32::from_le_bytes(bytes[at + 4 * k..at + 4 * k + 4].try_into().unwrap());
         assert_eq!((value(0), value(1), value(2)), (3.5, -0.25, 0.5));
+    }
+
+    #[test]
+    fn hdr_files_hold_no_infinity() {
+        let mut film = Film::new(2, 1, Rgb::ZERO);
+        film.pixels[0] = Rgb::new(f32::INFINITY, f32::NEG_INFINITY, 3.0e38);
+        let bytes = encode_pfm(&film);
+        let header = b"PF\n2 1\n-1.0\n".len();
+        let value = |k: usize| {
+            f32::from_le_bytes(
+                bytes[header + 4 * k..header + 4 * k + 4]
+                    .try_into()
+                    .unwrap(),
+            )
+        };
+        assert_eq!(
+            (value(0), value(1), value(2)),
+            (f32::MAX, -f32::MAX, 3.0e38)
+        );
     }
 
     #[test]

@@ -10,16 +10,21 @@ mod obj;
 mod ply;
 mod scene_file;
 
-pub use self::exr::{ExrLayer, ExrPixels, write_exr};
+pub use self::exr::{ExrLayer, ExrPixels, encode_exr, write_exr};
 pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
-pub use image_out::{ImageFormat, aov_for_8bit, aov_path, read_png, write_image};
+pub use image_out::{
+    ImageFormat, OutputFile, aov_for_8bit, aov_path, encode_image, read_png, remove_partial_files,
+    write_image,
+};
 pub use mesh_scene::{
     FILL_LIGHT_INTENSITY, KEY_LIGHT_INTENSITY, MESH_CREASE_ANGLE_DEGREES, MESH_SCENE_AMBIENT,
     MESH_SCENE_BACKGROUND, default_lights, is_mesh_path, load_mesh_scene, mesh_scene, reframe,
 };
 pub use obj::load_obj;
 pub use ply::load_ply;
-pub use scene_file::{DEFAULT_SCENE, MeshLoader, load_scene, load_scene_with_meshes, parse_scene};
+pub use scene_file::{
+    DEFAULT_SCENE, MeshLoader, load_scene, load_scene_with_meshes, parse_scene, read_scene_from,
+};
 
 use crate::scene::{Material, Mesh};
 use std::fmt;
@@ -44,6 +49,21 @@ pub enum ErrorKind {
     Undefined,
     /// Valid, but not something illume supports.
     Unsupported,
+}
+
+impl ErrorKind {
+    /// The kind's name in `--json-errors` output (docs/exit-codes.md).
+    pub fn name(self) -> &'static str {
+        match self {
+            ErrorKind::Unreadable => "unreadable",
+            ErrorKind::Malformed => "malformed",
+            ErrorKind::Missing => "missing",
+            ErrorKind::OutOfRange => "out-of-range",
+            ErrorKind::Conflict => "conflict",
+            ErrorKind::Undefined => "undefined",
+            ErrorKind::Unsupported => "unsupported",
+        }
+    }
 }
 
 /// A problem with an input file, stated so that a user can fix it.
@@ -124,8 +144,8 @@ pub fn load_mesh(
         .unwrap_or_default();
     match ext.as_str() {
         "obj" => {
-            let text = read_text(path)?;
-            let reader = |mtl: &Path| read_text(mtl);
+            let text = read_text_lenient(path)?;
+            let reader = |mtl: &Path| read_text_lenient(mtl);
             load_obj(
                 &text,
                 path,
@@ -161,21 +181,61 @@ pub fn load_mesh(
     }
 }
 
-/// Reads a UTF-8 text file, with a useful error.
+/// Reads a UTF-8 text file, with a useful error; a byte-order mark at the
+/// start is dropped.
 pub(crate) fn read_text(path: &Path) -> Result<String, FileError> {
     let bytes = std::fs::read(path).map_err(|e| read_error(path, &e))?;
+    text_from_bytes(bytes, path)
+}
+
+/// UTF-8 text from `bytes`, without a leading byte-order mark.
+pub(crate) fn text_from_bytes(mut bytes: Vec<u8>, path: &Path) -> Result<String, FileError> {
+    if bytes.starts_with(UTF8_BOM) {
+        bytes.drain(..UTF8_BOM.len());
+    }
     String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
         FileError::new(
             path,
-            None,
-            format!(
-                "the file is not UTF-8 text (bad byte at offset {})",
-                e.utf8_error().valid_up_to()
-            ),
+            Some(line),
+            format!("the file is not UTF-8 text (bad byte at offset {at})"),
             "save the file as UTF-8",
         )
         .kind(ErrorKind::Unreadable)
     })
+}
+
+const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
+
+/// Text from `bytes` for formats whose non-ASCII bytes only ever sit in
+/// comments and names (OBJ, MTL): valid UTF-8 is kept, and each byte that is
+/// not is read as Latin-1 (one character per byte, so that two different
+/// names stay different); a leading byte-order mark is dropped.
+pub(crate) fn text_from_bytes_lenient(bytes: &[u8]) -> String {
+    let mut rest = bytes.strip_prefix(UTF8_BOM).unwrap_or(bytes);
+    let mut text = String::with_capacity(rest.len());
+    loop {
+        match std::str::from_utf8(rest) {
+            Ok(valid) => {
+                text.push_str(valid);
+                return text;
+            }
+            Err(e) => {
+                let (valid, after) = rest.split_at(e.valid_up_to());
+                text.push_str(std::str::from_utf8(valid).unwrap_or_default());
+                let bad = e.error_len().unwrap_or(after.len());
+                text.extend(after[..bad].iter().map(|&b| char::from(b)));
+                rest = &after[bad..];
+            }
+        }
+    }
+}
+
+/// Reads an OBJ or MTL file as [`text_from_bytes_lenient`] does.
+fn read_text_lenient(path: &Path) -> Result<String, FileError> {
+    let bytes = std::fs::read(path).map_err(|e| read_error(path, &e))?;
+    Ok(text_from_bytes_lenient(&bytes))
 }
 
 fn read_error(path: &Path, e: &std::io::Error) -> FileError {
@@ -188,4 +248,83 @@ fn read_error(path: &Path, e: &std::io::Error) -> FileError {
     };
     FileError::new(path, None, format!("cannot read the file: {e}"), fix)
         .kind(ErrorKind::Unreadable)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp(name: &str, bytes: &[u8]) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("illume-bom-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        path
+    }
+
+    const BOM: &str = "\u{feff}";
+
+    #[test]
+    fn a_byte_order_mark_is_accepted_in_every_text_format() {
+        // OBJ: the first line is a vertex, which must not be dropped.
+        let obj = temp(
+            "bom.obj",
+            format!("{BOM}v 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\n").as_bytes(),
+        );
+        let parts = load_mesh(&obj, 60.0, false).unwrap();
+        assert_eq!(parts[0].mesh.triangles.len(), 1);
+        // MTL through an OBJ.
+        temp("bom.mtl", format!("{BOM}newmtl red\nKd 1 0 0\n").as_bytes());
+        let obj = temp(
+            "bom-mtl.obj",
+            b"mtllib bom.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\n",
+        );
+        let parts = load_mesh(&obj, 60.0, true).unwrap();
+        assert_eq!(parts[0].material.as_ref().unwrap().kd.x, 1.0);
+        // PLY.
+        let ply = temp(
+            "bom.ply",
+            format!("{BOM}ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").as_bytes(),
+        );
+        assert_eq!(
+            load_mesh(&ply, 60.0, false).unwrap()[0]
+                .mesh
+                .triangles
+                .len(),
+            1
+        );
+        // TOML scene.
+        let scene = temp(
+            "bom.toml",
+            format!("{BOM}[image]\r\nwidth = 7\r\n").as_bytes(),
+        );
+        assert_eq!(load_scene(&scene).unwrap().image.width, 7);
+        // CSV samples.
+        let csv = temp(
+            "bom.csv",
+            format!("{BOM}x,y,z,r,g,b\n0,0,0,1,1,1\n").as_bytes(),
+        );
+        assert_eq!(load_ambient_samples(&csv).unwrap().len(), 1);
+    }
+
+    #[test]
+    fn latin1_bytes_in_obj_comments_and_names_are_harmless() {
+        // 0xE9 is 'é' in Latin-1 and not valid UTF-8.
+        temp("latin1.mtl", b"# caf\xE9\nnewmtl caf\xE9\nKd 0 1 0\n");
+        let obj = temp(
+            "latin1.obj",
+            b"# mod\xE8le export\xE9\nmtllib latin1.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl caf\xE9\nf 1 2 3\n",
+        );
+        let parts = load_mesh(&obj, 60.0, true).unwrap();
+        assert_eq!(parts[0].name, "café");
+        assert_eq!(parts[0].material.as_ref().unwrap().kd.y, 1.0);
+        // A bad byte where a number must be is still an error, with its line.
+        let obj = temp("latin1-bad.obj", b"v 0 0 0\nv 1 \xE9 0\n");
+        let e = load_mesh(&obj, 60.0, false).unwrap_err();
+        assert_eq!(e.line, Some(2), "{e}");
+        // Scene files stay strict UTF-8 (TOML requires it), with the line.
+        let scene = temp("latin1.toml", b"[image]\n# caf\xE9\nwidth = 7\n");
+        let e = load_scene(&scene).unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::Unreadable, Some(2)), "{e}");
+    }
 }

@@ -24,6 +24,8 @@ pub fn load_obj(
     crease_angle_degrees: f32,
     read_mtl: Option<&MtlReader>,
 ) -> Result<Vec<MeshPart>, FileError> {
+    // Without this, a byte-order mark would hide the first line's keyword.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let err =
         |line: usize, message: String, fix: &str| FileError::new(path, Some(line), message, fix);
     let mut positions: Vec<Vec3> = Vec::new();
@@ -289,6 +291,7 @@ fn parse_mtl(
             unlit: r.illum == 0,
         }
     };
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut current: Option<Raw> = None;
     for (index, raw) in text.lines().enumerate() {
         let line_no = index + 1;

@@ -74,6 +74,8 @@ enum Format {
 /// Parses a PLY file's bytes into a mesh, computing normals with the crease
 /// angle (degrees) when the file has none.
 pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<Mesh, FileError> {
+    // A UTF-8 byte-order mark before `ply` is accepted (SPEC §6).
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let err =
         |line: Option<usize>, message: String, fix: &str| FileError::new(path, line, message, fix);
     // Header.

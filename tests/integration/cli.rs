@@ -81,11 +81,16 @@ fn bad_scene(name: &str, text: &str, extra_files: &[(&str, &[u8])]) -> (String, 
         .unwrap();
     assert_eq!(
         out.status.code(),
-        Some(1),
-        "{name}: exit code {:?}",
+        Some(2),
+        "{name}: bad input exits 2, not {:?}",
         out.status.code()
     );
     assert!(!out_png.exists(), "{name}: an output file was written");
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        1 + extra_files.len(),
+        "{name}: a temporary file was left"
+    );
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(!stderr.contains("panicked"), "{name}: {stderr}");
     assert!(stderr.contains("fix:"), "{name}: no fix given: {stderr}");
@@ -225,7 +230,7 @@ fn bad_command_lines_fail_cleanly() {
         .arg(dir.join("x.jpg"))
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains(".png"));
     let out = illume()
         .args(["render", "--samples", "0"])
@@ -237,7 +242,281 @@ fn bad_command_lines_fail_cleanly() {
         .arg(dir.join("x.png"))
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no/such/scene.toml"));
     assert!(!dir.join("x.png").exists());
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "no temporary file"
+    );
+    // An explain pixel outside the image is a bad command line too.
+    let out = illume()
+        .args(["explain", "--width", "8", "--height", "8", "--pixel", "9,0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
+
+/// `--json-errors`: one JSON object a line on stderr, for a file error, a
+/// command-line error and an output error, with the exit codes of SPEC §4.
+#[test]
+fn json_errors_are_one_object_a_line() {
+    let dir = temp_dir("json");
+    std::fs::write(
+        dir.join("s.toml"),
+        format!("[camera]\nfov = -3.0\n{SPHERE}"),
+    )
+    .unwrap();
+    let parse = |out: &std::process::Output| -> serde_json::Value {
+        let text = String::from_utf8_lossy(&out.stderr).into_owned();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 1, "one line: {text}");
+        let v: serde_json::Value = serde_json::from_str(lines[0]).expect(lines[0]);
+        for key in ["file", "line", "column", "key", "message", "fix", "kind"] {
+            assert!(v.get(key).is_some(), "no {key} in {v}");
+        }
+        v
+    };
+    let out = illume()
+        .args(["--json-errors", "render"])
+        .arg(dir.join("s.toml"))
+        .arg("-o")
+        .arg(dir.join("o.png"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let v = parse(&out);
+    assert!(v["file"].as_str().unwrap().ends_with("s.toml"), "{v}");
+    assert_eq!(v["line"], 2, "{v}");
+    assert_eq!(v["kind"], "out-of-range", "{v}");
+    assert!(v["fix"].is_string(), "{v}");
+    // A usage error found by the argument parser, the flag after the subcommand.
+    let out = illume()
+        .args(["render", "--samples", "0", "--json-errors"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(parse(&out)["kind"], "usage");
+    // An output that cannot be written: exit 1, the file named.
+    let out = illume()
+        .args(["render", "--json-errors", "-o"])
+        .arg(dir.join("missing/o.png"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let v = parse(&out);
+    assert_eq!(v["kind"], "failure", "{v}");
+    assert!(v["file"].as_str().unwrap().ends_with("o.png"), "{v}");
+}
+
+/// The output is created before the scene is even read: a bad output is
+/// reported (exit 1, with a fix) although the scene is bad too, and no file is
+/// left behind.
+#[test]
+fn outputs_are_checked_before_rendering() {
+    let dir = temp_dir("outputs");
+    let bad_scene = dir.join("bad.toml");
+    std::fs::write(&bad_scene, "[camera\n").unwrap();
+    let folder = dir.join("out.png");
+    std::fs::create_dir(&folder).unwrap();
+    let run = |output: &Path| {
+        illume()
+            .arg("render")
+            .arg(&bad_scene)
+            .arg("-o")
+            .arg(output)
+            .output()
+            .unwrap()
+    };
+    let cases = [
+        (folder.clone(), "is a folder"),
+        (dir.join("nope/out.png"), "does not exist"),
+        (dir.clone(), "is a folder"),
+    ];
+    for (output, needle) in &cases {
+        let out = run(output);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{}: {stderr}", output.display());
+        assert!(stderr.contains(needle), "{}: {stderr}", output.display());
+        assert!(stderr.contains("fix:"), "{stderr}");
+        assert!(!stderr.contains("cannot tell the image format"), "{stderr}");
+    }
+    // A read-only folder (root may write anyway: then there is nothing to test).
+    let read_only = dir.join("ro");
+    std::fs::create_dir(&read_only).unwrap();
+    use std::os::unix::fs::PermissionsExt as _;
+    std::fs::set_permissions(&read_only, std::fs::Permissions::from_mode(0o555)).unwrap();
+    if std::fs::write(read_only.join("probe"), b"").is_err() {
+        let out = run(&read_only.join("out.png"));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{stderr}");
+        assert!(stderr.contains("fix:"), "{stderr}");
+    }
+    std::fs::set_permissions(&read_only, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let _ = std::fs::remove_file(read_only.join("probe"));
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left.len(), 3, "only the scene and the folders: {left:?}");
+    assert_eq!(std::fs::read_dir(&folder).unwrap().count(), 0);
+}
+
+/// `-o -` writes the image to standard output; `-` reads the scene from
+/// standard input, with mesh paths relative to the current folder.
+#[test]
+fn standard_input_and_output() {
+    use std::io::Write as _;
+    let dir = temp_dir("stdio");
+    let out = illume()
+        .args(["render", "--width", "16", "--height", "8", "-o", "-"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.stdout.starts_with(b"\x89PNG\r\n"), "a PNG on stdout");
+    let out = illume()
+        .args([
+            "render", "--width", "16", "--height", "8", "--format", "pfm", "-o", "-",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert!(out.stdout.starts_with(b"PF\n16 8\n"));
+    assert_eq!(out.stdout.len(), b"PF\n16 8\n-1.0\n".len() + 16 * 8 * 12);
+
+    std::fs::write(dir.join("m.obj"), "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let scene = "[image]\nwidth = 32\nheight = 32\n[[lights]]\nposition = [0, 0, 5]\nintensity = [1, 1, 1]\n[[objects]]\nmesh = \"m.obj\"\n";
+    let mut child = illume()
+        .args(["render", "-", "-o", "t.png"])
+        .current_dir(&dir)
+        .stdin(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(scene.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (_, _, rgb) = illume::io::read_png(&dir.join("t.png")).unwrap();
+    assert!(rgb.iter().any(|&c| c > 0), "the triangle is drawn");
+}
+
+/// Sends `signal` to `child` once its partial output file exists (and, with
+/// `grown`, has bytes in it: the write has begun); returns the exit code and
+/// what is left in the folder.
+fn interrupt(name: &str, signal: &str, grown: bool) -> (Option<i32>, Vec<String>) {
+    let dir = temp_dir(name);
+    std::fs::write(
+        dir.join("s.toml"),
+        format!("[image]\nwidth = 4096\nheight = 4096\n[camera]\neye = [0, 0, 3]\ntarget = [0, 0, 0]\n{SPHERE}"),
+    )
+    .unwrap();
+    let mut child = illume()
+        .args(["render", "s.toml", "-q", "-o", "big.pfm"])
+        .current_dir(&dir)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let partial = dir.join(format!(".big.pfm.{}.partial", child.id()));
+    let start = std::time::Instant::now();
+    loop {
+        let size = std::fs::metadata(&partial).map(|m| m.len());
+        if size.is_ok_and(|n| !grown || n > 0) {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "{name}: illume ended before the partial file was seen"
+        );
+        assert!(start.elapsed().as_secs() < 120, "{name}: no partial file");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    let killed = Command::new("kill")
+        .arg(format!("-{signal}"))
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    let left = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n != "s.toml")
+        .collect();
+    (status.code(), left)
+}
+
+/// SIGTERM during a large PFM write, and SIGINT during the render: the exit
+/// codes of SPEC §4 and no file left, partial or whole (SPEC §5).
+#[test]
+fn interrupted_renders_leave_no_file() {
+    let (code, left) = interrupt("sigterm", "TERM", true);
+    assert_eq!(code, Some(143));
+    assert!(left.is_empty(), "left behind: {left:?}");
+    let (code, left) = interrupt("sigint", "INT", false);
+    assert_eq!(code, Some(130));
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+/// What the rasterizer cannot do is said once on stderr; an empty scene is
+/// refused as bad input (SPEC §2, §6).
+#[test]
+fn unhonoured_settings_warn_and_empty_scenes_are_refused() {
+    let dir = temp_dir("honour");
+    let mirror = "[materials.m]\nmirror = 0.5\n[[objects]]\nsphere = { center = [0, 0, 0], radius = 1 }\nmaterial = \"m\"\n";
+    std::fs::write(dir.join("m.toml"), mirror).unwrap();
+    let run = |args: &[&str]| {
+        illume()
+            .arg("render")
+            .args(args)
+            .args(["--width", "16", "--height", "16", "-o"])
+            .arg(dir.join("o.png"))
+            .current_dir(&dir)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["m.toml", "--shadows"]);
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        stderr
+            .matches("the rasterizer has no shadows; use --backend trace")
+            .count(),
+        1,
+        "{stderr}"
+    );
+    assert_eq!(
+        stderr.matches("no mirror reflection").count(),
+        1,
+        "{stderr}"
+    );
+    let out = run(&["m.toml", "--shadows", "--backend", "trace"]);
+    assert!(out.status.success());
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    std::fs::write(dir.join("empty.toml"), "[image]\nwidth = 16\n").unwrap();
+    let out = run(&["empty.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("empty.toml") && stderr.contains("no objects") && stderr.contains("fix:"),
+        "{stderr}"
+    );
 }

@@ -62,6 +62,27 @@ pub fn load_scene(path: &Path) -> Result<Scene, FileError> {
     build(&text, path, MeshSource::Dir(dir))
 }
 
+/// Reads a scene from `reader` (standard input, `illume render -`); `name`
+/// stands for it in messages, mesh paths are relative to `dir`.
+pub fn read_scene_from(
+    reader: &mut dyn std::io::Read,
+    name: &Path,
+    dir: &Path,
+) -> Result<Scene, FileError> {
+    let mut bytes = Vec::new();
+    reader.read_to_end(&mut bytes).map_err(|e| {
+        FileError::new(
+            name,
+            None,
+            format!("cannot read the scene: {e}"),
+            "pipe a TOML scene file in: illume render - < scene.toml",
+        )
+        .kind(ErrorKind::Unreadable)
+    })?;
+    let text = super::text_from_bytes(bytes, name)?;
+    build(&text, name, MeshSource::Dir(dir))
+}
+
 /// Checks a scene given as text. With `dir`, mesh paths are relative to it;
 /// without, only the embedded meshes (`teapot.obj`) can be named, as in the
 /// embedded default scene.
