@@ -1,13 +1,14 @@
 //! Triangle meshes, and the one place where polygons become triangles and
 //! missing normals are computed.
 //!
-//! Loaders feed polygons into a [`MeshBuilder`]; [`MeshBuilder::build`] fans
-//! them into triangles, unifies corners into vertices, and computes
+//! Loaders feed polygons into a [`MeshBuilder`]; [`MeshBuilder::build`] cuts
+//! them into triangles (`triangulate`: a fan if convex, else ear clipping), unifies corners into vertices, and computes
 //! area-weighted vertex normals where the file has none: faces meet smoothly
 //! across an edge when they share a smoothing group (if the file has smoothing
 //! groups) or, otherwise, when their normals differ by less than the crease
 //! angle, so a cube stays sharp and a sphere smooth.
 
+use super::triangulate;
 use crate::math::{Aabb, Transform};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -96,8 +97,9 @@ impl MeshBuilder {
         self.polygon_start.len()
     }
 
-    /// Fans the polygons into triangles and computes missing normals with the
-    /// given crease angle (degrees) unless the file has smoothing groups.
+    /// Cuts the polygons into triangles (a fan if convex, else ear clipping:
+    /// [`super::triangulate`]) and computes missing normals with the given
+    /// crease angle (degrees) unless the file has smoothing groups.
     pub fn build(self, crease_angle_degrees: f32) -> (Mesh, NormalSource) {
         let n_poly = self.polygon_start.len();
         let corner_end = |i: usize| {
@@ -112,12 +114,28 @@ impl MeshBuilder {
             Vec::with_capacity(self.corner_position.len().saturating_sub(2 * n_poly));
         let mut tri_polygon: Vec<u32> = Vec::with_capacity(tri_corners.capacity());
         let mut any_polygon = false;
+        let mut scratch = triangulate::Scratch::default();
+        let mut corner_points = Vec::new();
+        let mut local = Vec::new();
         for p in 0..n_poly {
             let start = self.polygon_start[p] as usize;
             let end = corner_end(p);
             any_polygon |= end - start > 3;
-            for k in start + 1..end.saturating_sub(1) {
-                tri_corners.push([start as u32, k as u32, k as u32 + 1]);
+            if end - start == 3 {
+                tri_corners.push([start as u32, start as u32 + 1, start as u32 + 2]);
+                tri_polygon.push(p as u32);
+                continue;
+            }
+            corner_points.clear();
+            corner_points.extend(
+                self.corner_position[start..end]
+                    .iter()
+                    .map(|&i| self.positions[i as usize]),
+            );
+            local.clear();
+            triangulate::triangulate(&corner_points, &mut scratch, &mut local);
+            for t in &local {
+                tri_corners.push(t.map(|k| start as u32 + k));
                 tri_polygon.push(p as u32);
             }
         }

@@ -11,6 +11,7 @@ mod framing;
 mod mesh;
 mod overrides;
 mod surface;
+mod triangulate;
 
 pub use camera::{Camera, Projection, View, clip_to_raster};
 pub use framing::{

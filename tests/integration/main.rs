@@ -11,6 +11,7 @@ mod gallery;
 mod golden;
 mod models;
 mod plot;
+mod polygons;
 mod properties;
 mod scenes;
 mod trace;
