@@ -923,11 +923,12 @@ fn print_stats(
     outln!(out_text, "  write     {:10.1} ms", ms(write));
     outln!(
         out_text,
-        "  pixels    {:10}     ({} × {}, {} samples each)",
+        "  pixels    {:10}     ({} × {}, {} sample{} each)",
         img.width as u64 * img.height as u64,
         img.width,
         img.height,
-        img.samples
+        img.samples,
+        if img.samples == 1 { "" } else { "s" }
     );
     outln!(out_text, "  threads   {:10}", rayon::current_num_threads());
     if let Some(kb) = peak_memory_kb() {

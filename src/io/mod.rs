@@ -239,6 +239,15 @@ fn read_text_lenient(path: &Path) -> Result<String, FileError> {
 }
 
 fn read_error(path: &Path, e: &std::io::Error) -> FileError {
+    if path.is_dir() {
+        return FileError::new(
+            path,
+            None,
+            "this is a folder, not a file",
+            "name the file inside it",
+        )
+        .kind(ErrorKind::Unreadable);
+    }
     let fix = match e.kind() {
         std::io::ErrorKind::NotFound => {
             "check the path; paths in a scene file are relative to the scene file"

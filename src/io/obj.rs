@@ -5,7 +5,7 @@
 //! decide where computed normals are sharp. One pass over the text; faces are
 //! kept flat and split by material at the end, one [`MeshPart`] per material.
 
-use super::{FileError, MeshPart};
+use super::{ErrorKind, FileError, MeshPart};
 use crate::math::Rgb;
 use crate::scene::{Material, MeshBuilder};
 use glam::Vec3;
@@ -105,7 +105,8 @@ pub fn load_obj(
                             return Err(err(
                                 line_no,
                                 format!(
-                                    "{what} index {i} is out of range: {len} {what}s are defined before this line"
+                                    "{what} index {i} is out of range: {len} {} defined before this line",
+                                    plural(len, what)
                                 ),
                                 "refer only to earlier vertices (1-based, or negative counting back)",
                             ));
@@ -254,6 +255,27 @@ fn parse_float(w: &str) -> Option<f32> {
     w.parse::<f32>().ok().filter(|v| v.is_finite())
 }
 
+/// "1 vertex is", "3 vertices are", "0 normals are".
+fn plural(n: usize, what: &str) -> String {
+    match (n, what) {
+        (1, _) => format!("1 {what} is"),
+        (_, "vertex") => format!("{n} vertices are"),
+        _ => format!("{n} {what}s are"),
+    }
+}
+
+/// Why `w` is not a usable MTL number, if it is not.
+fn bad_number(w: &str) -> Option<String> {
+    match w.parse::<f64>() {
+        Err(_) => Some(format!("'{w}' is not a number")),
+        Ok(v) if v.is_nan() => Some(format!("'{w}' is not a number (NaN)")),
+        Ok(v) if !(v as f32).is_finite() => Some(format!(
+            "'{w}' is too large (the largest allowed is about 3.4e38)"
+        )),
+        Ok(_) => None,
+    }
+}
+
 /// Parses MTL text into `materials`, mapping Ka/Kd/Ks/Ns/illum to the model.
 ///
 /// `illum 0` is colour only (the surface shows Kd, unlit); `1` has no
@@ -326,7 +348,15 @@ fn parse_mtl(
         };
         match keyword {
             "Ka" | "Kd" | "Ks" => {
-                let values: Vec<f32> = words.map_while(parse_float).collect();
+                let words: Vec<&str> = words.collect();
+                if let Some(why) = words.iter().take(3).find_map(|w| bad_number(w)) {
+                    return Err(err(
+                        format!("{keyword}: {why}"),
+                        "write 1 or 3 numbers between 0 and 1, e.g. 'Kd 0.8 0.2 0.2'",
+                    )
+                    .kind(ErrorKind::OutOfRange));
+                }
+                let values: Vec<f32> = words.into_iter().map_while(parse_float).collect();
                 let c = match values.as_slice() {
                     [v] => Rgb::splat(*v),
                     [r, g, b, ..] => Rgb::new(*r, *g, *b),
@@ -350,7 +380,15 @@ fn parse_mtl(
                 }
             }
             "Ns" => {
-                let v = words.next().and_then(parse_float).filter(|v| *v >= 0.0);
+                let w = words.next().unwrap_or("");
+                if let Some(why) = bad_number(w).filter(|_| !w.is_empty()) {
+                    return Err(err(
+                        format!("Ns: {why}"),
+                        "write the shininess as a number ≥ 0, e.g. 'Ns 32' (up to about 1000 is usual)",
+                    )
+                    .kind(ErrorKind::OutOfRange));
+                }
+                let v = parse_float(w).filter(|v| *v >= 0.0);
                 m.ns =
                     Some(v.ok_or_else(|| {
                         err("'Ns' needs a number ≥ 0".into(), "write e.g. 'Ns 32'")
@@ -483,6 +521,39 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.message.contains("c.mtl") && e.line == Some(1), "{e}");
+    }
+
+    #[test]
+    fn counts_and_mtl_numbers_are_worded_right() {
+        let e = load_obj("v 0 0 0\nf 1 2 3\n", Path::new("m.obj"), 60.0, None).unwrap_err();
+        assert!(e.message.contains("1 vertex is defined"), "{e}");
+        let e = load_obj(
+            "v 0 0 0\nv 0 0 0\nf 1 2 3\n",
+            Path::new("m.obj"),
+            60.0,
+            None,
+        )
+        .unwrap_err();
+        assert!(e.message.contains("2 vertices are defined"), "{e}");
+        let mtl = |text: &'static str| move |_: &Path| Ok(text.to_string());
+        let e = load_obj(
+            "mtllib m.mtl\n",
+            Path::new("m.obj"),
+            60.0,
+            Some(&mtl("newmtl a\nKs nan 0 0\n")),
+        )
+        .unwrap_err();
+        assert!(e.message.contains("'nan' is not a number (NaN)"), "{e}");
+        assert_eq!((e.line, e.kind), (Some(2), ErrorKind::OutOfRange));
+        let e = load_obj(
+            "mtllib m.mtl\n",
+            Path::new("m.obj"),
+            60.0,
+            Some(&mtl("newmtl a\nNs 1e39\n")),
+        )
+        .unwrap_err();
+        assert!(e.message.contains("'1e39' is too large"), "{e}");
+        assert_eq!(e.line, Some(2));
     }
 
     #[test]

@@ -260,7 +260,22 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
     for (ei, element) in elements.iter().enumerate() {
         for record in 0..element.count {
             let here = reader.location(&element.name, record);
+            // The file ending early means the header's count is wrong (or the
+            // file cut short): blame the header line that gave the count.
+            let ended = || {
+                err(
+                    Some(element.line),
+                    format!(
+                        "the header declares {} {} records, but the file ends after {record}",
+                        element.count, element.name
+                    ),
+                    "correct the count on this line, or restore the missing records",
+                )
+            };
             reader.begin_record().map_err(|m| {
+                if reader.pos >= bytes.len() {
+                    return ended();
+                }
                 err(
                     here.0,
                     format!("{}: {m}", here.1),
@@ -271,6 +286,9 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
             list.clear();
             for (pi, p) in element.properties.iter().enumerate() {
                 let bad = |m: String| {
+                    if m.starts_with("the file ends") {
+                        return ended();
+                    }
                     err(
                         here.0,
                         format!("{}: {m}", here.1),
@@ -532,5 +550,20 @@ mod tests {
         let text = format!("{HEADER}0 0 0 1\n");
         let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap_err();
         assert!(e.message.contains("ends"), "{e}");
+    }
+
+    #[test]
+    fn a_count_larger_than_the_file_blames_the_header() {
+        // Two faces declared on line 9, one given.
+        let text = format!("{HEADER}0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n3 0 1 2\n");
+        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap_err();
+        assert_eq!(e.line, Some(9), "{e}");
+        assert!(e.message.contains("declares 2 face records"), "{e}");
+        // Binary: the vertices run out (line 3 declares 5, the bytes hold 1).
+        let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar uint vertex_indices\nend_header\n".to_vec();
+        bytes.extend([0u8; 12]);
+        let e = load_ply(&bytes, Path::new("b.ply"), 60.0).unwrap_err();
+        assert_eq!(e.line, Some(3), "{e}");
+        assert!(e.message.contains("ends after 1"), "{e}");
     }
 }

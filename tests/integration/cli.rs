@@ -41,12 +41,30 @@ fn default_render_writes_a_png() {
 fn stats_and_help_are_printed() {
     let dir = temp_dir("stats");
     let out = illume()
-        .args(["render", "--width", "64", "--height", "36", "--stats", "-o"])
+        .args([
+            "render",
+            "--width",
+            "64",
+            "--height",
+            "36",
+            "--samples",
+            "1",
+            "--stats",
+            "-o",
+        ])
         .arg(dir.join("s.png"))
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
-    for word in ["load", "render", "write", "triangles", "pixels", "peak mem"] {
+    for word in [
+        "load",
+        "render",
+        "write",
+        "triangles",
+        "pixels",
+        "peak mem",
+        "1 sample each",
+    ] {
         assert!(text.contains(word), "--stats lacks {word}: {text}");
     }
     let help = illume().args(["render", "--help"]).output().unwrap();

@@ -22,6 +22,16 @@ impl Ctx<'_> {
             + 1
     }
 
+    /// The line of the table header `[name]` (for a table whose own span
+    /// serde does not keep), if the text has one.
+    pub(super) fn table_line(&self, name: &str) -> Option<usize> {
+        let header = format!("[{name}]");
+        self.text
+            .lines()
+            .position(|l| l.trim_start().starts_with(&header))
+            .map(|i| i + 1)
+    }
+
     /// An error of `kind` at the line of `span`.
     pub(super) fn err(
         &self,

@@ -124,6 +124,14 @@ pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileE
                         "add position = [x, y, z], or kind = \"directional\" with a direction",
                     ));
                 };
+                if let Some(d) = &r.direction {
+                    return Err(ctx.err(
+                        ErrorKind::Conflict,
+                        &d.span(),
+                        "a point light shines every way and has no `direction`",
+                        "remove `direction`, or use kind = \"directional\" (a light at infinity, without position)",
+                    ));
+                }
                 Light::Point {
                     position: ctx.finite3(p, "light position")?,
                     intensity,
@@ -144,6 +152,14 @@ pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileE
                         "add direction = [x, y, z], the way the light travels",
                     ));
                 };
+                if let Some(p) = &r.position {
+                    return Err(ctx.err(
+                        ErrorKind::Conflict,
+                        &p.span(),
+                        "a directional light is at infinity and has no `position`",
+                        "remove `position`, or use kind = \"point\" without `direction`",
+                    ));
+                }
                 let Some(direction) = ctx.finite3(d, "light direction")?.try_normalize() else {
                     return Err(ctx.err(
                         ErrorKind::OutOfRange,

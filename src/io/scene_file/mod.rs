@@ -172,6 +172,37 @@ mod tests {
     }
 
     #[test]
+    fn messages_point_at_the_right_line() {
+        // A point light with a direction, a directional light with a position.
+        let e = parse("[[lights]]\nposition = [0, 1, 0]\ndirection = [0, -1, 0]\n").unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::Conflict, Some(3)), "{e}");
+        assert!(e.message.contains("no `direction`"), "{e}");
+        let e = parse(
+            "[[lights]]\nkind = \"directional\"\ndirection = [0, -1, 0]\nposition = [0, 1, 0]\n",
+        )
+        .unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::Conflict, Some(4)), "{e}");
+        assert!(e.message.contains("no `position`"), "{e}");
+        // An orthographic camera without view_height: the camera table's line.
+        let e =
+            parse("[image]\nwidth = 8\n\n[camera]\nprojection = \"orthographic\"\n").unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::Missing, Some(4)), "{e}");
+    }
+
+    #[test]
+    fn a_mesh_path_that_is_a_folder_says_so() {
+        let dir = std::env::temp_dir().join(format!("illume-folder-mesh-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("m.obj")).unwrap();
+        std::fs::write(dir.join("s.toml"), "[[objects]]\nmesh = \"m.obj\"\n").unwrap();
+        let e = load_scene(&dir.join("s.toml")).unwrap_err();
+        assert_eq!(e.line, Some(2), "{e}");
+        assert!(e.message.contains("is a folder"), "{e}");
+        let e = super::super::load_mesh(&dir.join("m.obj"), 60.0, false).unwrap_err();
+        assert!(e.message.contains("is a folder"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn sigmoid_steepness_defaults_to_ten() {
         let s = parse("[depth_cue]\nfront = 1.0\nback = 2.0\ncurve = \"sigmoid\"\n").unwrap();
         let curve = s.depth_cue.unwrap().curve;

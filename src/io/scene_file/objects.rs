@@ -211,6 +211,18 @@ fn load_object_mesh(
     match source {
         MeshSource::Dir(dir) | MeshSource::Loader(dir, _) => {
             let full = dir.join(&rel);
+            if full.is_dir() {
+                return Err(ctx.err(
+                    ErrorKind::Unreadable,
+                    &mesh_path.span(),
+                    format!(
+                        "mesh path '{}' is a folder, not a mesh file (looked at {})",
+                        rel.display(),
+                        full.display()
+                    ),
+                    "name the .obj or .ply file inside it",
+                ));
+            }
             if !full.is_file() {
                 return Err(ctx.err(
                     ErrorKind::Missing,

@@ -99,7 +99,7 @@ pub(super) fn camera(ctx: &Ctx, raw: Option<&RawCamera>) -> Result<Camera, FileE
             let Some(h) = &c.view_height else {
                 return Err(FileError::new(
                     ctx.path,
-                    None,
+                    ctx.table_line("camera"),
                     "an orthographic camera needs `view_height`",
                     "add view_height = <world units> to [camera]",
                 )
