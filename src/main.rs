@@ -123,6 +123,118 @@ struct RenderArgs {
     /// No progress bar.
     #[arg(short, long)]
     quiet: bool,
+
+    /// Refuse a render whose estimated memory exceeds SIZE (e.g. 512M, 2G;
+    /// K, M, G, T are powers of 1024) [default: the machine's available memory].
+    #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+    max_memory: Option<u64>,
+}
+
+/// A size in bytes: a number with an optional K, M, G or T (powers of 1024,
+/// an optional `B` or `iB` after it).
+fn parse_size(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let t = t
+        .strip_suffix("iB")
+        .or_else(|| t.strip_suffix('B'))
+        .unwrap_or(t);
+    let (number, unit) = match t.char_indices().last() {
+        Some((i, c)) if c.is_ascii_alphabetic() => (&t[..i], c.to_ascii_uppercase()),
+        _ => (t, ' '),
+    };
+    let scale: u64 = match unit {
+        ' ' => 1,
+        'K' => 1 << 10,
+        'M' => 1 << 20,
+        'G' => 1 << 30,
+        'T' => 1 << 40,
+        _ => return Err(format!("'{s}' is not a size; write e.g. 512M or 2G")),
+    };
+    match number.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok((v * scale as f64) as u64),
+        _ => Err(format!("'{s}' is not a size; write e.g. 512M or 2G")),
+    }
+}
+
+/// What a render is expected to hold in memory at its peak, in bytes, from
+/// measurements of `--stats`' peak memory (the 871k-triangle Stanford dragon
+/// at 256², the default scene at 512² to 2048² with 1 to 16 samples):
+/// about 220 bytes a mesh triangle for the rasterizer (mesh, clip positions,
+/// set-up and bins) and 240 for the ray tracer (mesh, leaf-ordered copy and
+/// BVH nodes), and about 24 bytes a pixel (the film, the encoded image) plus
+/// 12 for each term image. Samples cost no more than the per-tile buffers,
+/// which do not grow with the image, so they do not appear.
+struct MemoryEstimate {
+    triangles: u64,
+    bytes_per_triangle: u64,
+    pixels: u64,
+    bytes_per_pixel: u64,
+}
+
+impl MemoryEstimate {
+    fn of(scene: &Scene) -> Self {
+        MemoryEstimate {
+            triangles: scene.triangle_count() as u64,
+            bytes_per_triangle: match scene.render.backend {
+                Backend::Raster => 220,
+                Backend::Trace => 240,
+            },
+            pixels: scene.image.width as u64 * scene.image.height as u64,
+            bytes_per_pixel: 24 + 12 * scene.render.aovs.len() as u64,
+        }
+    }
+
+    fn total(&self) -> u64 {
+        self.triangles * self.bytes_per_triangle + self.pixels * self.bytes_per_pixel
+    }
+
+    /// Refuses the render (exit 1) if it would need more than `limit`, or
+    /// without one more than the machine has available.
+    fn check(&self, limit: Option<u64>) -> Result<()> {
+        let (limit, what) = match limit {
+            Some(l) => (l, "the --max-memory limit"),
+            None => match available_memory() {
+                Some(l) => (l, "the memory available on this machine (MemAvailable)"),
+                None => return Ok(()),
+            },
+        };
+        if self.total() <= limit {
+            return Ok(());
+        }
+        Err(anyhow::Error::new(CliError {
+            bad_input: false,
+            file: None,
+            message: format!(
+                "the render would need about {} ({} triangles × {} B + {} pixels × {} B), more than {what}, {}",
+                mib(self.total()),
+                self.triangles,
+                self.bytes_per_triangle,
+                self.pixels,
+                self.bytes_per_pixel,
+                mib(limit)
+            ),
+            fix: "render fewer pixels (--width, --height), fewer term images or a smaller mesh, \
+                  or raise --max-memory if the estimate is too careful"
+                .to_string(),
+        }))
+    }
+}
+
+fn mib(bytes: u64) -> String {
+    format!("{:.1} MiB", bytes as f64 / (1u64 << 20) as f64)
+}
+
+/// What this process could still use: MemAvailable from /proc/meminfo, plus
+/// what it already holds (the loaded scene, counted in the estimate too).
+fn available_memory() -> Option<u64> {
+    let kb = |file: &str, key: &str| -> Option<u64> {
+        let text = std::fs::read_to_string(file).ok()?;
+        let line = text.lines().find(|l| l.starts_with(key))?;
+        line.split_whitespace().nth(1)?.parse::<u64>().ok()
+    };
+    let available = kb("/proc/meminfo", "MemAvailable:")?;
+    let resident = kb("/proc/self/status", "VmRSS:").unwrap_or(0);
+    Some((available + resident) * 1024)
 }
 
 #[derive(Args)]
@@ -476,6 +588,8 @@ fn render(args: RenderArgs) -> Result<()> {
             }
         }
     }
+
+    MemoryEstimate::of(&scene).check(args.max_memory)?;
 
     let pixels = scene.image.width as u64 * scene.image.height as u64;
     let work = pixels * scene.image.samples as u64 + scene.triangle_count() as u64 * 2;

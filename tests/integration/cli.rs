@@ -538,3 +538,59 @@ fn unhonoured_settings_warn_and_empty_scenes_are_refused() {
         "{stderr}"
     );
 }
+
+/// A render whose memory estimate exceeds `--max-memory` is refused before
+/// it starts (exit 1), with the estimate and the limit; a bad SIZE is a bad
+/// command line (exit 2).
+#[test]
+fn renders_too_large_for_the_memory_limit_are_refused() {
+    let dir = temp_dir("memory");
+    let out = dir.join("o.png");
+    let run = |limit: &str| {
+        illume()
+            .args([
+                "render",
+                "--width",
+                "2048",
+                "--height",
+                "2048",
+                "--max-memory",
+                limit,
+                "-o",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let refused = run("8M");
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("would need about")
+            && stderr.contains("8.0 MiB")
+            && stderr.contains("--max-memory"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("fix:"), "{stderr}");
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "no file left");
+    let out_small = illume()
+        .args([
+            "render",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "--max-memory",
+            "1.5GiB",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        out_small.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out_small.stderr)
+    );
+    assert_eq!(run("12X").status.code(), Some(2));
+}
