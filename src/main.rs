@@ -613,7 +613,14 @@ fn render(args: RenderArgs) -> Result<()> {
     let write = t_write.elapsed();
 
     if args.stats {
-        print_stats(&scene, &output, load, render_time, &times, write);
+        let text = stats_text(&scene, &output, load, render_time, &times, write);
+        // With the image on standard output (`-o -`), the statistics go to stderr.
+        use std::io::Write as _;
+        let _ = if to_stdout {
+            std::io::stderr().write_all(text.as_bytes())
+        } else {
+            std::io::stdout().write_all(text.as_bytes())
+        };
     }
     Ok(())
 }
@@ -995,14 +1002,14 @@ fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1000.0
 }
 
-fn print_stats(
+fn stats_text(
     scene: &Scene,
     out: &illume::RenderOutput,
     load: Duration,
     render: Duration,
     all: &[Duration],
     write: Duration,
-) {
+) -> String {
     let mut out_text = String::new();
     // Written in one piece at the end, ignoring a closed pipe (`illume … --stats | head`).
     macro_rules! outln {
@@ -1048,8 +1055,7 @@ fn print_stats(
     if let Some(kb) = peak_memory_kb() {
         outln!(out_text, "  peak mem  {:10.1} MiB", kb as f64 / 1024.0);
     }
-    use std::io::Write as _;
-    let _ = std::io::stdout().write_all(out_text.as_bytes());
+    out_text
 }
 
 /// Peak resident set size from /proc (Linux); `None` elsewhere.

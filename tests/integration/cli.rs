@@ -399,6 +399,17 @@ fn standard_input_and_output() {
     assert!(out.stdout.starts_with(b"\x89PNG\r\n"), "a PNG on stdout");
     let out = illume()
         .args([
+            "render", "--width", "16", "--height", "8", "--stats", "-o", "-",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.stdout.starts_with(b"\x89PNG\r\n"),
+        "only the PNG on stdout"
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("illume statistics"));
+    let out = illume()
+        .args([
             "render", "--width", "16", "--height", "8", "--format", "pfm", "-o", "-",
         ])
         .output()
