@@ -396,6 +396,17 @@ fn standard_input_and_output() {
     assert!(out.stdout.starts_with(b"\x89PNG\r\n"), "a PNG on stdout");
     let out = illume()
         .args([
+            "render", "--width", "16", "--height", "8", "--stats", "-o", "-",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.stdout.starts_with(b"\x89PNG\r\n"),
+        "only the PNG on stdout"
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("illume statistics"));
+    let out = illume()
+        .args([
             "render", "--width", "16", "--height", "8", "--format", "pfm", "-o", "-",
         ])
         .output()
@@ -534,4 +545,60 @@ fn unhonoured_settings_warn_and_empty_scenes_are_refused() {
         stderr.contains("empty.toml") && stderr.contains("no objects") && stderr.contains("fix:"),
         "{stderr}"
     );
+}
+
+/// A render whose memory estimate exceeds `--max-memory` is refused before
+/// it starts (exit 1), with the estimate and the limit; a bad SIZE is a bad
+/// command line (exit 2).
+#[test]
+fn renders_too_large_for_the_memory_limit_are_refused() {
+    let dir = temp_dir("memory");
+    let out = dir.join("o.png");
+    let run = |limit: &str| {
+        illume()
+            .args([
+                "render",
+                "--width",
+                "2048",
+                "--height",
+                "2048",
+                "--max-memory",
+                limit,
+                "-o",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let refused = run("8M");
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("would need about")
+            && stderr.contains("8.0 MiB")
+            && stderr.contains("--max-memory"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("fix:"), "{stderr}");
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "no file left");
+    let out_small = illume()
+        .args([
+            "render",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "--max-memory",
+            "1.5GiB",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        out_small.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out_small.stderr)
+    );
+    assert_eq!(run("12X").status.code(), Some(2));
 }
