@@ -199,12 +199,28 @@ pub(super) fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()>
     OutputFile::create(path)?.write_bytes(bytes)
 }
 
+/// `.NAME.PID.partial` beside the target, with the host's name when it has
+/// one (`.NAME.HOST.PID.partial`): batch shards on several machines share an
+/// output folder, and two of them may run under the same process id.
 fn temporary_path(path: &Path) -> PathBuf {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    path.with_file_name(format!(".{name}.{}.partial", std::process::id()))
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| {
+            h.trim()
+                .chars()
+                .filter(|c| c.is_ascii_alphanumeric() || *c == '-')
+                .collect::<String>()
+        })
+        .unwrap_or_default();
+    let pid = std::process::id();
+    if host.is_empty() {
+        path.with_file_name(format!(".{name}.{pid}.partial"))
+    } else {
+        path.with_file_name(format!(".{name}.{host}.{pid}.partial"))
+    }
 }
 
 /// Encodes `film` as `format` into `out` (also standard output, `-o -`).

@@ -456,10 +456,23 @@ fn interrupt(name: &str, signal: &str, grown: bool) -> (Option<i32>, Vec<String>
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let partial = dir.join(format!(".big.pfm.{}.partial", child.id()));
+    // `.big.pfm.HOST.PID.partial` (the host's name where it has one).
+    let suffix = format!(".{}.partial", child.id());
+    let partial = || {
+        std::fs::read_dir(&dir)
+            .ok()?
+            .flatten()
+            .map(|e| e.path())
+            .find(|p| {
+                let n = p.file_name().unwrap().to_string_lossy().into_owned();
+                n.starts_with(".big.pfm.") && n.ends_with(&suffix)
+            })
+    };
     let start = std::time::Instant::now();
     loop {
-        let size = std::fs::metadata(&partial).map(|m| m.len());
+        let size = partial()
+            .ok_or(())
+            .and_then(|p| std::fs::metadata(p).map(|m| m.len()).map_err(|_| ()));
         if size.is_ok_and(|n| !grown || n > 0) {
             break;
         }
