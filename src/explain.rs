@@ -65,17 +65,14 @@ fn v3(v: glam::Vec3) -> Value {
 }
 
 fn light_json(scene: &Scene, l: &LightTerm) -> Value {
-    let kind = match scene.lights.get(l.index) {
-        Some(Light::Point { .. }) => "point",
-        Some(Light::Directional { .. }) => "directional",
-        None => "?",
-    };
+    let kind = scene.lights.get(l.index).map_or("?", Light::kind_name);
     let mut o = json!({
         "index": l.index,
         "kind": kind,
         "to_light": l.sample.map(|s| v3(s.to_light)),
         "distance": l.sample.map(|s| if s.distance.is_finite() { json!(s.distance) } else { json!("infinite") }),
         "attenuation": l.sample.map(|s| s.attenuation),
+        "spot": l.sample.map(|s| s.spot),
         "radiance": l.sample.map(|s| v3(s.radiance)),
         "n_dot_l": l.n_dot_l,
         "theta_degrees": l.n_dot_l.clamp(-1.0, 1.0).acos().to_degrees(),
@@ -258,18 +255,29 @@ impl Explanation {
                             let _ = writeln!(t, "{indent}  at the point itself: adds nothing");
                         }
                         Some(ls) => {
-                            let _ = writeln!(
-                                t,
-                                "{indent}  L = {}, d = {}, f_att = {:.6}, f_att·I_p = {}",
-                                d(ls.to_light),
-                                if ls.distance.is_finite() {
-                                    format!("{:.4}", ls.distance)
-                                } else {
-                                    "∞".into()
-                                },
-                                ls.attenuation,
-                                c(ls.radiance)
-                            );
+                            let distance = if ls.distance.is_finite() {
+                                format!("{:.4}", ls.distance)
+                            } else {
+                                "∞".into()
+                            };
+                            if matches!(scene.lights.get(l.index), Some(Light::Spot { .. })) {
+                                let _ = writeln!(
+                                    t,
+                                    "{indent}  L = {}, d = {distance}, f_att = {:.6}, f_spot = {:.6}, f_spot·f_att·I_p = {}",
+                                    d(ls.to_light),
+                                    ls.attenuation,
+                                    ls.spot,
+                                    c(ls.radiance)
+                                );
+                            } else {
+                                let _ = writeln!(
+                                    t,
+                                    "{indent}  L = {}, d = {distance}, f_att = {:.6}, f_att·I_p = {}",
+                                    d(ls.to_light),
+                                    ls.attenuation,
+                                    c(ls.radiance)
+                                );
+                            }
                             let _ = writeln!(
                                 t,
                                 "{indent}  N·L = cos θ = {:.6} (θ = {:.2}°){}",

@@ -16,7 +16,7 @@ use crate::NoProgress;
 use crate::film::Film;
 use crate::io::{self, FileError, ImageFormat};
 use crate::plot::{self, AttenuationCurve, PlotError};
-use crate::scene::{Light, Scene};
+use crate::scene::Scene;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -537,12 +537,12 @@ fn make_plot(
             let curves: Vec<AttenuationCurve> = list
                 .iter()
                 .filter_map(|s| {
-                    scenes[s].lights.iter().find_map(|l| match l {
-                        Light::Point { attenuation, .. } => Some(AttenuationCurve {
-                            label: plot::attenuation_formula(*attenuation),
-                            attenuation: *attenuation,
-                        }),
-                        Light::Directional { .. } => None,
+                    scenes[s].lights.iter().find_map(|l| {
+                        let attenuation = l.attenuation()?;
+                        Some(AttenuationCurve {
+                            label: plot::attenuation_formula(attenuation),
+                            attenuation,
+                        })
                     })
                 })
                 .collect();

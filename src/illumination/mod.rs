@@ -7,7 +7,8 @@
 //!
 //! # Formula
 //! ```text
-//! I_λ = I_aλ(P)·k_aλ + Σ_i f_att(d_i)·I_pλ,i·[k_dλ·max(N·L_i, 0) + k_sλ·spec_i]
+//! I_λ = I_aλ(P)·k_aλ + Σ_i f_spot,i·f_att(d_i)·I_pλ,i·[k_dλ·max(N·L_i, 0) + k_sλ·spec_i] + k_eλ
+//! f_spot,i = 1 for point and directional lights (see [`spot_factor`] for spot lights)
 //! spec_i = max(R_i·V, 0)^n  (Phong, R_i = 2(N·L_i)N − L_i)
 //!        | max(N·H_i, 0)^n  (Blinn–Phong, H_i = normalize(L_i + V)),  0 where N·L_i ≤ 0
 //! I'_λ = s_o·I_λ + (1 − s_o)·I_dcλ                       (depth cueing)
@@ -30,7 +31,7 @@ pub use record::{
 use crate::math::Rgb;
 use crate::scene::{
     Ambient, AmbientField, Attenuation, DepthCue, DepthCueCurve, Light, Material, Scene,
-    SpecularModel, Terms,
+    SpecularModel, SpotCone, Terms,
 };
 use glam::Vec3;
 
@@ -67,6 +68,8 @@ pub struct LightSample {
     pub distance: f32,
     /// f_att(d).
     pub attenuation: f32,
+    /// f_spot(α), the spot light's fall-off off its axis; 1 for other lights.
+    pub spot: f32,
 }
 
 impl LightSample {
@@ -374,30 +377,58 @@ pub fn reflect(l: Vec3, n: Vec3) -> Vec3 {
 
 /// A light as seen from `point`; `None` when the point is at the light itself
 /// (no direction exists, so the light adds nothing there).
+///
+/// # Formula
+/// ```text
+/// point:        radiance = f_att(d)·I_p
+/// spot:         radiance = f_spot(α)·f_att(d)·I_p,  cos α = D·(−L)
+/// directional:  radiance = I_p,  L = −direction,  d = ∞
+/// ```
 #[inline]
 pub fn sample_light(light: &Light, point: Vec3, attenuation_on: bool) -> Option<LightSample> {
+    let towards = |position: Vec3, att: Attenuation| {
+        let offset = position - point;
+        let distance = offset.length();
+        if !(distance > 0.0 && distance.is_finite()) {
+            return None;
+        }
+        let f = if attenuation_on {
+            attenuation(att, distance)
+        } else {
+            1.0
+        };
+        Some((offset / distance, distance, f))
+    };
     match *light {
         Light::Point {
             position,
             intensity,
             attenuation: att,
         } => {
-            let offset = position - point;
-            let distance = offset.length();
-            if !(distance > 0.0 && distance.is_finite()) {
-                return None;
-            }
-            let to_light = offset / distance;
-            let f = if attenuation_on {
-                attenuation(att, distance)
-            } else {
-                1.0
-            };
+            let (to_light, distance, f) = towards(position, att)?;
             Some(LightSample {
                 radiance: intensity * f,
                 to_light,
                 distance,
                 attenuation: f,
+                spot: 1.0,
+            })
+        }
+        Light::Spot {
+            position,
+            direction,
+            intensity,
+            attenuation: att,
+            cone,
+        } => {
+            let (to_light, distance, f) = towards(position, att)?;
+            let spot = spot_factor(cone, direction.dot(-to_light));
+            Some(LightSample {
+                radiance: intensity * (f * spot),
+                to_light,
+                distance,
+                attenuation: f,
+                spot,
             })
         }
         Light::Directional {
@@ -408,7 +439,56 @@ pub fn sample_light(light: &Light, point: Vec3, attenuation_on: bool) -> Option<
             to_light: -direction,
             distance: f32::INFINITY,
             attenuation: 1.0,
+            spot: 1.0,
         }),
+    }
+}
+
+/// `f_spot(α)` in [0, 1], from `cos_alpha` = cos α = D·(−L), the cosine of the
+/// angle between the spot's axis D and the direction from the light to the point.
+///
+/// # Formula
+/// ```text
+/// Warn:    f_spot = cos(α)^p                                   α ≤ cutoff
+///                 = 0                                          α > cutoff
+/// smooth:  f_spot = clamp((cos α − cos θ_outer) / (cos θ_inner − cos θ_outer), 0, 1)²
+/// ```
+/// Warn, "Lighting controls for synthetic images" (SIGGRAPH 1983), as in
+/// fixed-function OpenGL's `GL_SPOT_EXPONENT` and `GL_SPOT_CUTOFF`; the smooth
+/// form is the one the KHR_lights_punctual extension recommends. Where
+/// θ_inner = θ_outer the smooth form is a hard edge at θ_outer (1 inside, 0
+/// outside) rather than a division by zero.
+#[inline]
+pub fn spot_factor(cone: SpotCone, cos_alpha: f32) -> f32 {
+    match cone {
+        SpotCone::Warn {
+            exponent,
+            cutoff_degrees,
+        } => {
+            if cos_alpha < cutoff_degrees.to_radians().cos() {
+                0.0
+            } else {
+                // α ≤ cutoff ≤ 90°, so cos α ≥ 0 up to rounding; a rounded
+                // −0.0000001 must not reach powf (NaN for fractional p).
+                cos_alpha.clamp(0.0, 1.0).powf(exponent)
+            }
+        }
+        SpotCone::Smooth {
+            inner_degrees,
+            outer_degrees,
+        } => {
+            let cos_outer = outer_degrees.to_radians().cos();
+            let cos_inner = inner_degrees.to_radians().cos();
+            let span = cos_inner - cos_outer;
+            let t = if span > 0.0 {
+                ((cos_alpha - cos_outer) / span).clamp(0.0, 1.0)
+            } else if cos_alpha >= cos_outer {
+                1.0
+            } else {
+                0.0
+            };
+            t * t
+        }
     }
 }
 
@@ -891,5 +971,120 @@ mod tests {
             material: &m,
         };
         assert_eq!(shade(&s, &lighting(&[], &ambient), &AlwaysVisible), m.kd);
+    }
+
+    fn at_degrees(a: f32) -> f32 {
+        a.to_radians().cos()
+    }
+
+    #[test]
+    fn warn_spot_is_cos_to_the_p_inside_the_cutoff_and_zero_beyond() {
+        let cone = SpotCone::Warn {
+            exponent: 2.0,
+            cutoff_degrees: 30.0,
+        };
+        // On the axis, inside (20°: cos² 20° = 0.883022), at the cut-off
+        // (cos² 30° = 3/4, included) and beyond it.
+        assert_eq!(spot_factor(cone, 1.0), 1.0);
+        assert!((spot_factor(cone, at_degrees(20.0)) - 0.883_022_2).abs() < 1e-6);
+        assert!((spot_factor(cone, at_degrees(30.0)) - 0.75).abs() < 1e-6);
+        assert_eq!(spot_factor(cone, at_degrees(30.5)), 0.0);
+        assert_eq!(spot_factor(cone, -1.0), 0.0);
+        // p = 0: a hard-edged disc of full intensity; a 90° cut-off lights the
+        // half-space and never takes a power of a negative cosine.
+        let hard = SpotCone::Warn {
+            exponent: 0.0,
+            cutoff_degrees: 90.0,
+        };
+        assert_eq!(spot_factor(hard, at_degrees(89.0)), 1.0);
+        assert_eq!(spot_factor(hard, -1e-8), 1.0);
+        assert_eq!(spot_factor(hard, -0.1), 0.0);
+        let fractional = SpotCone::Warn {
+            exponent: 1.5,
+            cutoff_degrees: 90.0,
+        };
+        assert!(spot_factor(fractional, -1e-8).is_finite());
+    }
+
+    #[test]
+    fn smooth_spot_ramps_between_the_inner_and_outer_cones() {
+        let cone = SpotCone::Smooth {
+            inner_degrees: 15.0,
+            outer_degrees: 30.0,
+        };
+        assert_eq!(spot_factor(cone, 1.0), 1.0);
+        assert_eq!(spot_factor(cone, at_degrees(10.0)), 1.0);
+        assert!((spot_factor(cone, at_degrees(15.0)) - 1.0).abs() < 1e-5);
+        // 22.5°: t = (cos 22.5° − cos 30°)/(cos 15° − cos 30°) = 0.579118, t² = 0.335378.
+        assert!((spot_factor(cone, at_degrees(22.5)) - 0.335_378).abs() < 1e-4);
+        assert!(spot_factor(cone, at_degrees(30.0)).abs() < 1e-6);
+        assert_eq!(spot_factor(cone, at_degrees(45.0)), 0.0);
+        // θ_inner = θ_outer: a hard edge, no division by zero.
+        let edge = SpotCone::Smooth {
+            inner_degrees: 20.0,
+            outer_degrees: 20.0,
+        };
+        assert_eq!(spot_factor(edge, at_degrees(19.0)), 1.0);
+        assert_eq!(spot_factor(edge, at_degrees(21.0)), 0.0);
+    }
+
+    #[test]
+    fn a_spot_light_scales_the_radiance_like_attenuation_and_records_it() {
+        // The spot 2 above the origin points straight down; P = (1, 0, 0) is
+        // at cos α = 2/√5 (α = 26.57°), so cos⁸ α = (4/5)⁴ = 0.4096, and d² = 5.
+        let spot = |cone| Light::Spot {
+            position: Vec3::new(0.0, 2.0, 0.0),
+            direction: -Vec3::Y,
+            intensity: Rgb::new(1.0, 0.5, 0.25),
+            attenuation: Attenuation::InverseSquare,
+            cone,
+        };
+        let warn = spot(SpotCone::Warn {
+            exponent: 8.0,
+            cutoff_degrees: 30.0,
+        });
+        let p = Vec3::new(1.0, 0.0, 0.0);
+        let ls = sample_light(&warn, p, true).unwrap();
+        assert!((ls.spot - 0.4096).abs() < 1e-5, "{}", ls.spot);
+        assert!((ls.attenuation - 0.2).abs() < 1e-6);
+        assert!(close(ls.radiance, Rgb::new(1.0, 0.5, 0.25) * 0.4096 * 0.2));
+        // Attenuation switched off leaves the spot factor in place.
+        let ls = sample_light(&warn, p, false).unwrap();
+        assert!(close(ls.radiance, Rgb::new(1.0, 0.5, 0.25) * 0.4096));
+        // Outside the cone (P = (2, 0, 0), α = 45°): nothing.
+        let outside = sample_light(&warn, Vec3::new(2.0, 0.0, 0.0), true).unwrap();
+        assert_eq!((outside.spot, outside.radiance), (0.0, Rgb::ZERO));
+        // The smooth form at the same P: t = (0.894427 − cos 30°)/(cos 15° − cos 30°)
+        // = 0.284301, t² = 0.080827.
+        let smooth = spot(SpotCone::Smooth {
+            inner_degrees: 15.0,
+            outer_degrees: 30.0,
+        });
+        let ls = sample_light(&smooth, p, true).unwrap();
+        assert!((ls.spot - 0.080_827).abs() < 1e-4, "{}", ls.spot);
+        // Other lights record f_spot = 1.
+        let point = Light::Point {
+            position: Vec3::Y,
+            intensity: Rgb::ONE,
+            attenuation: Attenuation::None,
+        };
+        assert_eq!(sample_light(&point, p, true).unwrap().spot, 1.0);
+        // The diffuse term on a floor facing up: f_spot·f_att·I_p·k_d·(N·L).
+        let lights = [warn];
+        let ambient = Ambient::Constant(Rgb::ZERO);
+        let m = Material {
+            ks: Rgb::ZERO,
+            ..material()
+        };
+        let s = SurfaceSample {
+            position: p,
+            normal: Vec3::Y,
+            to_viewer: Vec3::Y,
+            material: &m,
+        };
+        let i = shade(&s, &lighting(&lights, &ambient), &AlwaysVisible);
+        let n_dot_l = 2.0 / 5f32.sqrt();
+        let expected = Rgb::new(1.0, 0.5, 0.25) * m.kd * (0.4096 * 0.2 * n_dot_l);
+        assert!(close(i, expected), "{i} vs {expected}");
     }
 }

@@ -86,22 +86,19 @@ pub fn scene_attenuation_curves(scene: &Scene) -> Vec<AttenuationCurve> {
         .lights
         .iter()
         .enumerate()
-        .filter_map(|(i, light)| match light {
-            Light::Point {
-                position,
-                attenuation,
-                ..
-            } => Some(AttenuationCurve {
+        // A spot light is a point light for f_att(d) (its cone is f_spot).
+        .filter_map(|(i, light)| {
+            let (position, attenuation) = (light.position()?, light.attenuation()?);
+            Some(AttenuationCurve {
                 label: format!(
                     "light {i} at ({}, {}, {}): {}",
                     position.x,
                     position.y,
                     position.z,
-                    attenuation_formula(*attenuation)
+                    attenuation_formula(attenuation)
                 ),
-                attenuation: *attenuation,
-            }),
-            Light::Directional { .. } => None,
+                attenuation,
+            })
         })
         .collect()
 }
@@ -112,7 +109,7 @@ pub fn light_distance_range(scene: &Scene) -> Option<(f64, f64)> {
     let mut near = f64::INFINITY;
     let mut far: f64 = 0.0;
     for light in &scene.lights {
-        let Light::Point { position: l, .. } = light else {
+        let Some(l) = &light.position() else {
             continue;
         };
         for object in &scene.objects {

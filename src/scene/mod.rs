@@ -41,7 +41,7 @@ pub struct Scene {
     pub ambient: Ambient,
     /// Atmospheric attenuation; `None` for none.
     pub depth_cue: Option<DepthCue>,
-    /// The point and directional lights.
+    /// The point, directional and spot lights.
     pub lights: Vec<Light>,
     /// Every material any object uses.
     pub materials: Vec<Material>,
@@ -385,6 +385,72 @@ pub enum Light {
         direction: Vec3,
         /// I_p, RGB.
         intensity: Rgb,
+    },
+    /// A point source at `position` whose intensity falls off around an axis
+    /// (SPEC §1): `f_spot(α)·f_att(d)·I_p`, α the angle between `direction`
+    /// and the direction from the light to the lit point.
+    Spot {
+        /// World position.
+        position: Vec3,
+        /// D, the unit axis, from the light into the scene.
+        direction: Vec3,
+        /// I_p, RGB, on the axis.
+        intensity: Rgb,
+        /// Distance attenuation.
+        attenuation: Attenuation,
+        /// How the intensity falls off away from the axis.
+        cone: SpotCone,
+    },
+}
+
+impl Light {
+    /// The position of a point or spot light; `None` for a directional one.
+    pub fn position(&self) -> Option<Vec3> {
+        match self {
+            Light::Point { position, .. } | Light::Spot { position, .. } => Some(*position),
+            Light::Directional { .. } => None,
+        }
+    }
+
+    /// The distance attenuation of a point or spot light; `None` for a
+    /// directional one (f_att = 1).
+    pub fn attenuation(&self) -> Option<Attenuation> {
+        match self {
+            Light::Point { attenuation, .. } | Light::Spot { attenuation, .. } => {
+                Some(*attenuation)
+            }
+            Light::Directional { .. } => None,
+        }
+    }
+
+    /// The name of the light's kind, as a scene file writes it.
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            Light::Point { .. } => "point",
+            Light::Directional { .. } => "directional",
+            Light::Spot { .. } => "spot",
+        }
+    }
+}
+
+/// The fall-off of a spot light, `f_spot(α)`, α the angle off its axis
+/// (formulas in `illumination::spot_factor`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SpotCone {
+    /// Warn's (fixed-function OpenGL, PHIGS PLUS): `cos(α)^p` for α ≤ cutoff, 0 beyond.
+    Warn {
+        /// p ≥ 0; 0 gives a hard-edged cone of full intensity.
+        exponent: f32,
+        /// The cut-off angle in degrees, in (0, 90].
+        cutoff_degrees: f32,
+    },
+    /// glTF's (KHR_lights_punctual): full intensity inside the inner cone,
+    /// none outside the outer one, a smooth (squared linear in cos α) ramp between.
+    Smooth {
+        /// θ_inner in degrees, 0 ≤ θ_inner ≤ θ_outer.
+        inner_degrees: f32,
+        /// θ_outer in degrees, at most 90.
+        outer_degrees: f32,
     },
 }
 

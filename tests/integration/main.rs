@@ -9,6 +9,7 @@ mod explain;
 mod fit;
 mod gallery;
 mod golden;
+mod lights;
 mod models;
 mod plot;
 mod properties;

@@ -8,7 +8,7 @@ use super::raw::{
 use crate::illumination::FitKind;
 use crate::io::{ErrorKind, FileError, fit_ambient_file};
 use crate::math::Rgb;
-use crate::scene::{Ambient, AmbientField, Attenuation, DepthCue, DepthCueCurve, Light};
+use crate::scene::{Ambient, AmbientField, Attenuation, DepthCue, DepthCueCurve, Light, SpotCone};
 
 /// The `[ambient]` table.
 pub(super) fn ambient(
@@ -114,6 +114,24 @@ pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileE
             .transpose()?
             .unwrap_or(Rgb::ONE);
         let kind = r.kind.unwrap_or(RawLightKind::Point);
+        if kind != RawLightKind::Spot {
+            let cone_key = [
+                ("exponent", &r.exponent),
+                ("cutoff", &r.cutoff),
+                ("inner_cone", &r.inner_cone),
+                ("outer_cone", &r.outer_cone),
+            ]
+            .into_iter()
+            .find_map(|(k, v)| v.as_ref().map(|v| (k, v.span())));
+            if let Some((key, span)) = cone_key {
+                return Err(ctx.err(
+                    ErrorKind::Conflict,
+                    &span,
+                    format!("`{key}` belongs to a spot light's cone"),
+                    format!("remove `{key}`, or set kind = \"spot\" with a direction"),
+                ));
+            }
+        }
         lights.push(match kind {
             RawLightKind::Point => {
                 let Some(p) = &r.position else {
@@ -135,6 +153,36 @@ pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileE
                         .unwrap_or_default(),
                 }
             }
+            RawLightKind::Spot => {
+                let Some(p) = &r.position else {
+                    return Err(ctx.err(
+                        ErrorKind::Missing,
+                        &l.span(),
+                        "a spot light needs `position`",
+                        "add position = [x, y, z], where the light is",
+                    ));
+                };
+                let Some(d) = &r.direction else {
+                    return Err(ctx.err(
+                        ErrorKind::Missing,
+                        &l.span(),
+                        "a spot light needs `direction`, its axis",
+                        "add direction = [x, y, z], from the light into the scene",
+                    ));
+                };
+                Light::Spot {
+                    position: ctx.finite3(p, "light position")?,
+                    direction: unit_direction(ctx, d)?,
+                    intensity,
+                    attenuation: r
+                        .attenuation
+                        .as_ref()
+                        .map(|a| attenuation(ctx, a))
+                        .transpose()?
+                        .unwrap_or_default(),
+                    cone: spot_cone(ctx, l)?,
+                }
+            }
             RawLightKind::Directional => {
                 let Some(d) = &r.direction else {
                     return Err(ctx.err(
@@ -144,14 +192,7 @@ pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileE
                         "add direction = [x, y, z], the way the light travels",
                     ));
                 };
-                let Some(direction) = ctx.finite3(d, "light direction")?.try_normalize() else {
-                    return Err(ctx.err(
-                        ErrorKind::OutOfRange,
-                        &d.span(),
-                        "the light direction has zero length",
-                        "give a direction such as [0, -1, 0]",
-                    ));
-                };
+                let direction = unit_direction(ctx, d)?;
                 if let Some(a) = &r.attenuation {
                     return Err(ctx.err(
                         ErrorKind::Conflict,
@@ -169,6 +210,115 @@ pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileE
     }
 
     Ok(lights)
+}
+
+fn unit_direction(ctx: &Ctx, d: &S<[f32; 3]>) -> Result<glam::Vec3, FileError> {
+    ctx.finite3(d, "light direction")?
+        .try_normalize()
+        .ok_or_else(|| {
+            ctx.err(
+                ErrorKind::OutOfRange,
+                &d.span(),
+                "the light direction has zero length",
+                "give a direction such as [0, -1, 0]",
+            )
+        })
+}
+
+/// A spot light's cone: Warn's (`exponent`, `cutoff`) or glTF's (`inner_cone`,
+/// `outer_cone`), never both; angles in degrees.
+fn spot_cone(ctx: &Ctx, l: &S<RawLight>) -> Result<SpotCone, FileError> {
+    let r = l.get_ref();
+    let warn = r.exponent.as_ref().or(r.cutoff.as_ref());
+    let smooth = r.inner_cone.as_ref().or(r.outer_cone.as_ref());
+    let angle = |v: &S<f32>, key: &str, lo_open: bool| -> Result<f32, FileError> {
+        let a = *v.get_ref();
+        let low_ok = if lo_open { a > 0.0 } else { a >= 0.0 };
+        if !(a.is_finite() && low_ok && a <= 90.0) {
+            let range = if lo_open { "(0, 90]" } else { "[0, 90]" };
+            return Err(ctx.err(
+                ErrorKind::OutOfRange,
+                &v.span(),
+                format!("{key} must lie in {range} degrees, not {a}"),
+                format!("give {key} in degrees from the axis, e.g. 30"),
+            ));
+        }
+        Ok(a)
+    };
+    match (warn, smooth) {
+        (Some(_), Some(s)) => Err(ctx.err(
+            ErrorKind::Conflict,
+            &s.span(),
+            "a spot light has both Warn's cone (exponent, cutoff) and glTF's (inner_cone, outer_cone)",
+            "keep one form: exponent and cutoff, or inner_cone and outer_cone",
+        )),
+        (None, None) => Err(ctx.err(
+            ErrorKind::Missing,
+            &l.span(),
+            "a spot light needs a cone",
+            "add cutoff = 30.0 (degrees; with exponent = p for cos(α)^p), or inner_cone and outer_cone",
+        )),
+        (Some(_), None) => {
+            let Some(c) = &r.cutoff else {
+                return Err(ctx.err(
+                    ErrorKind::Missing,
+                    &l.span(),
+                    "a spot light with `exponent` needs `cutoff`, the cone's half-angle",
+                    "add cutoff = 30.0 (degrees, in (0, 90])",
+                ));
+            };
+            let cutoff_degrees = angle(c, "cutoff", true)?;
+            let exponent = match &r.exponent {
+                None => 0.0,
+                Some(e) => {
+                    let p = *e.get_ref();
+                    if !(p.is_finite() && p >= 0.0) {
+                        return Err(ctx.err(
+                            ErrorKind::OutOfRange,
+                            &e.span(),
+                            format!("exponent must be a finite number ≥ 0, not {p}"),
+                            "give the spot exponent p of cos(α)^p, e.g. 8",
+                        ));
+                    }
+                    p
+                }
+            };
+            Ok(SpotCone::Warn {
+                exponent,
+                cutoff_degrees,
+            })
+        }
+        (None, Some(_)) => {
+            let Some(o) = &r.outer_cone else {
+                return Err(ctx.err(
+                    ErrorKind::Missing,
+                    &l.span(),
+                    "a spot light with `inner_cone` needs `outer_cone`",
+                    "add outer_cone (degrees, larger than inner_cone, at most 90)",
+                ));
+            };
+            let outer_degrees = angle(o, "outer_cone", true)?;
+            let inner_degrees = match &r.inner_cone {
+                None => 0.0,
+                Some(i) => angle(i, "inner_cone", false)?,
+            };
+            if inner_degrees >= outer_degrees {
+                let span = r.inner_cone.as_ref().map(|i| i.span()).unwrap_or(o.span());
+                return Err(ctx.err(
+                    ErrorKind::OutOfRange,
+                    &span,
+                    format!(
+                        "inner_cone ({inner_degrees}) must be less than outer_cone ({outer_degrees})"
+                    ),
+                    "make 0 ≤ inner_cone < outer_cone ≤ 90 (degrees)",
+                ));
+            }
+            Ok(SpotCone::Smooth {
+                inner_degrees,
+                outer_degrees,
+            })
+        }
+    }
 }
 
 fn attenuation(ctx: &Ctx, a: &S<RawAttenuation>) -> Result<Attenuation, FileError> {

@@ -212,4 +212,116 @@ mod tests {
             assert!(!e.fix.is_empty());
         }
     }
+
+    #[test]
+    fn spot_lights_parse_in_both_forms() {
+        use crate::scene::{Light, SpotCone};
+        let s = parse(
+            "[[lights]]\nkind = \"spot\"\nposition = [0, 4, 0]\ndirection = [0, -2, 0]\nexponent = 8.0\ncutoff = 35.0\n\
+             [[lights]]\nkind = \"spot\"\nposition = [0, 4, 0]\ndirection = [0, -1, 0]\ninner_cone = 15.0\nouter_cone = 30.0\n\
+             [[lights]]\nkind = \"spot\"\nposition = [0, 4, 0]\ndirection = [1, 0, 0]\ncutoff = 90\n",
+        )
+        .unwrap();
+        let Light::Spot {
+            direction, cone, ..
+        } = &s.lights[0]
+        else {
+            panic!("{:?}", s.lights[0])
+        };
+        assert_eq!(*direction, glam::Vec3::NEG_Y, "the axis is normalised");
+        assert_eq!(
+            *cone,
+            SpotCone::Warn {
+                exponent: 8.0,
+                cutoff_degrees: 35.0
+            }
+        );
+        let Light::Spot { cone, .. } = &s.lights[1] else {
+            panic!()
+        };
+        assert_eq!(
+            *cone,
+            SpotCone::Smooth {
+                inner_degrees: 15.0,
+                outer_degrees: 30.0
+            }
+        );
+        let Light::Spot { cone, .. } = &s.lights[2] else {
+            panic!()
+        };
+        assert_eq!(
+            *cone,
+            SpotCone::Warn {
+                exponent: 0.0,
+                cutoff_degrees: 90.0
+            }
+        );
+    }
+
+    #[test]
+    fn spot_light_errors_name_their_line() {
+        let spot = "[[lights]]\nkind = \"spot\"\nposition = [0, 4, 0]\ndirection = [0, -1, 0]\n";
+        let cases: &[(&str, usize, ErrorKind, &str)] = &[
+            (
+                "cutoff = 0.0\n",
+                5,
+                ErrorKind::OutOfRange,
+                "cutoff must lie in (0, 90]",
+            ),
+            ("cutoff = 91.0\n", 5, ErrorKind::OutOfRange, "cutoff"),
+            (
+                "cutoff = 30.0\nexponent = -1.0\n",
+                6,
+                ErrorKind::OutOfRange,
+                "exponent",
+            ),
+            ("exponent = 2.0\n", 1, ErrorKind::Missing, "needs `cutoff`"),
+            (
+                "inner_cone = 20.0\nouter_cone = 20.0\n",
+                5,
+                ErrorKind::OutOfRange,
+                "less than outer_cone",
+            ),
+            (
+                "inner_cone = -1.0\nouter_cone = 20.0\n",
+                5,
+                ErrorKind::OutOfRange,
+                "inner_cone",
+            ),
+            (
+                "outer_cone = 95.0\n",
+                5,
+                ErrorKind::OutOfRange,
+                "outer_cone",
+            ),
+            (
+                "inner_cone = 10.0\n",
+                1,
+                ErrorKind::Missing,
+                "needs `outer_cone`",
+            ),
+            (
+                "cutoff = 30.0\nouter_cone = 20.0\n",
+                6,
+                ErrorKind::Conflict,
+                "both",
+            ),
+            ("", 1, ErrorKind::Missing, "needs a cone"),
+        ];
+        for (extra, line, kind, needle) in cases {
+            let text = format!("{spot}{extra}");
+            let e = parse(&text).unwrap_err();
+            assert_eq!((e.kind, e.line), (*kind, Some(*line)), "{text}: {e}");
+            assert!(e.to_string().contains(needle), "{text}: {e}");
+            assert!(!e.fix.is_empty());
+        }
+        let e = parse("[[lights]]\nkind = \"spot\"\nposition = [0, 4, 0]\ncutoff = 30.0\n")
+            .unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::Missing, Some(1)), "{e}");
+        let e = parse("[[lights]]\nkind = \"spot\"\nposition = [0, 4, 0]\ndirection = [0, 0, 0]\ncutoff = 30.0\n").unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::OutOfRange, Some(4)), "{e}");
+        // A cone on a point light is refused, not ignored.
+        let e = parse("[[lights]]\nposition = [0, 4, 0]\ncutoff = 30.0\n").unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::Conflict, Some(3)), "{e}");
+    }
 }

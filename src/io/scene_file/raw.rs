@@ -143,6 +143,10 @@ pub(super) struct RawLight {
     pub(super) direction: Option<S<[f32; 3]>>,
     pub(super) intensity: Option<S<RawCoef>>,
     pub(super) attenuation: Option<S<RawAttenuation>>,
+    pub(super) exponent: Option<S<f32>>,
+    pub(super) cutoff: Option<S<f32>>,
+    pub(super) inner_cone: Option<S<f32>>,
+    pub(super) outer_cone: Option<S<f32>>,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq)]
@@ -150,6 +154,7 @@ pub(super) struct RawLight {
 pub(super) enum RawLightKind {
     Point,
     Directional,
+    Spot,
 }
 
 #[derive(Deserialize)]
