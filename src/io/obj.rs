@@ -252,11 +252,11 @@ fn parse_float(w: &str) -> Option<f32> {
     w.parse::<f32>().ok().filter(|v| v.is_finite())
 }
 
-/// Parses MTL text into `materials`, mapping Ka/Kd/Ks/Ns/illum to the model.
+/// Parses MTL text into `materials`, mapping Ka/Kd/Ks/Ke/Ns/illum to the model.
 ///
 /// `illum 0` is colour only (the surface shows Kd, unlit); `1` has no
 /// highlight; `2` has one; `3` to `7` add mirror reflection with k_r = Ks.
-/// A missing Ka is 0.2 · Kd.
+/// A missing Ka is 0.2 · Kd. Ke is the emission k_e (≥ 0, may exceed 1).
 fn parse_mtl(
     text: &str,
     path: &Path,
@@ -267,6 +267,7 @@ fn parse_mtl(
         ka: Option<Rgb>,
         kd: Option<Rgb>,
         ks: Option<Rgb>,
+        ke: Option<Rgb>,
         ns: Option<f32>,
         illum: u32,
     }
@@ -285,7 +286,7 @@ fn parse_mtl(
                 Rgb::ZERO
             },
             specular: None,
-            emission: Rgb::ZERO,
+            emission: r.ke.unwrap_or(Rgb::ZERO),
             unlit: r.illum == 0,
         }
     };
@@ -307,6 +308,7 @@ fn parse_mtl(
                 ka: None,
                 kd: None,
                 ks: None,
+                ke: None,
                 ns: None,
                 illum: 2,
             });
@@ -346,6 +348,26 @@ fn parse_mtl(
                     _ => m.ks = Some(c),
                 }
             }
+            "Ke" => {
+                let values: Vec<f32> = words.map_while(parse_float).collect();
+                let c = match values.as_slice() {
+                    [v] => Rgb::splat(*v),
+                    [r, g, b, ..] => Rgb::new(*r, *g, *b),
+                    _ => {
+                        return Err(err(
+                            "'Ke' needs 1 or 3 numbers".into(),
+                            "write e.g. 'Ke 1 0.9 0.8'",
+                        ));
+                    }
+                };
+                if c.min_element() < 0.0 {
+                    return Err(err(
+                        format!("Ke {} {} {} is negative", c.x, c.y, c.z),
+                        "emission must be ≥ 0",
+                    ));
+                }
+                m.ke = Some(c);
+            }
             "Ns" => {
                 let v = words.next().and_then(parse_float).filter(|v| *v >= 0.0);
                 m.ns =
@@ -365,7 +387,7 @@ fn parse_mtl(
                     )
                 })?;
             }
-            _ => {} // Ke, Ni, d, Tr, Tf, map_*: not part of this model
+            _ => {} // Ni, d, Tr, Tf, map_*: not part of this model
         }
     }
     if let Some(done) = current.take() {
@@ -498,5 +520,32 @@ mod tests {
         let bad_mtl = |_: &Path| Ok("newmtl a\nKd 1.5 1 1\n".to_string());
         let e = load_obj("mtllib m.mtl\n", Path::new("m.obj"), 60.0, Some(&bad_mtl)).unwrap_err();
         assert!(e.message.contains("outside [0, 1]"), "{e}");
+    }
+
+    #[test]
+    fn ke_is_the_emission() {
+        let mtl = "newmtl lamp\nKd 0.78 0.78 0.78\nKe 17 12 4\nnewmtl grey\nKe 0.25\nnewmtl plain\nKd 1 1 1\n";
+        let read = |_: &Path| Ok(mtl.to_string());
+        let text = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl lamp\nf 1 2 3\nusemtl grey\nf 1 3 2\nusemtl plain\nf 1 2 3\n";
+        let parts = load_obj(text, Path::new("m.obj"), 60.0, Some(&read)).unwrap();
+        let emission: Vec<Rgb> = parts
+            .iter()
+            .map(|p| p.material.as_ref().unwrap().emission)
+            .collect();
+        assert_eq!(
+            emission,
+            [Rgb::new(17.0, 12.0, 4.0), Rgb::splat(0.25), Rgb::ZERO]
+        );
+        for (bad, needle) in [("Ke -1 0 0", "negative"), ("Ke", "1 or 3 numbers")] {
+            let read = |_: &Path| Ok(format!("newmtl a\n{bad}\n"));
+            let e = load_obj(
+                "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n",
+                Path::new("m.obj"),
+                60.0,
+                Some(&read),
+            )
+            .unwrap_err();
+            assert!(e.to_string().contains(needle) && e.line == Some(2), "{e}");
+        }
     }
 }

@@ -104,3 +104,65 @@ fn explain_shows_the_spot_factor() {
         e.to_text(&s)
     );
 }
+
+/// A sphere of an emissive-only material (k_a = k_d = k_s = 0) under a
+/// light and ambient light.
+fn glowing_sphere(material: &str) -> String {
+    format!(
+        r#"
+[image]
+width = 41
+height = 41
+[camera]
+eye = [0.0, 0.0, 5.0]
+target = [0.0, 0.0, 0.0]
+fov = 30.0
+[ambient]
+intensity = 0.5
+[[lights]]
+position = [2.0, 3.0, 4.0]
+intensity = 1.0
+{material}
+"#
+    )
+}
+
+#[test]
+fn an_emissive_only_material_renders_exactly_its_emission() {
+    let ke = Vec3::new(0.3, 0.6, 0.9);
+    let s = scene(&glowing_sphere(
+        "[materials.glow]\nka = 0.0\nkd = 0.0\nks = 0.0\nemission = [0.3, 0.6, 0.9]\n\
+         [[objects]]\nsphere = { center = [0.0, 0.0, 0.0], radius = 1.0 }\nmaterial = \"glow\"",
+    ));
+    for backend in [Backend::Raster, Backend::Trace] {
+        let film = render(&s, backend);
+        // Every pixel the sphere covers fully is k_e, lit side and dark side alike.
+        for (x, y) in [(20, 20), (14, 20), (26, 20), (20, 14), (20, 26)] {
+            assert_eq!(film.get(x, y), ke, "{backend:?} ({x}, {y})");
+        }
+        assert_eq!(film.get(0, 0), Vec3::ZERO);
+    }
+}
+
+#[test]
+fn mtl_ke_is_the_emission() {
+    let dir = std::env::temp_dir().join(format!("illume-ke-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("glow.mtl"),
+        "newmtl glow\nKa 0 0 0\nKd 0 0 0\nKs 0 0 0\nKe 0.25 0.5 0.75\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("glow.obj"),
+        "mtllib glow.mtl\nv -2 -2 0\nv 2 -2 0\nv 2 2 0\nv -2 2 0\nusemtl glow\nf 1 2 3 4\n",
+    )
+    .unwrap();
+    let text = glowing_sphere("[[objects]]\nmesh = \"glow.obj\"");
+    let s = illume::io::parse_scene(&text, &dir.join("glow.toml"), Some(&dir)).unwrap();
+    for backend in [Backend::Raster, Backend::Trace] {
+        let film = render(&s, backend);
+        assert_eq!(film.get(20, 20), Vec3::new(0.25, 0.5, 0.75), "{backend:?}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
