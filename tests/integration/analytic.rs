@@ -534,3 +534,81 @@ unlit = true
         assert_eq!(film.get(11, 7).x, 0.0, "{backend:?}");
     }
 }
+
+/// A square facing +z at the origin, lit by a directional light from the
+/// side the camera is on (SPEC §2, two-sided lighting).
+fn lit_square(eye_z: f32, cull: bool, shading: Shading) -> Scene {
+    let mut s = scene(&format!(
+        r#"
+[image]
+width = 41
+height = 41
+[camera]
+eye = [0.0, 0.0, {eye_z}]
+target = [0.0, 0.0, 0.0]
+fov = 30.0
+[render]
+cull_backfaces = {cull}
+shading = "{}"
+[ambient]
+intensity = 0.2
+[[lights]]
+kind = "directional"
+direction = [0.0, 0.0, {}]
+intensity = 0.7
+[materials.m]
+ka = 0.5
+kd = 0.6
+ks = 0.3
+shininess = 10.0
+"#,
+        format!("{shading:?}").to_lowercase(),
+        -eye_z.signum()
+    ));
+    let mut b = MeshBuilder::new();
+    b.positions = vec![
+        Vec3::new(-1.0, -1.0, 0.0),
+        Vec3::new(1.0, -1.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(-1.0, 1.0, 0.0),
+    ];
+    b.add_polygon([(0, None), (1, None), (2, None), (3, None)], 0);
+    add_mesh(&mut s, b.build(60.0).0, "m");
+    s
+}
+
+#[test]
+fn a_back_face_is_lit_as_the_front_with_culling_off() {
+    // Head-on from either side with the light behind the eye: N·L = R·V = 1
+    // once the normal is turned towards the viewer.
+    let expected = Vec3::splat(0.2 * 0.5 + 0.7 * 0.6 + 0.7 * 0.3);
+    for shading in [Shading::Flat, Shading::Gouraud, Shading::Phong] {
+        for backend in [Backend::Raster, Backend::Trace] {
+            let what = format!("{backend:?} {shading:?}");
+            let front = render(&lit_square(5.0, false, shading), backend);
+            let back = render(&lit_square(-5.0, false, shading), backend);
+            // (Gouraud lights the corners, where V is off the normal: only the
+            // agreement of the two sides is checked there.)
+            if shading != Shading::Gouraud {
+                assert_close8(pixel8(&front, 20, 20), code(expected), 1, &what);
+            }
+            assert_eq!(
+                pixel8(&back, 20, 20),
+                pixel8(&front, 20, 20),
+                "{what}: the back face"
+            );
+            // With culling on, the back face is not drawn at all.
+            let culled = render(&lit_square(-5.0, true, shading), backend);
+            assert!(
+                culled.pixels.iter().all(|p| *p == Vec3::ZERO),
+                "{what}: a culled back face was drawn"
+            );
+            let front_culled = render(&lit_square(5.0, true, shading), backend);
+            assert_eq!(
+                pixel8(&front_culled, 20, 20),
+                pixel8(&front, 20, 20),
+                "{what}"
+            );
+        }
+    }
+}
