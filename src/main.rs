@@ -404,9 +404,15 @@ fn write_outputs(
 
 /// The scene file (or the embedded default) with the command line's settings applied.
 fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
-    let mesh_alone = path.is_some_and(io::is_mesh_path);
     let mut scene = match path {
-        Some(path) if mesh_alone => io::load_mesh_scene(path, Turntable::STILL)?,
+        // Framed (or seen by the file's own camera) for the final image size.
+        Some(path) if io::is_mesh_path(path) => {
+            return Ok(io::load_mesh_scene(
+                path,
+                Turntable::STILL,
+                &settings.overrides(),
+            )?);
+        }
         Some(path) => io::load_scene(path)?,
         None => io::parse_scene(
             io::DEFAULT_SCENE,
@@ -415,10 +421,6 @@ fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
         )?,
     };
     settings.overrides().apply(&mut scene);
-    if mesh_alone {
-        // Frame for the final image size.
-        io::reframe(&mut scene, Turntable::STILL);
-    }
     Ok(scene)
 }
 

@@ -497,7 +497,11 @@ pub fn spot_factor(cone: SpotCone, cos_alpha: f32) -> f32 {
 /// # Formula
 /// ```text
 /// none: 1    inverse: 1/d    inverse-square: 1/d²    safe: min(1/(c1 + c2·d + c3·d²), 1)
+/// windowed: clamp(1 − (d/range)⁴, 0, 1)² / d²
 /// ```
+/// The windowed form is KHR_lights_punctual's recommended fall-off for a
+/// light with a `range`: the inverse square law, brought smoothly (with zero
+/// slope) to exactly 0 at d = range and kept at 0 beyond.
 #[inline]
 pub fn attenuation(att: Attenuation, distance: f32) -> f32 {
     let d = distance.max(MIN_LIGHT_DISTANCE);
@@ -505,6 +509,11 @@ pub fn attenuation(att: Attenuation, distance: f32) -> f32 {
         Attenuation::None => 1.0,
         Attenuation::Inverse => 1.0 / d,
         Attenuation::InverseSquare => 1.0 / (d * d),
+        Attenuation::Windowed { range } => {
+            let r = distance / range;
+            let window = (1.0 - r * r * r * r).clamp(0.0, 1.0);
+            window * window / (d * d)
+        }
         Attenuation::Safe { c1, c2, c3 } => {
             let q = c1 + c2 * distance + c3 * distance * distance;
             if q <= 1.0 { 1.0 } else { 1.0 / q }
@@ -1086,5 +1095,21 @@ mod tests {
         let n_dot_l = 2.0 / 5f32.sqrt();
         let expected = Rgb::new(1.0, 0.5, 0.25) * m.kd * (0.4096 * 0.2 * n_dot_l);
         assert!(close(i, expected), "{i} vs {expected}");
+    }
+
+    #[test]
+    fn the_windowed_inverse_square_reaches_zero_at_its_range() {
+        let w = Attenuation::Windowed { range: 10.0 };
+        // d = 5: (1 − 0.5⁴)² / 25 = 0.9375² / 25 = 0.03515625.
+        assert!((attenuation(w, 5.0) - 0.035_156_25).abs() < 1e-7);
+        // Near the light it is the inverse square law.
+        assert!(
+            (attenuation(w, 0.5) / attenuation(Attenuation::InverseSquare, 0.5) - 1.0).abs() < 1e-3
+        );
+        assert_eq!(attenuation(w, 10.0), 0.0);
+        assert_eq!(attenuation(w, 25.0), 0.0);
+        // Guarded at d = 0 like 1/d², and smooth at the range: just inside, tiny.
+        assert!(attenuation(w, 0.0).is_finite());
+        assert!(attenuation(w, 9.99) < 1e-5);
     }
 }

@@ -5,13 +5,15 @@
 //! [`frame_bounds`](crate::scene::frame_bounds), a default pair of lights, and
 //! the mesh file's own materials (or the default material). The lights are
 //! fixed to the camera, so every view of a turntable is lit alike, as an
-//! object turning on a stand under studio lights would be.
+//! object turning on a stand under studio lights would be. A glTF file may
+//! bring its own lights and camera; `illume render model.gltf` uses them
+//! (see [`load_mesh_scene`]).
 
-use super::{FileError, MeshPart, load_mesh};
+use super::{FileError, MeshPart, load_gltf, load_mesh};
 use crate::math::{Aabb, Frame, Rgb};
 use crate::scene::{
-    Ambient, ImageSettings, Light, Material, MaterialId, Object, RenderSettings, Scene, Shape,
-    Turntable, frame_bounds,
+    Ambient, Camera, ImageSettings, Light, Material, MaterialId, Object, Overrides, RenderSettings,
+    Scene, Shape, Turntable, frame_bounds,
 };
 use glam::Vec3;
 use std::path::Path;
@@ -37,11 +39,64 @@ pub fn is_mesh_path(path: &Path) -> bool {
         .is_some_and(|e| matches!(e.as_str(), "obj" | "ply" | "gltf" | "glb"))
 }
 
-/// Loads a mesh file (with its MTL materials) and builds the scene that
-/// shows it on its own, from the turntable's view.
-pub fn load_mesh_scene(path: &Path, turntable: Turntable) -> Result<Scene, FileError> {
-    let parts = load_mesh(path, MESH_CREASE_ANGLE_DEGREES, true)?;
-    Ok(mesh_scene(parts, turntable))
+/// A mesh file's contents: its parts, and the lights and camera a glTF file
+/// may hold (an OBJ or PLY file has neither).
+#[derive(Clone, Debug)]
+pub struct MeshFile {
+    /// The mesh parts with their materials.
+    pub parts: Vec<MeshPart>,
+    /// The file's own lights (glTF KHR_lights_punctual), world space.
+    pub lights: Vec<Light>,
+    /// The file's own camera (glTF), if it has one.
+    pub camera: Option<Camera>,
+}
+
+/// Loads a mesh file with its materials, and for glTF its lights and camera.
+pub fn load_mesh_file(path: &Path) -> Result<MeshFile, FileError> {
+    let gltf = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
+    if gltf {
+        let g = load_gltf(path, MESH_CREASE_ANGLE_DEGREES)?;
+        return Ok(MeshFile {
+            parts: g.parts,
+            lights: g.lights,
+            camera: g.camera,
+        });
+    }
+    Ok(MeshFile {
+        parts: load_mesh(path, MESH_CREASE_ANGLE_DEGREES, true)?,
+        lights: Vec::new(),
+        camera: None,
+    })
+}
+
+/// Loads a mesh file and builds the scene that shows it on its own, with the
+/// `overrides` (image size, backend, …) applied: the file's own camera if it
+/// has one (a glTF camera), else the automatic framing from the turntable's
+/// view for the final image size; the file's own lights if it has some (glTF
+/// KHR_lights_punctual), else the default pair of [`default_lights`] for that
+/// camera.
+pub fn load_mesh_scene(
+    path: &Path,
+    turntable: Turntable,
+    overrides: &Overrides,
+) -> Result<Scene, FileError> {
+    let file = load_mesh_file(path)?;
+    let (lights, camera) = (file.lights, file.camera);
+    let mut scene = mesh_scene(file.parts, turntable);
+    overrides.apply(&mut scene);
+    // Frame for the final image size.
+    reframe(&mut scene, turntable);
+    if let Some(camera) = camera {
+        scene.lights = default_lights(&camera.eye, &camera.target);
+        scene.camera = camera;
+    }
+    if !lights.is_empty() {
+        scene.lights = lights;
+    }
+    Ok(scene)
 }
 
 /// The scene showing a loaded mesh on its own: 640 × 480, one sample per

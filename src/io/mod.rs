@@ -1,9 +1,10 @@
-//! Bytes to types and back: the TOML scene file, OBJ/MTL and PLY meshes in;
+//! Bytes to types and back: the TOML scene file, OBJ/MTL, PLY and glTF 2.0 meshes in;
 //! PNG, PFM and OpenEXR images out; measured ambient samples (CSV) in. Every loader reports problems as a [`FileError`]
 //! naming the file, the line where the format has lines, and the fix.
 
 mod ambient_samples;
 mod exr;
+mod gltf;
 mod image_out;
 mod mesh_scene;
 mod obj;
@@ -11,11 +12,15 @@ mod ply;
 mod scene_file;
 
 pub use self::exr::{ExrLayer, ExrPixels, write_exr};
+pub use self::gltf::{
+    GLTF_SHININESS_RANGE, GltfScene, load_gltf, material_from_metallic_roughness,
+};
 pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
 pub use image_out::{ImageFormat, aov_for_8bit, aov_path, read_png, write_image};
 pub use mesh_scene::{
     FILL_LIGHT_INTENSITY, KEY_LIGHT_INTENSITY, MESH_CREASE_ANGLE_DEGREES, MESH_SCENE_AMBIENT,
-    MESH_SCENE_BACKGROUND, default_lights, is_mesh_path, load_mesh_scene, mesh_scene, reframe,
+    MESH_SCENE_BACKGROUND, MeshFile, default_lights, is_mesh_path, load_mesh_file, load_mesh_scene,
+    mesh_scene, reframe,
 };
 pub use obj::load_obj;
 pub use ply::load_ply;
@@ -109,9 +114,11 @@ pub struct MeshPart {
     pub material: Option<Material>,
 }
 
-/// Loads a mesh file by its extension (`.obj`, `.ply`), computing missing
-/// normals with the given crease angle in degrees. With `materials`, an OBJ's
-/// MTL files are read too.
+/// Loads a mesh file by its extension (`.obj`, `.ply`, `.gltf`, `.glb`),
+/// computing missing normals with the given crease angle in degrees. With
+/// `materials`, an OBJ's MTL files are read too, and a glTF file's materials
+/// are kept (without, its parts have none). A glTF file's lights and cameras
+/// are not part of a mesh: [`load_gltf`] returns them.
 pub fn load_mesh(
     path: &Path,
     crease_angle_degrees: f32,
@@ -144,18 +151,18 @@ pub fn load_mesh(
                 material: None,
             }])
         }
-        "gltf" | "glb" => Err(FileError::new(
-            path,
-            None,
-            "glTF meshes are not supported yet",
-            "convert the mesh to OBJ or PLY (for example with Blender or assimp)",
-        )
-        .kind(ErrorKind::Unsupported)),
+        "gltf" | "glb" => {
+            let mut parts = load_gltf(path, crease_angle_degrees)?.parts;
+            if !materials {
+                parts.iter_mut().for_each(|p| p.material = None);
+            }
+            Ok(parts)
+        }
         _ => Err(FileError::new(
             path,
             None,
             format!("unknown mesh format '.{ext}'"),
-            "use a Wavefront OBJ (.obj) or PLY (.ply) file",
+            "use a Wavefront OBJ (.obj), PLY (.ply) or glTF 2.0 (.gltf, .glb) file",
         )
         .kind(ErrorKind::Unsupported)),
     }

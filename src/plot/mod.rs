@@ -64,6 +64,7 @@ pub fn attenuation_formula(att: Attenuation) -> String {
         Attenuation::None => "none: f = 1".into(),
         Attenuation::Inverse => "1/d".into(),
         Attenuation::InverseSquare => "1/d²".into(),
+        Attenuation::Windowed { range } => format!("clamp(1 − (d/{range})⁴, 0, 1)²/d²"),
         Attenuation::Safe { c1, c2, c3 } => {
             let mut terms = Vec::new();
             if c1 != 0.0 {
@@ -253,7 +254,7 @@ pub fn attenuation_chart(
     if curves.iter().any(|c| {
         matches!(
             c.attenuation,
-            Attenuation::Inverse | Attenuation::InverseSquare
+            Attenuation::Inverse | Attenuation::InverseSquare | Attenuation::Windowed { .. }
         )
     }) {
         linear

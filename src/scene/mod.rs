@@ -356,6 +356,12 @@ pub enum Attenuation {
     Inverse,
     /// `1 / d²`.
     InverseSquare,
+    /// `clamp(1 − (d/range)⁴, 0, 1)² / d²`: glTF's inverse square, windowed
+    /// smoothly to zero at `range` (KHR_lights_punctual's recommendation).
+    Windowed {
+        /// The distance at which the light reaches zero (> 0).
+        range: f32,
+    },
     /// `min(1 / (c1 + c2·d + c3·d²), 1)`.
     Safe {
         /// Constant coefficient.

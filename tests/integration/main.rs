@@ -8,6 +8,7 @@ mod cli;
 mod explain;
 mod fit;
 mod gallery;
+mod gltf;
 mod golden;
 mod lights;
 mod models;

@@ -334,7 +334,29 @@ fn attenuation(ctx: &Ctx, a: &S<RawAttenuation>) -> Result<Attenuation, FileErro
                 "use \"none\", \"inverse\", \"inverse-square\" or { c1 = 1.0, c2 = 0.0, c3 = 0.0 }",
             )),
         },
-        RawAttenuation::Coefficients { c1, c2, c3 } => {
+        RawAttenuation::Coefficients {
+            c1: None,
+            c2: None,
+            c3: None,
+            range: Some(range),
+        } => {
+            if !(range.is_finite() && *range > 0.0) {
+                return Err(ctx.err(
+                    ErrorKind::OutOfRange,
+                    &a.span(),
+                    format!("attenuation range must be a finite number > 0, not {range}"),
+                    "give the distance at which the light reaches zero, e.g. { range = 10.0 }",
+                ));
+            }
+            Ok(Attenuation::Windowed { range: *range })
+        }
+        RawAttenuation::Coefficients { range: Some(_), .. } => Err(ctx.err(
+            ErrorKind::Conflict,
+            &a.span(),
+            "attenuation has both `range` and coefficients c1, c2, c3",
+            "use { range = R } (glTF's windowed 1/d²) or { c1, c2, c3 }, not both",
+        )),
+        RawAttenuation::Coefficients { c1, c2, c3, .. } => {
             let (c1, c2, c3) = (c1.unwrap_or(1.0), c2.unwrap_or(0.0), c3.unwrap_or(0.0));
             let all = [c1, c2, c3];
             if all.iter().any(|c| !c.is_finite() || *c < 0.0) || all.iter().all(|c| *c == 0.0) {

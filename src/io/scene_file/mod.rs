@@ -324,4 +324,23 @@ mod tests {
         let e = parse("[[lights]]\nposition = [0, 4, 0]\ncutoff = 30.0\n").unwrap_err();
         assert_eq!((e.kind, e.line), (ErrorKind::Conflict, Some(3)), "{e}");
     }
+
+    #[test]
+    fn a_range_gives_the_windowed_attenuation() {
+        use crate::scene::{Attenuation, Light};
+        let s =
+            parse("[[lights]]\nposition = [0, 1, 0]\nattenuation = { range = 10.0 }\n").unwrap();
+        assert_eq!(
+            s.lights[0].attenuation(),
+            Some(Attenuation::Windowed { range: 10.0 })
+        );
+        assert!(matches!(s.lights[0], Light::Point { .. }));
+        let e =
+            parse("[[lights]]\nposition = [0, 1, 0]\nattenuation = { range = 0.0 }\n").unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::OutOfRange, Some(3)), "{e}");
+        let e =
+            parse("[[lights]]\nposition = [0, 1, 0]\nattenuation = { range = 5.0, c1 = 1.0 }\n")
+                .unwrap_err();
+        assert_eq!((e.kind, e.line), (ErrorKind::Conflict, Some(3)), "{e}");
+    }
 }

@@ -165,6 +165,7 @@ pub(super) enum RawAttenuation {
         c1: Option<f32>,
         c2: Option<f32>,
         c3: Option<f32>,
+        range: Option<f32>,
     },
 }
 
