@@ -765,4 +765,24 @@ mod tests {
             let _ = std::fs::remove_dir_all(p.parent().unwrap());
         }
     }
+
+    #[test]
+    fn on_its_own_a_gltf_file_is_seen_by_its_camera_and_lit_by_its_lights() {
+        use crate::scene::{Overrides, Turntable};
+        let path = write_sample("alone", 4, 2);
+        let small = Overrides {
+            width: Some(32),
+            height: Some(24),
+            ..Overrides::default()
+        };
+        let s = super::super::load_mesh_scene(&path, Turntable::STILL, &small).unwrap();
+        assert_eq!((s.image.width, s.image.height), (32, 24));
+        assert!((s.camera.eye - Vec3::new(0.0, 0.0, 5.0)).length() < 1e-6);
+        assert!(matches!(s.lights.as_slice(), [Light::Point { .. }]));
+        // The triangle (x, y in [0, 2] at z = −5, seen from z = 5) covers the
+        // pixels just up and right of the centre.
+        let film = crate::render(&s, &crate::NoProgress).film;
+        assert_ne!(film.get(18, 10), super::super::MESH_SCENE_BACKGROUND);
+        let _ = std::fs::remove_dir_all(path.parent().unwrap());
+    }
 }
