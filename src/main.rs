@@ -770,9 +770,13 @@ fn write_outputs(
 /// `-`) with the command line's settings applied.
 fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
     let stdin = Path::new("-");
-    let mesh_alone = path.is_some_and(|p| p != stdin && io::is_mesh_path(p));
     let mut scene = match path {
-        Some(path) if mesh_alone => io::load_mesh_scene(path, Turntable::STILL)?,
+        // Framed (or seen by the file's own camera) for the final image size.
+        Some(path) if path != stdin && io::is_mesh_path(path) => {
+            let scene = io::load_mesh_scene(path, Turntable::STILL, &settings.overrides())?;
+            warn_unhonoured(&scene);
+            return Ok(scene);
+        }
         // Mesh paths of a scene on standard input are relative to the current folder.
         Some(path) if path == stdin => io::read_scene_from(
             &mut std::io::stdin().lock(),
@@ -787,10 +791,6 @@ fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
         )?,
     };
     settings.overrides().apply(&mut scene);
-    if mesh_alone {
-        // Frame for the final image size.
-        io::reframe(&mut scene, Turntable::STILL);
-    }
     if scene.objects.is_empty() {
         let name = path.map_or(Path::new("<embedded default scene>"), |p| {
             if p == stdin { Path::new("<stdin>") } else { p }

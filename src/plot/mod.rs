@@ -64,6 +64,7 @@ pub fn attenuation_formula(att: Attenuation) -> String {
         Attenuation::None => "none: f = 1".into(),
         Attenuation::Inverse => "1/d".into(),
         Attenuation::InverseSquare => "1/d²".into(),
+        Attenuation::Windowed { range } => format!("clamp(1 − (d/{range})⁴, 0, 1)²/d²"),
         Attenuation::Safe { c1, c2, c3 } => {
             let mut terms = Vec::new();
             if c1 != 0.0 {
@@ -86,22 +87,19 @@ pub fn scene_attenuation_curves(scene: &Scene) -> Vec<AttenuationCurve> {
         .lights
         .iter()
         .enumerate()
-        .filter_map(|(i, light)| match light {
-            Light::Point {
-                position,
-                attenuation,
-                ..
-            } => Some(AttenuationCurve {
+        // A spot light is a point light for f_att(d) (its cone is f_spot).
+        .filter_map(|(i, light)| {
+            let (position, attenuation) = (light.position()?, light.attenuation()?);
+            Some(AttenuationCurve {
                 label: format!(
                     "light {i} at ({}, {}, {}): {}",
                     position.x,
                     position.y,
                     position.z,
-                    attenuation_formula(*attenuation)
+                    attenuation_formula(attenuation)
                 ),
-                attenuation: *attenuation,
-            }),
-            Light::Directional { .. } => None,
+                attenuation,
+            })
         })
         .collect()
 }
@@ -112,7 +110,7 @@ pub fn light_distance_range(scene: &Scene) -> Option<(f64, f64)> {
     let mut near = f64::INFINITY;
     let mut far: f64 = 0.0;
     for light in &scene.lights {
-        let Light::Point { position: l, .. } = light else {
+        let Some(l) = &light.position() else {
             continue;
         };
         for object in &scene.objects {
@@ -256,7 +254,7 @@ pub fn attenuation_chart(
     if curves.iter().any(|c| {
         matches!(
             c.attenuation,
-            Attenuation::Inverse | Attenuation::InverseSquare
+            Attenuation::Inverse | Attenuation::InverseSquare | Attenuation::Windowed { .. }
         )
     }) {
         linear
