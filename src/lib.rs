@@ -20,6 +20,7 @@
 //! - [`batch`]: manifests of many renders, sharded over a cluster.
 //! - [`plot`]: SVG/PNG charts of f_att(d), s_o(z) and a scanline's intensity.
 //! - [`gallery`]: the eight demonstrations of SPEC §7, rendered with a page.
+//! - [`serve`]: `illume serve`, the web page to change a scene and watch it.
 //!
 //! ```
 //! let scene = illume::io::parse_scene(illume::io::DEFAULT_SCENE, "default".as_ref(), None).unwrap();
@@ -43,6 +44,7 @@ pub mod plot;
 mod progress;
 mod raster;
 pub mod scene;
+pub mod serve;
 mod trace;
 
 pub use explain::{Explanation, explain};

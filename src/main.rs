@@ -41,6 +41,23 @@ enum Command {
     Gallery(GalleryArgs),
     /// Fit an ambient field to measured samples and print it as a scene's `[ambient]` table.
     FitAmbient(FitAmbientArgs),
+    /// A local web page: change the scene with sliders, explain a pixel, save the scene.
+    Serve(ServeArgs),
+}
+
+#[derive(Args)]
+struct ServeArgs {
+    /// The scene file (TOML). Without it, the embedded default scene.
+    scene: Option<PathBuf>,
+
+    /// The port to listen on (0: any free port; the URL printed says which).
+    #[arg(long, default_value_t = 8000)]
+    port: u16,
+
+    /// The address to listen on. Anything but a loopback address lets other
+    /// machines see the page (a warning is printed).
+    #[arg(long, default_value = "127.0.0.1")]
+    host: std::net::IpAddr,
 }
 
 #[derive(Args)]
@@ -245,6 +262,7 @@ fn main() {
         Command::Plot(args) => plot(args),
         Command::Gallery(args) => gallery(args),
         Command::FitAmbient(args) => fit_ambient(&args),
+        Command::Serve(args) => serve(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -438,6 +456,40 @@ fn explain(args: ExplainArgs) -> Result<()> {
     use std::io::Write as _;
     let _ = std::io::stdout().write_all(text.as_bytes());
     Ok(())
+}
+
+/// `illume serve`: prints the URL, serves until Ctrl-C (exit 130) or SIGTERM
+/// (exit 143); a scene that does not load exits 2.
+fn serve(args: ServeArgs) -> Result<()> {
+    use illume::serve::{Options, ServeError, Stop};
+    if !args.host.is_loopback() {
+        eprintln!(
+            "warning: listening on {}, so other machines can reach this page and make the server render\n  fix: leave out --host to serve on 127.0.0.1 only",
+            args.host
+        );
+    }
+    let options = Options {
+        scene: args.scene,
+        addr: std::net::SocketAddr::new(args.host, args.port),
+    };
+    let stop = illume::serve::run(&options, |addr| {
+        use std::io::Write as _;
+        let host = match addr.ip() {
+            std::net::IpAddr::V6(ip) => format!("[{ip}]"),
+            ip => ip.to_string(),
+        };
+        println!("illume serve: http://{host}:{}/  (Ctrl-C stops it)", addr.port());
+        let _ = std::io::stdout().flush();
+    });
+    match stop {
+        Ok(Stop::Interrupt) => std::process::exit(130),
+        Ok(Stop::Terminate) => std::process::exit(143),
+        Err(e @ (ServeError::Scene(_) | ServeError::Unsupported(_))) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+        Err(e) => bail!("cannot serve on {}:{}: {e}", options.addr.ip(), options.addr.port()),
+    }
 }
 
 /// `illume fit-ambient`: prints the fitted field as TOML to paste into a

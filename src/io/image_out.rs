@@ -106,6 +106,11 @@ fn temporary_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.{}.partial", std::process::id()))
 }
 
+/// The 8-bit PNG file [`write_image`] writes, as bytes (for `illume serve`).
+pub fn png_bytes(film: &Film, encoding: Encoding) -> std::io::Result<Vec<u8>> {
+    encode_png(film, encoding)
+}
+
 fn encode_png(film: &Film, encoding: Encoding) -> std::io::Result<Vec<u8>> {
     let mut out = Vec::new();
     {

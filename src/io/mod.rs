@@ -12,14 +12,17 @@ mod scene_file;
 
 pub use self::exr::{ExrLayer, ExrPixels, write_exr};
 pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
-pub use image_out::{ImageFormat, aov_for_8bit, aov_path, read_png, write_image};
+pub use image_out::{ImageFormat, aov_for_8bit, aov_path, png_bytes, read_png, write_image};
 pub use mesh_scene::{
     FILL_LIGHT_INTENSITY, KEY_LIGHT_INTENSITY, MESH_CREASE_ANGLE_DEGREES, MESH_SCENE_AMBIENT,
     MESH_SCENE_BACKGROUND, default_lights, is_mesh_path, load_mesh_scene, mesh_scene, reframe,
 };
 pub use obj::load_obj;
 pub use ply::load_ply;
-pub use scene_file::{DEFAULT_SCENE, MeshLoader, load_scene, load_scene_with_meshes, parse_scene};
+pub use scene_file::{
+    DEFAULT_SCENE, MeshLoader, load_scene, load_scene_with_meshes, parse_scene,
+    parse_scene_with_meshes,
+};
 
 use crate::scene::{Material, Mesh};
 use std::fmt;

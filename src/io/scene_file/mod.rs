@@ -62,6 +62,17 @@ pub fn load_scene(path: &Path) -> Result<Scene, FileError> {
     build(&text, path, MeshSource::Dir(dir))
 }
 
+/// [`parse_scene`] of text whose mesh paths are relative to `dir` and read
+/// through `meshes` (a cache): `illume serve` re-reads its edited scene this way.
+pub fn parse_scene_with_meshes(
+    text: &str,
+    name: &Path,
+    dir: &Path,
+    meshes: &MeshLoader,
+) -> Result<Scene, FileError> {
+    build(text, name, MeshSource::Loader(dir, meshes))
+}
+
 /// Checks a scene given as text. With `dir`, mesh paths are relative to it;
 /// without, only the embedded meshes (`teapot.obj`) can be named, as in the
 /// embedded default scene.
