@@ -13,6 +13,7 @@ mod models;
 mod plot;
 mod properties;
 mod scenes;
+mod serve;
 mod trace;
 
 use glam::Vec3;

@@ -1,0 +1,479 @@
+//! `illume serve`: the real binary on a free port, every endpoint and every
+//! refusal over HTTP, the saved scene rendering bit for bit as the server's
+//! image, a clean stop, and the page in headless Chromium (tests/browser).
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A running `illume serve`, stopped when dropped.
+struct Server {
+    child: Child,
+    url: String,
+    stderr: PathBuf,
+}
+
+impl Server {
+    fn start(scene: Option<&Path>, extra: &[&str]) -> Server {
+        let dir = temp_dir("serve-log");
+        let stderr = dir.join(format!("stderr-{}.txt", std::process::id()));
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_illume"));
+        cmd.arg("serve");
+        if let Some(s) = scene {
+            cmd.arg(s);
+        }
+        cmd.args(["--port", "0"]).args(extra);
+        let mut child = cmd
+            .stdout(Stdio::piped())
+            .stderr(std::fs::File::create(&stderr).unwrap())
+            .spawn()
+            .expect("illume serve starts");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let url = line
+            .split_whitespace()
+            .find(|w| w.starts_with("http://"))
+            .unwrap_or_else(|| {
+                panic!(
+                    "no URL printed: {line:?}; stderr: {}",
+                    std::fs::read_to_string(&stderr).unwrap_or_default()
+                )
+            })
+            .to_string();
+        Server { child, url, stderr }
+    }
+
+    fn at(&self, path: &str) -> String {
+        format!("{}{}", self.url, path.trim_start_matches('/'))
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("illume-test-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn agent() -> ureq::Agent {
+    ureq::Agent::config_builder()
+        .http_status_as_error(false)
+        .timeout_global(Some(Duration::from_secs(120)))
+        .build()
+        .into()
+}
+
+struct Reply {
+    status: u16,
+    kind: String,
+    headers: Vec<(String, String)>,
+    body: Vec<u8>,
+}
+
+impl Reply {
+    fn text(&self) -> String {
+        String::from_utf8_lossy(&self.body).into_owned()
+    }
+    fn json(&self) -> serde_json::Value {
+        serde_json::from_slice(&self.body)
+            .unwrap_or_else(|e| panic!("not JSON ({e}): {}", self.text()))
+    }
+    fn header(&self, name: &str) -> Option<&str> {
+        self.headers
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.as_str())
+    }
+}
+
+fn reply(r: Result<ureq::http::Response<ureq::Body>, ureq::Error>) -> Reply {
+    let mut r = r.expect("the server answers");
+    let headers = r
+        .headers()
+        .iter()
+        .map(|(k, v)| (k.as_str().to_string(), v.to_str().unwrap_or("").to_string()))
+        .collect();
+    Reply {
+        status: r.status().as_u16(),
+        kind: r
+            .headers()
+            .get("content-type")
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or("")
+            .to_string(),
+        headers,
+        body: r
+            .body_mut()
+            .with_config()
+            .limit(64 << 20)
+            .read_to_vec()
+            .unwrap(),
+    }
+}
+
+fn get(s: &Server, path: &str) -> Reply {
+    reply(agent().get(&s.at(path)).call())
+}
+
+fn post(s: &Server, path: &str, body: &str) -> Reply {
+    reply(
+        agent()
+            .post(&s.at(path))
+            .header("content-type", "application/json")
+            .send(body),
+    )
+}
+
+/// The width and height in a PNG's header.
+fn png_size(bytes: &[u8]) -> (u32, u32) {
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "a PNG");
+    let be = |i: usize| u32::from_be_bytes(bytes[i..i + 4].try_into().unwrap());
+    (be(16), be(20))
+}
+
+#[test]
+fn serve_answers_every_endpoint() {
+    let s = Server::start(None, &[]);
+    let page = get(&s, "/");
+    assert_eq!(page.status, 200);
+    assert!(page.kind.starts_with("text/html"));
+    assert!(page.text().contains(r#"<script type="module" src="/app.js">"#));
+    assert!(!page.text().contains("http"), "no link leaves the server");
+    let js = get(&s, "/app.js");
+    assert_eq!(js.status, 200);
+    assert!(js.kind.starts_with("text/javascript"));
+    assert!(get(&s, "/style.css").kind.starts_with("text/css"));
+
+    let info = get(&s, "/api/scene").json();
+    assert_eq!((info["width"].as_u64(), info["height"].as_u64()), (Some(960), Some(540)));
+    let ids: Vec<&str> = info["controls"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["id"].as_str().unwrap())
+        .collect();
+    for id in [
+        "materials.gold.ka",
+        "materials.gold.kd",
+        "materials.gold.ks",
+        "materials.gold.shininess",
+        "materials.gold.color",
+        "materials.gold.mirror",
+        "lights.0.position",
+        "lights.0.intensity",
+        "lights.0.attenuation",
+        "lights.0.attenuation.c2",
+        "ambient.intensity",
+        "depth_cue.front",
+        "depth_cue.back",
+        "depth_cue.front_scale",
+        "depth_cue.back_scale",
+        "depth_cue.curve",
+        "depth_cue.steepness",
+        "render.shading",
+        "render.backend",
+        "render.specular",
+        "image.samples",
+        "render.terms.ambient",
+        "render.terms.depth_cue",
+    ] {
+        assert!(ids.contains(&id), "no control {id}");
+    }
+    assert!(info["images"].as_array().unwrap().iter().any(|i| i == "diffuse"));
+
+    let full = post(&s, "/api/render", r#"{"client": "t", "generation": 1}"#);
+    assert_eq!(full.status, 200, "{}", full.text());
+    assert_eq!(full.kind, "image/png");
+    assert_eq!(png_size(&full.body), (960, 540));
+    assert_eq!(full.header("x-image-size"), Some("960x540"));
+
+    let t = Instant::now();
+    let preview = post(
+        &s,
+        "/api/render",
+        r#"{"client": "t", "generation": 2, "preview": true}"#,
+    );
+    let round_trip = t.elapsed();
+    let (pw, ph) = png_size(&preview.body);
+    assert!(pw < 960 && ph < 540 && pw > 100, "a reduced preview, {pw} × {ph}");
+    eprintln!(
+        "preview {pw} × {ph}: render {} ms, round trip {:.1} ms",
+        preview.header("x-render-ms").unwrap_or("?"),
+        round_trip.as_secs_f64() * 1000.0
+    );
+
+    let edited = post(
+        &s,
+        "/api/render",
+        r#"{"client": "t", "generation": 3, "values": {"lights.0.position": [2.0, 6.0, 5.0]}}"#,
+    );
+    assert_eq!(edited.status, 200);
+    assert_ne!(edited.body, full.body, "a moved light changes the image");
+
+    let diffuse = post(
+        &s,
+        "/api/render",
+        r#"{"client": "t", "generation": 4, "image": "diffuse"}"#,
+    );
+    assert_eq!(diffuse.status, 200);
+    assert_eq!(png_size(&diffuse.body), (960, 540));
+    assert_ne!(diffuse.body, full.body);
+
+    let e = post(&s, "/api/explain", r#"{"x": 250, "y": 300}"#);
+    assert_eq!(e.status, 200, "{}", e.text());
+    let e = e.json();
+    assert_eq!(e["explanation"]["pixel"], serde_json::json!([250, 300]));
+    assert!(e["explanation"]["samples"][0]["hit"].is_object(), "the red sphere");
+    assert!(e["text"].as_str().unwrap().contains("N·L"));
+
+    for kind in ["attenuation", "depth-cue"] {
+        let p = post(&s, &format!("/api/plot/{kind}"), "{}");
+        assert_eq!(p.status, 200, "{kind}");
+        assert_eq!(p.kind, "image/svg+xml");
+        assert!(p.text().contains("<svg"));
+    }
+    let toml = post(&s, "/api/scene.toml", r#"{"values": {"materials.gold.ks": 0.25}}"#);
+    assert_eq!(toml.status, 200);
+    assert!(toml.header("content-disposition").unwrap().contains("attachment"));
+    assert!(toml.text().contains("ks = 0.25"), "{}", toml.text());
+}
+
+#[test]
+fn serve_refuses_malformed_requests_and_paths() {
+    let s = Server::start(None, &[]);
+    let refusals: &[(&str, &str, &str, u16, &str)] = &[
+        ("POST", "/api/render", "{not json", 400, "malformed"),
+        ("POST", "/api/render", r#"{"path": "/etc/passwd"}"#, 400, "unknown field"),
+        ("POST", "/api/render", r#"{"values": {"objects.0.mesh": "/etc/passwd"}}"#, 400, "no control"),
+        ("POST", "/api/render", r#"{"values": {"image.samples": 17}}"#, 400, "whole number"),
+        ("POST", "/api/render", r#"{"values": {"materials.gold.ka": 1.5}}"#, 400, "above 1"),
+        ("POST", "/api/render", r#"{"values": {"depth_cue.front": 50.0}}"#, 400, "front"),
+        ("POST", "/api/render", r#"{"values": {"render.backend": "gpu"}}"#, 400, "one of"),
+        ("POST", "/api/render", r#"{"image": "../x"}"#, 400, "not an image"),
+        ("POST", "/api/render", r#"{"client": "../../a b"}"#, 400, "client"),
+        ("POST", "/api/explain", r#"{"x": 5000, "y": 1}"#, 400, "outside"),
+        ("POST", "/api/explain", r#"{"x": -1, "y": 1}"#, 400, "malformed"),
+        ("POST", "/api/plot/..%2F..%2Fetc%2Fpasswd", "{}", 404, "no plot"),
+        ("POST", "/api/scene.toml", r#"{"values": {"lights.0.position": [1, "a", 2]}}"#, 400, "three"),
+        ("GET", "/api/render", "", 405, ""),
+        ("GET", "/../Cargo.toml", "", 404, ""),
+        ("GET", "/%2e%2e/%2e%2e/etc/passwd", "", 404, ""),
+        ("GET", "/web/app.js", "", 404, ""),
+        ("GET", "/scenes/default.toml", "", 404, ""),
+    ];
+    for &(method, path, body, status, says) in refusals {
+        let r = if method == "GET" { get(&s, path) } else { post(&s, path, body) };
+        assert_eq!(r.status, status, "{method} {path} {body}: {}", r.text());
+        assert!(r.text().contains(says), "{method} {path} {body}: {}", r.text());
+        assert!(!r.text().contains("root:"), "no file content leaks");
+    }
+    // The body limit.
+    let big = format!(r#"{{"values": {{}}, "client": "{}"}}"#, "a".repeat(300 * 1024));
+    let r = post(&s, "/api/render", &big);
+    assert_eq!(r.status, 413, "{}", r.text());
+    // Still serving after every refusal.
+    assert_eq!(post(&s, "/api/plot/attenuation", "{}").status, 200);
+}
+
+#[test]
+fn serve_drops_superseded_renders() {
+    let s = Server::start(None, &[]);
+    let newer = post(
+        &s,
+        "/api/render",
+        r#"{"client": "c", "generation": 5, "preview": true}"#,
+    );
+    assert_eq!(newer.status, 200);
+    let older = post(
+        &s,
+        "/api/render",
+        r#"{"client": "c", "generation": 4, "preview": true}"#,
+    );
+    assert_eq!(older.status, 204, "an older generation is not rendered");
+    assert_eq!(older.header("x-stale"), Some("1"));
+    // Many at once from one client: the newest is rendered, none fail.
+    let url = s.at("/api/render");
+    let handles: Vec<_> = (10..20)
+        .map(|g| {
+            let url = url.clone();
+            std::thread::spawn(move || {
+                let body = format!(r#"{{"client": "c", "generation": {g}}}"#);
+                let r = reply(
+                    agent()
+                        .post(&url)
+                        .header("content-type", "application/json")
+                        .send(&body),
+                );
+                (g, r.status)
+            })
+        })
+        .collect();
+    let results: Vec<(u64, u16)> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    assert!(results.iter().all(|(_, s)| *s == 200 || *s == 204), "{results:?}");
+    let rendered = results.iter().filter(|(_, s)| *s == 200).count();
+    assert!(rendered < 10, "superseded requests were dropped: {results:?}");
+    assert!(
+        results.iter().any(|&(g, s)| g == 19 && s == 200),
+        "the newest is rendered: {results:?}"
+    );
+}
+
+#[test]
+fn saved_scene_renders_exactly_the_served_image() {
+    let dir = temp_dir("serve-save");
+    std::fs::create_dir_all(dir.join("models")).unwrap();
+    std::fs::copy(
+        super::repo().join("assets/teapot.obj"),
+        dir.join("models/teapot.obj"),
+    )
+    .unwrap();
+    let scene = dir.join("scene.toml");
+    std::fs::write(
+        &scene,
+        r#"
+[image]
+width = 200
+height = 150
+samples = 4
+
+[camera]
+eye = [0.0, 1.5, 5.0]
+target = [0.0, 0.5, 0.0]
+
+[ambient]
+intensity = [0.2, 0.2, 0.25]
+
+[[lights]]
+position = [-3.0, 4.0, 3.0]
+intensity = [1.0, 0.9, 0.8]
+attenuation = "inverse"
+
+[[lights]]
+kind = "directional"
+direction = [1.0, -1.0, -0.5]
+intensity = 0.3
+
+[materials.glaze]
+color = [0.3, 0.6, 0.9]
+ka = [0.3, 0.3, 0.4]
+ks = 0.5
+shininess = 50.0
+
+[[objects]]
+mesh = "models/teapot.obj"
+material = "glaze"
+transform = { scale = 0.5, rotate_y = 20.0 }
+
+[[objects]]
+sphere = { center = [1.5, 0.5, 0.5], radius = 0.5 }
+"#,
+    )
+    .unwrap();
+    let s = Server::start(Some(&scene), &[]);
+    let values = r#"{
+        "materials.glaze.ka": [0.1, 0.35, 0.2], "materials.glaze.shininess": 12.5,
+        "materials.glaze.color": [0.9, 0.2, 0.1], "lights.0.position": [1.25, 3.5, 2.0],
+        "lights.0.attenuation": "safe", "lights.0.attenuation.c2": 0.125,
+        "depth_cue.enabled": true, "depth_cue.front": 3.0, "depth_cue.back": 9.0,
+        "depth_cue.curve": "sigmoid", "depth_cue.steepness": 6.5,
+        "render.shading": "gouraud", "render.specular": "blinn", "image.samples": 2,
+        "render.terms.ambient": false
+    }"#;
+    let image = post(
+        &s,
+        "/api/render",
+        &format!(r#"{{"client": "s", "generation": 1, "values": {values}}}"#),
+    );
+    assert_eq!(image.status, 200, "{}", image.text());
+    let toml = post(&s, "/api/scene.toml", &format!(r#"{{"values": {values}}}"#));
+    assert_eq!(toml.status, 200, "{}", toml.text());
+    let text = toml.text();
+    assert!(text.contains("models/teapot.obj"), "the mesh keeps its path: {text}");
+    let saved = dir.join("edited.toml");
+    std::fs::write(&saved, &text).unwrap();
+    let out = dir.join("edited.png");
+    let status = Command::new(env!("CARGO_BIN_EXE_illume"))
+        .args(["render", "-q"])
+        .arg(&saved)
+        .arg("-o")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let rendered = std::fs::read(&out).unwrap();
+    assert_eq!(png_size(&rendered), (200, 150));
+    assert!(
+        rendered == image.body,
+        "illume render of the saved scene is bit-identical to the served image"
+    );
+    // And it differs from the unedited scene.
+    let plain = post(&s, "/api/render", r#"{"client": "s", "generation": 2}"#);
+    assert_ne!(plain.body, image.body);
+}
+
+#[test]
+fn serve_stops_cleanly_and_warns_off_loopback() {
+    let mut s = Server::start(None, &["--host", "0.0.0.0"]);
+    let warning = std::fs::read_to_string(&s.stderr).unwrap();
+    assert!(warning.contains("warning"), "{warning}");
+    assert!(s.url.starts_with("http://0.0.0.0:"));
+    let pid = s.child.id().to_string();
+    assert!(Command::new("kill").args(["-TERM", &pid]).status().unwrap().success());
+    let t = Instant::now();
+    let code = loop {
+        if let Some(status) = s.child.try_wait().unwrap() {
+            break status.code();
+        }
+        assert!(t.elapsed() < Duration::from_secs(10), "stopped within 10 s");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(code, Some(143), "SIGTERM exits 143");
+
+    let plain = Server::start(None, &[]);
+    assert!(plain.url.starts_with("http://127.0.0.1:"), "loopback by default");
+    assert!(std::fs::read_to_string(&plain.stderr).unwrap().is_empty());
+
+    let missing = Command::new(env!("CARGO_BIN_EXE_illume"))
+        .args(["serve", "no/such/scene.toml", "--port", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("no/such/scene.toml"));
+}
+
+/// The page in Debian's Chromium (tests/browser/e2e.mjs): skipped, saying
+/// so, only when chromium, node or playwright-core is missing (`.ci/run`
+/// installs them).
+#[test]
+fn serve_page_works_in_chromium() {
+    let browser_dir = super::repo().join("tests/browser");
+    let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
+    let node = Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success());
+    let playwright = browser_dir.join("node_modules/playwright-core").is_dir();
+    if !Path::new(&chromium).exists() || !node || !playwright {
+        eprintln!(
+            "skipped: the browser test needs chromium ({chromium}: {}), node ({node}) and playwright-core in tests/browser ({playwright}); .ci/run installs them",
+            Path::new(&chromium).exists()
+        );
+        return;
+    }
+    let s = Server::start(None, &[]);
+    let mut cmd = Command::new("node");
+    cmd.arg(browser_dir.join("e2e.mjs")).arg(&s.url);
+    if let Ok(dir) = std::env::var("ILLUME_SCREENSHOTS") {
+        cmd.arg(dir);
+    }
+    let out = cmd.output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    eprintln!("{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "the browser test failed:\n{stdout}");
+}
