@@ -478,7 +478,10 @@ fn serve(args: ServeArgs) -> Result<()> {
             std::net::IpAddr::V6(ip) => format!("[{ip}]"),
             ip => ip.to_string(),
         };
-        println!("illume serve: http://{host}:{}/  (Ctrl-C stops it)", addr.port());
+        println!(
+            "illume serve: http://{host}:{}/  (Ctrl-C stops it)",
+            addr.port()
+        );
         let _ = std::io::stdout().flush();
     });
     match stop {
@@ -488,7 +491,11 @@ fn serve(args: ServeArgs) -> Result<()> {
             eprintln!("error: {e}");
             std::process::exit(2);
         }
-        Err(e) => bail!("cannot serve on {}:{}: {e}", options.addr.ip(), options.addr.port()),
+        Err(e) => bail!(
+            "cannot serve on {}:{}: {e}",
+            options.addr.ip(),
+            options.addr.port()
+        ),
     }
 }
 

@@ -220,7 +220,13 @@ function buildControls(scene) {
     img.className = "plot";
     img.dataset.plot = kind;
     img.alt = kind === "depth-cue" ? "s_o(z), the depth cue's scale" : "f_att(d) of the point lights";
-    folder.append(img);
+    img.title = "click to open the plot at full size";
+    const link = document.createElement("a");
+    link.className = "plot-link";
+    link.target = "_blank";
+    link.dataset.plot = kind;
+    link.append(img);
+    folder.append(link);
   }
   // Materials after the first start closed, to keep the list short.
   let first = true;
@@ -232,6 +238,7 @@ function buildControls(scene) {
 async function refreshPlots() {
   for (const kind of ["attenuation", "depth-cue"]) {
     const imgs = document.querySelectorAll(`img[data-plot="${kind}"]`);
+    const links = document.querySelectorAll(`a[data-plot="${kind}"]`);
     if (!imgs.length) continue;
     try {
       const response = await post(`/api/plot/${kind}`, { values: state.values });
@@ -239,6 +246,7 @@ async function refreshPlots() {
       if (state.plotUrls[kind]) URL.revokeObjectURL(state.plotUrls[kind]);
       state.plotUrls[kind] = url;
       imgs.forEach((img) => { img.src = url; img.hidden = false; });
+      links.forEach((a) => { a.href = url; });
     } catch {
       imgs.forEach((img) => { img.hidden = true; }); // e.g. depth cueing switched off
     }
@@ -285,7 +293,7 @@ function renderExplanation(data) {
     const m = h.material || {};
     html += `<h3>${esc(h.name ?? `object ${h.object}`)} · material ${esc(m.name ?? "?")}</h3><table>`;
     html += row("P", v3(h.position)) + row("N", v3(h.normal), h.back_face ? "back face" : "") + row("V", v3(h.to_viewer)) + row("z<sub>o</sub>", fmt(h.depth));
-    html += row("k<sub>a</sub>, k<sub>d</sub>, k<sub>s</sub>", `${v3(m.ka)} ${v3(m.kd)} ${v3(m.ks)}`) + row("n", fmt(m.shininess ?? 0));
+    html += row("k<sub>a</sub>", v3(m.ka)) + row("k<sub>d</sub>", v3(m.kd)) + row("k<sub>s</sub>", v3(m.ks)) + row("n", fmt(m.shininess ?? 0));
     html += "</table>";
     if (s.interpolation) {
       const i = s.interpolation;

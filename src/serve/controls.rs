@@ -141,7 +141,14 @@ struct Builder {
 }
 
 impl Builder {
-    fn push(&mut self, id: String, label: &str, kind: Kind, value: Json, target: Target) -> &mut Control {
+    fn push(
+        &mut self,
+        id: String,
+        label: &str,
+        kind: Kind,
+        value: Json,
+        target: Target,
+    ) -> &mut Control {
         self.list.push(Control {
             id,
             group: self.group.clone(),
@@ -158,8 +165,22 @@ impl Builder {
         self.list.last_mut().expect("just pushed")
     }
 
-    fn number(&mut self, path: &[Seg], label: &str, value: f64, min: f64, max: f64, step: f64) -> &mut Control {
-        let c = self.push(id(path), label, Kind::Number, json!(value), Target::Key(path.to_vec()));
+    fn number(
+        &mut self,
+        path: &[Seg],
+        label: &str,
+        value: f64,
+        min: f64,
+        max: f64,
+        step: f64,
+    ) -> &mut Control {
+        let c = self.push(
+            id(path),
+            label,
+            Kind::Number,
+            json!(value),
+            Target::Key(path.to_vec()),
+        );
         c.min = Some(min);
         c.max = Some(room(max, value));
         c.step = Some(step);
@@ -167,29 +188,67 @@ impl Builder {
     }
 
     fn integer(&mut self, path: &[Seg], label: &str, value: i64, min: i64, max: i64) {
-        let c = self.push(id(path), label, Kind::Integer, json!(value), Target::Key(path.to_vec()));
+        let c = self.push(
+            id(path),
+            label,
+            Kind::Integer,
+            json!(value),
+            Target::Key(path.to_vec()),
+        );
         c.min = Some(min as f64);
         c.max = Some(max as f64);
         c.step = Some(1.0);
     }
 
     fn boolean(&mut self, path: &[Seg], label: &str, value: bool) {
-        self.push(id(path), label, Kind::Bool, json!(value), Target::Key(path.to_vec()));
+        self.push(
+            id(path),
+            label,
+            Kind::Bool,
+            json!(value),
+            Target::Key(path.to_vec()),
+        );
     }
 
     fn choice(&mut self, path: &[Seg], label: &str, value: &str, options: &[&str]) -> &mut Control {
-        let c = self.push(id(path), label, Kind::Choice, json!(value), Target::Key(path.to_vec()));
+        let c = self.push(
+            id(path),
+            label,
+            Kind::Choice,
+            json!(value),
+            Target::Key(path.to_vec()),
+        );
         c.options = options.iter().map(|s| s.to_string()).collect();
         c
     }
 
     fn color(&mut self, path: &[Seg], label: &str, value: [f64; 3]) -> &mut Control {
-        self.push(id(path), label, Kind::Color, json!(value), Target::Key(path.to_vec()))
+        self.push(
+            id(path),
+            label,
+            Kind::Color,
+            json!(value),
+            Target::Key(path.to_vec()),
+        )
     }
 
-    fn vec3(&mut self, path: &[Seg], label: &str, value: [f64; 3], min: f64, max: f64, step: f64) -> &mut Control {
+    fn vec3(
+        &mut self,
+        path: &[Seg],
+        label: &str,
+        value: [f64; 3],
+        min: f64,
+        max: f64,
+        step: f64,
+    ) -> &mut Control {
         let big = value.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let c = self.push(id(path), label, Kind::Vec3, json!(value), Target::Key(path.to_vec()));
+        let c = self.push(
+            id(path),
+            label,
+            Kind::Vec3,
+            json!(value),
+            Target::Key(path.to_vec()),
+        );
         c.min = Some(if min < 0.0 { -room(-min, big) } else { min });
         c.max = Some(room(max, big));
         c.step = Some(step);
@@ -198,7 +257,14 @@ impl Builder {
 
     /// A "scalar or RGB" key: a slider when the file gives a scalar (or
     /// nothing), three when it gives a triple.
-    fn coef(&mut self, v: Option<&Toml>, path: &[Seg], label: &str, default: f64, max: f64) -> &mut Control {
+    fn coef(
+        &mut self,
+        v: Option<&Toml>,
+        path: &[Seg],
+        label: &str,
+        default: f64,
+        max: f64,
+    ) -> &mut Control {
         match triple(v) {
             Some(rgb) => self.vec3(path, label, rgb, 0.0, max, 0.01),
             None => self.number(path, label, num(v).unwrap_or(default), 0.0, max, 0.01),
@@ -259,11 +325,26 @@ impl Controls {
             1,
             MAX_SERVE_SAMPLES as i64,
         );
-        let flag = |key: &str, default: bool| render(key).and_then(Toml::as_bool).unwrap_or(default);
-        b.boolean(&[k("render"), k("cull_backfaces")], "cull back faces", flag("cull_backfaces", true));
-        b.boolean(&[k("render"), k("shadows")], "shadows (trace)", flag("shadows", false));
+        let flag =
+            |key: &str, default: bool| render(key).and_then(Toml::as_bool).unwrap_or(default);
+        b.boolean(
+            &[k("render"), k("cull_backfaces")],
+            "cull back faces",
+            flag("cull_backfaces", true),
+        );
+        b.boolean(
+            &[k("render"), k("shadows")],
+            "shadows (trace)",
+            flag("shadows", false),
+        );
         let depth = num(render("max_depth")).unwrap_or(4.0) as i64;
-        b.integer(&[k("render"), k("max_depth")], "mirror depth (trace)", depth.clamp(0, 16), 0, 16);
+        b.integer(
+            &[k("render"), k("max_depth")],
+            "mirror depth (trace)",
+            depth.clamp(0, 16),
+            0,
+            16,
+        );
         let bg = triple(get(t, &["image", "background"])).unwrap_or([0.0; 3]);
         b.color(&[k("image"), k("background")], "background", bg);
 
@@ -277,19 +358,28 @@ impl Controls {
             ("mirror", "mirror k_r (trace)"),
             ("emission", "emission k_e"),
         ] {
-            let on = get(t, &["render", "terms", key]).and_then(Toml::as_bool).unwrap_or(true);
+            let on = get(t, &["render", "terms", key])
+                .and_then(Toml::as_bool)
+                .unwrap_or(true);
             b.boolean(&[k("render"), k("terms"), k(key)], label, on);
         }
 
         b.group = "Ambient".into();
         if get(t, &["ambient", "field"]).is_none() {
-            b.coef(get(t, &["ambient", "intensity"]), &[k("ambient"), k("intensity")], "I_a", 0.2, 1.0);
+            b.coef(
+                get(t, &["ambient", "intensity"]),
+                &[k("ambient"), k("intensity")],
+                "I_a",
+                0.2,
+                1.0,
+            );
         }
 
         b.group = "Depth cue".into();
         let cue = get(t, &["depth_cue"]).and_then(Toml::as_table);
         let far = num(get(t, &["camera", "far"])).unwrap_or(100.0);
-        let cue_num = |key: &str, default: f64| cue.and_then(|c| num(c.get(key))).unwrap_or(default);
+        let cue_num =
+            |key: &str, default: f64| cue.and_then(|c| num(c.get(key))).unwrap_or(default);
         b.push(
             "depth_cue.enabled".into(),
             "depth cueing",
@@ -306,7 +396,8 @@ impl Controls {
             ("front_scale", "s_f", cue_num("front_scale", 1.0), 1.0, 0.01),
             ("back_scale", "s_b", cue_num("back_scale", 0.0), 1.0, 0.01),
         ] {
-            b.number(&[k("depth_cue"), k(key)], label, value, 0.0, max, step).plot = Some("depth-cue");
+            b.number(&[k("depth_cue"), k(key)], label, value, 0.0, max, step)
+                .plot = Some("depth-cue");
         }
         let dc_color = cue.and_then(|c| triple(c.get("color"))).unwrap_or([0.0; 3]);
         b.color(&[k("depth_cue"), k("color")], "I_dc (colour)", dc_color);
@@ -331,7 +422,10 @@ impl Controls {
         c.step = Some(0.5);
         c.plot = Some("depth-cue");
 
-        let lights = get(t, &["lights"]).and_then(Toml::as_array).cloned().unwrap_or_default();
+        let lights = get(t, &["lights"])
+            .and_then(Toml::as_array)
+            .cloned()
+            .unwrap_or_default();
         for (i, light) in lights.iter().enumerate() {
             let Some(l) = light.as_table() else { continue };
             b.group = format!("Light {i}");
@@ -362,9 +456,15 @@ impl Controls {
                 json!(form),
                 Target::AttenuationForm(i),
             );
-            c.options = ["none", "inverse", "inverse-square", "safe"].map(String::from).to_vec();
+            c.options = ["none", "inverse", "inverse-square", "safe"]
+                .map(String::from)
+                .to_vec();
             c.plot = Some("attenuation");
-            for (name, default, max, step) in [("c1", 1.0, 4.0, 0.01), ("c2", 0.0, 1.0, 0.001), ("c3", 0.0, 1.0, 0.001)] {
+            for (name, default, max, step) in [
+                ("c1", 1.0, 4.0, 0.01),
+                ("c2", 0.0, 1.0, 0.001),
+                ("c3", 0.0, 1.0, 0.001),
+            ] {
                 let value = num(coefs.get(name)).unwrap_or(default);
                 let c = b.push(
                     format!("lights.{i}.attenuation.{name}"),
@@ -380,19 +480,39 @@ impl Controls {
             }
         }
 
-        let materials = get(t, &["materials"]).and_then(Toml::as_table).cloned().unwrap_or_default();
+        let materials = get(t, &["materials"])
+            .and_then(Toml::as_table)
+            .cloned()
+            .unwrap_or_default();
         for (name, m) in &materials {
             let Some(m) = m.as_table() else { continue };
             b.group = format!("Material {name}");
             let path = |key: &str| [k("materials"), k(name), k(key)];
-            b.color(&path("color"), "colour O_d", triple(m.get("color")).unwrap_or([1.0; 3]));
+            b.color(
+                &path("color"),
+                "colour O_d",
+                triple(m.get("color")).unwrap_or([1.0; 3]),
+            );
             b.coef(m.get("ka"), &path("ka"), "k_a", 0.2, 1.0);
             b.coef(m.get("kd"), &path("kd"), "k_d", 0.8, 1.0);
             b.coef(m.get("ks"), &path("ks"), "k_s", 0.0, 1.0);
             let sc = triple(m.get("specular_color")).unwrap_or([1.0; 3]);
             b.color(&path("specular_color"), "specular colour", sc);
-            b.number(&path("shininess"), "n (shininess)", num(m.get("shininess")).unwrap_or(32.0), 0.0, 200.0, 1.0);
-            b.coef(m.get("mirror"), &path("mirror"), "k_r (mirror, trace)", 0.0, 1.0);
+            b.number(
+                &path("shininess"),
+                "n (shininess)",
+                num(m.get("shininess")).unwrap_or(32.0),
+                0.0,
+                200.0,
+                1.0,
+            );
+            b.coef(
+                m.get("mirror"),
+                &path("mirror"),
+                "k_r (mirror, trace)",
+                0.0,
+                1.0,
+            );
         }
         Controls { base, list: b.list }
     }
@@ -400,7 +520,11 @@ impl Controls {
     /// The scene file's TOML with `values` (`{ id: value }`, any subset of
     /// the controls) applied.
     pub fn apply(&self, values: &serde_json::Map<String, Json>) -> Result<Table, String> {
-        let mut resolved: BTreeMap<&str, Json> = self.list.iter().map(|c| (c.id.as_str(), c.value.clone())).collect();
+        let mut resolved: BTreeMap<&str, Json> = self
+            .list
+            .iter()
+            .map(|c| (c.id.as_str(), c.value.clone()))
+            .collect();
         for (key, value) in values {
             let control = self
                 .list
@@ -411,8 +535,15 @@ impl Controls {
             resolved.insert(control.id.as_str(), value.clone());
         }
         let mut doc = self.base.clone();
-        let cue_on = resolved.get("depth_cue.enabled").and_then(Json::as_bool).unwrap_or(false);
-        let curve = resolved.get("depth_cue.curve").and_then(Json::as_str).unwrap_or("linear").to_string();
+        let cue_on = resolved
+            .get("depth_cue.enabled")
+            .and_then(Json::as_bool)
+            .unwrap_or(false);
+        let curve = resolved
+            .get("depth_cue.curve")
+            .and_then(Json::as_str)
+            .unwrap_or("linear")
+            .to_string();
         for c in &self.list {
             let v = &resolved[c.id.as_str()];
             match &c.target {
@@ -425,14 +556,22 @@ impl Controls {
                 Target::AttenuationForm(i) => {
                     let form = v.as_str().unwrap_or("none");
                     let value = if form == "safe" {
-                        let coef = |n: &str| resolved[format!("lights.{i}.attenuation.{n}").as_str()].as_f64().unwrap_or(0.0);
+                        let coef = |n: &str| {
+                            resolved[format!("lights.{i}.attenuation.{n}").as_str()]
+                                .as_f64()
+                                .unwrap_or(0.0)
+                        };
                         Toml::Table(Table::from_iter(
                             ["c1", "c2", "c3"].map(|n| (n.to_string(), Toml::Float(coef(n)))),
                         ))
                     } else {
                         Toml::String(form.to_string())
                     };
-                    set(&mut doc, &[k("lights"), Seg::Index(*i), k("attenuation")], value);
+                    set(
+                        &mut doc,
+                        &[k("lights"), Seg::Index(*i), k("attenuation")],
+                        value,
+                    );
                 }
                 Target::AttenuationCoef(..) => {}
                 Target::DepthCueOn => {
@@ -495,7 +634,11 @@ fn to_toml(kind: Kind, v: &Json) -> Toml {
         Kind::Number => Toml::Float(v.as_f64().unwrap_or(0.0)),
         Kind::Color | Kind::Vec3 => Toml::Array(
             v.as_array()
-                .map(|a| a.iter().map(|x| Toml::Float(x.as_f64().unwrap_or(0.0))).collect())
+                .map(|a| {
+                    a.iter()
+                        .map(|x| Toml::Float(x.as_f64().unwrap_or(0.0)))
+                        .collect()
+                })
                 .unwrap_or_default(),
         ),
     }
@@ -503,7 +646,9 @@ fn to_toml(kind: Kind, v: &Json) -> Toml {
 
 /// Sets the key at `path`, creating tables on the way.
 fn set(doc: &mut Table, path: &[Seg], value: Toml) {
-    let Some((last, rest)) = path.split_last() else { return };
+    let Some((last, rest)) = path.split_last() else {
+        return;
+    };
     let mut cur: &mut Toml = match rest.first() {
         None => {
             if let Seg::Key(key) = last {
@@ -518,7 +663,9 @@ fn set(doc: &mut Table, path: &[Seg], value: Toml) {
     };
     for seg in &rest[1..] {
         cur = match (seg, cur) {
-            (Seg::Key(key), Toml::Table(t)) => t.entry(key.clone()).or_insert_with(|| Toml::Table(Table::new())),
+            (Seg::Key(key), Toml::Table(t)) => t
+                .entry(key.clone())
+                .or_insert_with(|| Toml::Table(Table::new())),
             (Seg::Index(i), Toml::Array(a)) if *i < a.len() => &mut a[*i],
             _ => return,
         };
@@ -589,7 +736,8 @@ mod tests {
         )
         .unwrap();
         let doc = c.apply(&values).unwrap();
-        let s = crate::io::parse_scene(&toml::to_string(&doc).unwrap(), "a".as_ref(), None).unwrap();
+        let s =
+            crate::io::parse_scene(&toml::to_string(&doc).unwrap(), "a".as_ref(), None).unwrap();
         let gold = s.materials.iter().find(|m| m.name == "gold").unwrap();
         assert!((gold.ka.x - 0.1 * 0.95).abs() < 1e-6);
         assert_eq!(
@@ -602,7 +750,11 @@ mod tests {
         match &s.lights[1] {
             crate::scene::Light::Point { attenuation, .. } => assert_eq!(
                 *attenuation,
-                crate::scene::Attenuation::Safe { c1: 1.0, c2: 0.5, c3: 0.002 }
+                crate::scene::Attenuation::Safe {
+                    c1: 1.0,
+                    c2: 0.5,
+                    c3: 0.002
+                }
             ),
             _ => unreachable!(),
         }

@@ -73,10 +73,7 @@ impl Lanes {
         lane.newest.send_replace(generation);
         let mut newest = lane.newest.subscribe();
         newest.borrow_and_update();
-        Some(Ticket {
-            newest,
-            generation,
-        })
+        Some(Ticket { newest, generation })
     }
 
     /// Waits for the render permit; `None` as soon as the ticket is superseded.
@@ -121,7 +118,10 @@ mod tests {
         tokio::task::yield_now().await;
         let mut second = lanes.enter("a", 2).unwrap();
         assert!(!waiting.await.unwrap(), "the older request gave up");
-        assert!(lanes.enter("a", 1).is_none(), "an old generation is refused");
+        assert!(
+            lanes.enter("a", 1).is_none(),
+            "an old generation is refused"
+        );
         // Another client is not affected.
         let other = lanes.enter("b", 1).unwrap();
         assert!(!other.is_stale());

@@ -15,7 +15,7 @@
 //!   scene names; no request carries a path (the objects, and so the mesh
 //!   paths, are not editable).
 //! - One render runs at a time; a client's newer request supersedes its older
-//!   one ([`lanes`]). Bodies are limited to [`MAX_BODY_BYTES`], images to
+//!   one (the `lanes` module). Bodies are limited to [`MAX_BODY_BYTES`], images to
 //!   [`MAX_SERVE_SIZE`] pixels a side and [`MAX_SERVE_SAMPLES`] samples.
 //! - A malformed request gets a 4xx status and a one-line message.
 
@@ -99,11 +99,19 @@ impl Served {
                 io::read_text(p)?.trim_start_matches('\u{feff}').to_string(),
                 p.display().to_string(),
             ),
-            None => (io::DEFAULT_SCENE.to_string(), "the default scene".to_string()),
+            None => (
+                io::DEFAULT_SCENE.to_string(),
+                "the default scene".to_string(),
+            ),
         };
         let display = Path::new(&name).to_path_buf();
         let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            FileError::new(&display, None, e.message().to_string(), "fix the TOML syntax")
+            FileError::new(
+                &display,
+                None,
+                e.message().to_string(),
+                "fix the TOML syntax",
+            )
         })?;
         let served = Served {
             path: path.map(Path::to_path_buf),
@@ -114,7 +122,9 @@ impl Served {
         // The scene as it loads, to refuse it now rather than on every request.
         let scene = match path {
             Some(p) => io::load_scene(p)?,
-            None => served.scene(&Default::default()).map_err(ServeError::Unsupported)?,
+            None => served
+                .scene(&Default::default())
+                .map_err(ServeError::Unsupported)?,
         };
         let (w, h) = (scene.image.width, scene.image.height);
         if w > MAX_SERVE_SIZE || h > MAX_SERVE_SIZE {
@@ -168,7 +178,9 @@ impl Served {
         Ok(scene)
     }
 
-    fn lock_meshes(&self) -> std::sync::MutexGuard<'_, HashMap<(PathBuf, u32, bool), Vec<MeshPart>>> {
+    fn lock_meshes(
+        &self,
+    ) -> std::sync::MutexGuard<'_, HashMap<(PathBuf, u32, bool), Vec<MeshPart>>> {
         self.meshes.lock().unwrap_or_else(|e| e.into_inner())
     }
 }
@@ -209,9 +221,18 @@ fn body<T>(json: Result<axum::Json<T>, JsonRejection>) -> Result<T, Refusal> {
 /// The router of every endpoint, for [`run`] and for tests.
 fn router(app: Shared) -> Router {
     Router::new()
-        .route("/", get(|| async { page(INDEX_HTML, "text/html; charset=utf-8") }))
-        .route("/app.js", get(|| async { page(APP_JS, "text/javascript; charset=utf-8") }))
-        .route("/style.css", get(|| async { page(STYLE_CSS, "text/css; charset=utf-8") }))
+        .route(
+            "/",
+            get(|| async { page(INDEX_HTML, "text/html; charset=utf-8") }),
+        )
+        .route(
+            "/app.js",
+            get(|| async { page(APP_JS, "text/javascript; charset=utf-8") }),
+        )
+        .route(
+            "/style.css",
+            get(|| async { page(STYLE_CSS, "text/css; charset=utf-8") }),
+        )
         .route("/api/scene", get(scene_info))
         .route("/api/render", post(render))
         .route("/api/explain", post(explain))
@@ -236,7 +257,9 @@ fn page(text: &'static str, kind: &'static str) -> Response {
 async fn scene_info(State(app): State<Shared>) -> Response {
     let s = &app.served;
     let scene = s.scene(&Default::default()).ok();
-    let (w, h) = scene.as_ref().map_or((0, 0), |s| (s.image.width, s.image.height));
+    let (w, h) = scene
+        .as_ref()
+        .map_or((0, 0), |s| (s.image.width, s.image.height));
     let images: Vec<&str> = std::iter::once("image")
         .chain(Aov::ALL.iter().map(|a| a.name()))
         .collect();
@@ -302,11 +325,19 @@ async fn blocking<T: Send + 'static>(
         out
     })
     .await
-    .map_err(|_| Refusal(StatusCode::INTERNAL_SERVER_ERROR, "the render failed".into()))
+    .map_err(|_| {
+        Refusal(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "the render failed".into(),
+        )
+    })
 }
 
 fn busy() -> Refusal {
-    Refusal(StatusCode::SERVICE_UNAVAILABLE, "the server is stopping".into())
+    Refusal(
+        StatusCode::SERVICE_UNAVAILABLE,
+        "the server is stopping".into(),
+    )
 }
 
 /// The scene reduced for a preview: about [`PREVIEW_PIXELS`], one sample.
@@ -342,14 +373,26 @@ fn term_image(name: Option<&str>) -> Result<Option<Aov>, Refusal> {
             .iter()
             .find(|a| a.name() == n)
             .map(|a| Some(*a))
-            .ok_or_else(|| bad(format!("'{n}' is not an image; use image or a term image name"))),
+            .ok_or_else(|| {
+                bad(format!(
+                    "'{n}' is not an image; use image or a term image name"
+                ))
+            }),
     }
 }
 
-async fn render(State(app): State<Shared>, req: Result<axum::Json<RenderRequest>, JsonRejection>) -> Result<Response, Refusal> {
+async fn render(
+    State(app): State<Shared>,
+    req: Result<axum::Json<RenderRequest>, JsonRejection>,
+) -> Result<Response, Refusal> {
     let req = body(req)?;
     let aov = term_image(req.image.as_deref())?;
-    if req.client.len() > 64 || !req.client.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
+    if req.client.len() > 64
+        || !req
+            .client
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+    {
         return Err(bad("client must be up to 64 letters, digits, '-' or '_'"));
     }
     let mut scene = edited(&app, &req.values)?;
@@ -381,35 +424,51 @@ async fn render(State(app): State<Shared>, req: Result<axum::Json<RenderRequest>
         [
             (header::CONTENT_TYPE, "image/png".to_string()),
             (header::CACHE_CONTROL, "no-store".to_string()),
-            (header::HeaderName::from_static("x-render-ms"), format!("{ms:.1}")),
-            (header::HeaderName::from_static("x-image-size"), format!("{w}x{h}")),
-            (header::HeaderName::from_static("x-generation"), req.generation.to_string()),
+            (
+                header::HeaderName::from_static("x-render-ms"),
+                format!("{ms:.1}"),
+            ),
+            (
+                header::HeaderName::from_static("x-image-size"),
+                format!("{w}x{h}"),
+            ),
+            (
+                header::HeaderName::from_static("x-generation"),
+                req.generation.to_string(),
+            ),
         ],
         png,
     )
         .into_response())
 }
 
-async fn explain(State(app): State<Shared>, req: Result<axum::Json<ExplainRequest>, JsonRejection>) -> Result<Response, Refusal> {
+async fn explain(
+    State(app): State<Shared>,
+    req: Result<axum::Json<ExplainRequest>, JsonRejection>,
+) -> Result<Response, Refusal> {
     let req = body(req)?;
     let scene = edited(&app, &req.values)?;
     let permit = app.lanes.wait_any().await.ok_or_else(busy)?;
     let out = blocking(permit, move || {
-        crate::explain(&scene, req.x, req.y).map(|e| {
-            json!({ "explanation": e.to_json(&scene), "text": e.to_text(&scene) })
-        })
+        crate::explain(&scene, req.x, req.y)
+            .map(|e| json!({ "explanation": e.to_json(&scene), "text": e.to_text(&scene) }))
     })
     .await?;
     out.map(|j| axum::Json(j).into_response()).map_err(bad)
 }
 
-async fn plot(State(app): State<Shared>, UrlPath(kind): UrlPath<String>, req: Result<axum::Json<Edit>, JsonRejection>) -> Result<Response, Refusal> {
+async fn plot(
+    State(app): State<Shared>,
+    UrlPath(kind): UrlPath<String>,
+    req: Result<axum::Json<Edit>, JsonRejection>,
+) -> Result<Response, Refusal> {
     let req = body(req)?;
     let scene = edited(&app, &req.values)?;
     let name = app.served.name.clone();
     let chart = match kind.as_str() {
         "attenuation" => crate::plot::scene_attenuation_chart(&scene, &name),
-        "depth-cue" => crate::plot::depth_cue_chart(&scene, &name).map_err(|e| Refusal(StatusCode::NOT_FOUND, e.to_string()))?,
+        "depth-cue" => crate::plot::depth_cue_chart(&scene, &name)
+            .map_err(|e| Refusal(StatusCode::NOT_FOUND, e.to_string()))?,
         other => {
             return Err(Refusal(
                 StatusCode::NOT_FOUND,
@@ -420,7 +479,10 @@ async fn plot(State(app): State<Shared>, UrlPath(kind): UrlPath<String>, req: Re
     Ok(([(header::CONTENT_TYPE, "image/svg+xml")], chart.to_svg()).into_response())
 }
 
-async fn save_toml(State(app): State<Shared>, req: Result<axum::Json<Edit>, JsonRejection>) -> Result<Response, Refusal> {
+async fn save_toml(
+    State(app): State<Shared>,
+    req: Result<axum::Json<Edit>, JsonRejection>,
+) -> Result<Response, Refusal> {
     let req = body(req)?;
     let text = app.served.toml(&req.values).map_err(bad)?;
     // Parsed once more, so that a scene that would not load is never saved.
@@ -431,7 +493,10 @@ async fn save_toml(State(app): State<Shared>, req: Result<axum::Json<Edit>, Json
         .as_deref()
         .and_then(|p| p.file_stem())
         .and_then(|s| s.to_str())
-        .filter(|s| s.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)))
+        .filter(|s| {
+            s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        })
         .unwrap_or("default");
     let from = match &app.served.path {
         Some(p) => format!(
@@ -442,7 +507,10 @@ async fn save_toml(State(app): State<Shared>, req: Result<axum::Json<Edit>, Json
     };
     Ok((
         [
-            (header::CONTENT_TYPE, "application/toml; charset=utf-8".to_string()),
+            (
+                header::CONTENT_TYPE,
+                "application/toml; charset=utf-8".to_string(),
+            ),
             (
                 header::CONTENT_DISPOSITION,
                 format!("attachment; filename=\"{stem}-edited.toml\""),

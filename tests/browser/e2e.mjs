@@ -109,10 +109,10 @@ try {
   check(after !== before, "the image changed after the slider moved");
   if (shots) await page.screenshot({ path: join(shots, "slider.png") });
 
-  // Click a pixel on the red sphere's side of the image: its explanation.
+  // Click a pixel near the red sphere's highlight: its explanation.
   await page.locator("#image").scrollIntoViewIfNeeded();
   const img = await page.locator("#image").boundingBox();
-  await page.mouse.click(img.x + img.width * 0.3, img.y + img.height * 0.62);
+  await page.mouse.click(img.x + img.width * 0.295, img.y + img.height * 0.5);
   await page.waitForSelector("#explanation[data-pixel] table", { timeout: 30000 });
   const text = await page.textContent("#explanation");
   check(/N·L/.test(text) && /fatt|f att|att/.test(text.replace(/\s+/g, " ")), "the explanation names N·L and f_att");

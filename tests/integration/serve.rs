@@ -146,7 +146,10 @@ fn serve_answers_every_endpoint() {
     let page = get(&s, "/");
     assert_eq!(page.status, 200);
     assert!(page.kind.starts_with("text/html"));
-    assert!(page.text().contains(r#"<script type="module" src="/app.js">"#));
+    assert!(
+        page.text()
+            .contains(r#"<script type="module" src="/app.js">"#)
+    );
     assert!(!page.text().contains("http"), "no link leaves the server");
     let js = get(&s, "/app.js");
     assert_eq!(js.status, 200);
@@ -154,7 +157,10 @@ fn serve_answers_every_endpoint() {
     assert!(get(&s, "/style.css").kind.starts_with("text/css"));
 
     let info = get(&s, "/api/scene").json();
-    assert_eq!((info["width"].as_u64(), info["height"].as_u64()), (Some(960), Some(540)));
+    assert_eq!(
+        (info["width"].as_u64(), info["height"].as_u64()),
+        (Some(960), Some(540))
+    );
     let ids: Vec<&str> = info["controls"]
         .as_array()
         .unwrap()
@@ -188,7 +194,13 @@ fn serve_answers_every_endpoint() {
     ] {
         assert!(ids.contains(&id), "no control {id}");
     }
-    assert!(info["images"].as_array().unwrap().iter().any(|i| i == "diffuse"));
+    assert!(
+        info["images"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|i| i == "diffuse")
+    );
 
     let full = post(&s, "/api/render", r#"{"client": "t", "generation": 1}"#);
     assert_eq!(full.status, 200, "{}", full.text());
@@ -204,7 +216,10 @@ fn serve_answers_every_endpoint() {
     );
     let round_trip = t.elapsed();
     let (pw, ph) = png_size(&preview.body);
-    assert!(pw < 960 && ph < 540 && pw > 100, "a reduced preview, {pw} × {ph}");
+    assert!(
+        pw < 960 && ph < 540 && pw > 100,
+        "a reduced preview, {pw} × {ph}"
+    );
     eprintln!(
         "preview {pw} × {ph}: render {} ms, round trip {:.1} ms",
         preview.header("x-render-ms").unwrap_or("?"),
@@ -232,7 +247,10 @@ fn serve_answers_every_endpoint() {
     assert_eq!(e.status, 200, "{}", e.text());
     let e = e.json();
     assert_eq!(e["explanation"]["pixel"], serde_json::json!([250, 300]));
-    assert!(e["explanation"]["samples"][0]["hit"].is_object(), "the red sphere");
+    assert!(
+        e["explanation"]["samples"][0]["hit"].is_object(),
+        "the red sphere"
+    );
     assert!(e["text"].as_str().unwrap().contains("N·L"));
 
     for kind in ["attenuation", "depth-cue"] {
@@ -241,9 +259,17 @@ fn serve_answers_every_endpoint() {
         assert_eq!(p.kind, "image/svg+xml");
         assert!(p.text().contains("<svg"));
     }
-    let toml = post(&s, "/api/scene.toml", r#"{"values": {"materials.gold.ks": 0.25}}"#);
+    let toml = post(
+        &s,
+        "/api/scene.toml",
+        r#"{"values": {"materials.gold.ks": 0.25}}"#,
+    );
     assert_eq!(toml.status, 200);
-    assert!(toml.header("content-disposition").unwrap().contains("attachment"));
+    assert!(
+        toml.header("content-disposition")
+            .unwrap()
+            .contains("attachment")
+    );
     assert!(toml.text().contains("ks = 0.25"), "{}", toml.text());
 }
 
@@ -252,18 +278,90 @@ fn serve_refuses_malformed_requests_and_paths() {
     let s = Server::start(None, &[]);
     let refusals: &[(&str, &str, &str, u16, &str)] = &[
         ("POST", "/api/render", "{not json", 400, "malformed"),
-        ("POST", "/api/render", r#"{"path": "/etc/passwd"}"#, 400, "unknown field"),
-        ("POST", "/api/render", r#"{"values": {"objects.0.mesh": "/etc/passwd"}}"#, 400, "no control"),
-        ("POST", "/api/render", r#"{"values": {"image.samples": 17}}"#, 400, "whole number"),
-        ("POST", "/api/render", r#"{"values": {"materials.gold.ka": 1.5}}"#, 400, "above 1"),
-        ("POST", "/api/render", r#"{"values": {"depth_cue.front": 50.0}}"#, 400, "front"),
-        ("POST", "/api/render", r#"{"values": {"render.backend": "gpu"}}"#, 400, "one of"),
-        ("POST", "/api/render", r#"{"image": "../x"}"#, 400, "not an image"),
-        ("POST", "/api/render", r#"{"client": "../../a b"}"#, 400, "client"),
-        ("POST", "/api/explain", r#"{"x": 5000, "y": 1}"#, 400, "outside"),
-        ("POST", "/api/explain", r#"{"x": -1, "y": 1}"#, 400, "malformed"),
-        ("POST", "/api/plot/..%2F..%2Fetc%2Fpasswd", "{}", 404, "no plot"),
-        ("POST", "/api/scene.toml", r#"{"values": {"lights.0.position": [1, "a", 2]}}"#, 400, "three"),
+        (
+            "POST",
+            "/api/render",
+            r#"{"path": "/etc/passwd"}"#,
+            400,
+            "unknown field",
+        ),
+        (
+            "POST",
+            "/api/render",
+            r#"{"values": {"objects.0.mesh": "/etc/passwd"}}"#,
+            400,
+            "no control",
+        ),
+        (
+            "POST",
+            "/api/render",
+            r#"{"values": {"image.samples": 17}}"#,
+            400,
+            "whole number",
+        ),
+        (
+            "POST",
+            "/api/render",
+            r#"{"values": {"materials.gold.ka": 1.5}}"#,
+            400,
+            "above 1",
+        ),
+        (
+            "POST",
+            "/api/render",
+            r#"{"values": {"depth_cue.front": 50.0}}"#,
+            400,
+            "front",
+        ),
+        (
+            "POST",
+            "/api/render",
+            r#"{"values": {"render.backend": "gpu"}}"#,
+            400,
+            "one of",
+        ),
+        (
+            "POST",
+            "/api/render",
+            r#"{"image": "../x"}"#,
+            400,
+            "not an image",
+        ),
+        (
+            "POST",
+            "/api/render",
+            r#"{"client": "../../a b"}"#,
+            400,
+            "client",
+        ),
+        (
+            "POST",
+            "/api/explain",
+            r#"{"x": 5000, "y": 1}"#,
+            400,
+            "outside",
+        ),
+        (
+            "POST",
+            "/api/explain",
+            r#"{"x": -1, "y": 1}"#,
+            400,
+            "malformed",
+        ),
+        (
+            "POST",
+            "/api/plot/..%2F..%2Fetc%2Fpasswd",
+            "{}",
+            404,
+            "no plot",
+        ),
+        (
+            "POST",
+            "/api/scene.toml",
+            r#"{"values": {"lights.0.position": [1, "a", 2]}}"#,
+            400,
+            "three",
+        ),
         ("GET", "/api/render", "", 405, ""),
         ("GET", "/../Cargo.toml", "", 404, ""),
         ("GET", "/%2e%2e/%2e%2e/etc/passwd", "", 404, ""),
@@ -271,13 +369,24 @@ fn serve_refuses_malformed_requests_and_paths() {
         ("GET", "/scenes/default.toml", "", 404, ""),
     ];
     for &(method, path, body, status, says) in refusals {
-        let r = if method == "GET" { get(&s, path) } else { post(&s, path, body) };
+        let r = if method == "GET" {
+            get(&s, path)
+        } else {
+            post(&s, path, body)
+        };
         assert_eq!(r.status, status, "{method} {path} {body}: {}", r.text());
-        assert!(r.text().contains(says), "{method} {path} {body}: {}", r.text());
+        assert!(
+            r.text().contains(says),
+            "{method} {path} {body}: {}",
+            r.text()
+        );
         assert!(!r.text().contains("root:"), "no file content leaks");
     }
     // The body limit.
-    let big = format!(r#"{{"values": {{}}, "client": "{}"}}"#, "a".repeat(300 * 1024));
+    let big = format!(
+        r#"{{"values": {{}}, "client": "{}"}}"#,
+        "a".repeat(300 * 1024)
+    );
     let r = post(&s, "/api/render", &big);
     assert_eq!(r.status, 413, "{}", r.text());
     // Still serving after every refusal.
@@ -318,9 +427,15 @@ fn serve_drops_superseded_renders() {
         })
         .collect();
     let results: Vec<(u64, u16)> = handles.into_iter().map(|h| h.join().unwrap()).collect();
-    assert!(results.iter().all(|(_, s)| *s == 200 || *s == 204), "{results:?}");
+    assert!(
+        results.iter().all(|(_, s)| *s == 200 || *s == 204),
+        "{results:?}"
+    );
     let rendered = results.iter().filter(|(_, s)| *s == 200).count();
-    assert!(rendered < 10, "superseded requests were dropped: {results:?}");
+    assert!(
+        rendered < 10,
+        "superseded requests were dropped: {results:?}"
+    );
     assert!(
         results.iter().any(|&(g, s)| g == 19 && s == 200),
         "the newest is rendered: {results:?}"
@@ -397,7 +512,10 @@ sphere = { center = [1.5, 0.5, 0.5], radius = 0.5 }
     let toml = post(&s, "/api/scene.toml", &format!(r#"{{"values": {values}}}"#));
     assert_eq!(toml.status, 200, "{}", toml.text());
     let text = toml.text();
-    assert!(text.contains("models/teapot.obj"), "the mesh keeps its path: {text}");
+    assert!(
+        text.contains("models/teapot.obj"),
+        "the mesh keeps its path: {text}"
+    );
     let saved = dir.join("edited.toml");
     std::fs::write(&saved, &text).unwrap();
     let out = dir.join("edited.png");
@@ -427,7 +545,13 @@ fn serve_stops_cleanly_and_warns_off_loopback() {
     assert!(warning.contains("warning"), "{warning}");
     assert!(s.url.starts_with("http://0.0.0.0:"));
     let pid = s.child.id().to_string();
-    assert!(Command::new("kill").args(["-TERM", &pid]).status().unwrap().success());
+    assert!(
+        Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
     let t = Instant::now();
     let code = loop {
         if let Some(status) = s.child.try_wait().unwrap() {
@@ -439,7 +563,10 @@ fn serve_stops_cleanly_and_warns_off_loopback() {
     assert_eq!(code, Some(143), "SIGTERM exits 143");
 
     let plain = Server::start(None, &[]);
-    assert!(plain.url.starts_with("http://127.0.0.1:"), "loopback by default");
+    assert!(
+        plain.url.starts_with("http://127.0.0.1:"),
+        "loopback by default"
+    );
     assert!(std::fs::read_to_string(&plain.stderr).unwrap().is_empty());
 
     let missing = Command::new(env!("CARGO_BIN_EXE_illume"))
@@ -457,7 +584,10 @@ fn serve_stops_cleanly_and_warns_off_loopback() {
 fn serve_page_works_in_chromium() {
     let browser_dir = super::repo().join("tests/browser");
     let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
-    let node = Command::new("node").arg("--version").output().is_ok_and(|o| o.status.success());
+    let node = Command::new("node")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
     let playwright = browser_dir.join("node_modules/playwright-core").is_dir();
     if !Path::new(&chromium).exists() || !node || !playwright {
         eprintln!(
