@@ -266,10 +266,11 @@ function lightRows(light) {
   rows.push(row(`L<sub>${light.index}</sub>`, v3(light.to_light), light.kind));
   rows.push(row("d", typeof light.distance === "number" ? fmt(light.distance) : esc(light.distance ?? "—")));
   rows.push(row("f<sub>att</sub>(d)", light.attenuation == null ? "—" : fmt(light.attenuation)));
-  rows.push(row("N·L", fmt(light.n_dot_l), `θ = ${fmt(light.theta_degrees)}°`));
+  rows.push(row("N·L", `${fmt(light.n_dot_l)} <span class="note">θ = ${fmt(light.theta_degrees)}°</span>`));
   if (spec[1] != null) {
     rows.push(row(spec[2], v3(spec[3])));
-    rows.push(row(spec[0], fmt(spec[1]), light.specular_factor != null ? `(${spec[0]})<sup>n</sup> = ${fmt(light.specular_factor)}` : ""));
+    const factor = light.specular_factor != null ? ` <span class="note">(${spec[0]})<sup>n</sup> = ${fmt(light.specular_factor)}</span>` : "";
+    rows.push(row(spec[0], fmt(spec[1]) + factor));
   }
   if (light.visible === false) rows.push(row("visible", "no (in shadow)"));
   rows.push(row("f<sub>att</sub>·I<sub>p</sub>·k<sub>d</sub>·max(N·L, 0)", swatch(light.diffuse) + v3(light.diffuse)));
@@ -282,7 +283,7 @@ function renderExplanation(data) {
   const samples = e.samples;
   const s = samples[Math.min(state.sample, samples.length - 1)];
   let html = `<p><b>pixel (${e.pixel.join(", ")})</b> · ${esc(e.backend)} · ${esc(e.shading)} · ${samples.length} sample${samples.length > 1 ? "s" : ""}</p>`;
-  html += `<table>${row("I (pixel)", swatch(e.clamped) + v3(e.value), `8-bit (${e.rgb8.join(", ")})`)}</table>`;
+  html += `<table>${row("I", swatch(e.clamped) + v3(e.value), "the pixel")}${row("", `8-bit (${e.rgb8.join(", ")})`)}</table>`;
   if (samples.length > 1) {
     html += `<select id="sample-select" aria-label="sample">${samples.map((x, i) => `<option value="${i}" ${i === state.sample ? "selected" : ""}>sample ${i + 1} at (${x.offset.map(fmt).join(", ")})</option>`).join("")}</select>`;
   }

@@ -117,7 +117,7 @@ try {
   const text = await page.textContent("#explanation");
   check(/N·L/.test(text) && /fatt|f att|att/.test(text.replace(/\s+/g, " ")), "the explanation names N·L and f_att");
   check(/Ia·ka|I a·k a|ambient/.test(text), "the explanation shows the ambient term");
-  if (shots) await page.screenshot({ path: join(shots, "explain.png") });
+  if (shots) await page.screenshot({ path: join(shots, "explain.png"), fullPage: true });
 
   // The explanation follows a parameter change.
   const explained = await page.textContent("#explanation");

@@ -562,12 +562,32 @@ fn serve_stops_cleanly_and_warns_off_loopback() {
     };
     assert_eq!(code, Some(143), "SIGTERM exits 143");
 
-    let plain = Server::start(None, &[]);
+    let mut plain = Server::start(None, &[]);
     assert!(
         plain.url.starts_with("http://127.0.0.1:"),
         "loopback by default"
     );
     assert!(std::fs::read_to_string(&plain.stderr).unwrap().is_empty());
+    // Ctrl-C, with a keep-alive connection open: a clean stop all the same.
+    let keep = agent();
+    assert_eq!(reply(keep.get(plain.at("/api/scene")).call()).status, 200);
+    let pid = plain.child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let t = Instant::now();
+    let code = loop {
+        if let Some(status) = plain.child.try_wait().unwrap() {
+            break status.code();
+        }
+        assert!(t.elapsed() < Duration::from_secs(10), "stopped within 10 s");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(code, Some(130), "Ctrl-C exits 130");
 
     let missing = Command::new(env!("CARGO_BIN_EXE_illume"))
         .args(["serve", "no/such/scene.toml", "--port", "0"])
