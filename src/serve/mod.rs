@@ -45,7 +45,7 @@ pub const MAX_BODY_BYTES: usize = 256 * 1024;
 /// The largest image side the server renders.
 pub const MAX_SERVE_SIZE: u32 = 4096;
 /// The preview renders about this many pixels, one sample each.
-pub const PREVIEW_PIXELS: u32 = 240 * 136;
+pub const PREVIEW_PIXELS: u32 = 480 * 270;
 
 const INDEX_HTML: &str = include_str!("../../web/index.html");
 const APP_JS: &str = include_str!("../../web/app.js");

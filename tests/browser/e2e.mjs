@@ -9,7 +9,7 @@
 
 import { chromium } from "playwright-core";
 import { createHash } from "node:crypto";
-import { mkdtempSync, rmSync } from "node:fs";
+import { mkdtempSync, readFileSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { join } from "node:path";
 
@@ -135,6 +135,14 @@ try {
   await page.selectOption("#image-select", "diffuse");
   await fullImageAfter(page, generation);
   check((await imageHash(page)) !== full, "the diffuse term image differs from the image");
+
+  // Save: the scene as TOML (with the edits) and the image as PNG.
+  const [toml] = await Promise.all([page.waitForEvent("download"), page.click("#save-toml")]);
+  const saved = readFileSync(await toml.path(), "utf8");
+  check(toml.suggestedFilename().endsWith(".toml") && /\[\[lights\]\]/.test(saved) && /specular = "blinn"/.test(saved), `Save scene downloads the edited TOML (${toml.suggestedFilename()})`);
+  const [png] = await Promise.all([page.waitForEvent("download"), page.click("#save-png")]);
+  const bytes = readFileSync(await png.path());
+  check(bytes.subarray(1, 4).toString() === "PNG" && png.suggestedFilename() === "illume.diffuse.png", `Save image downloads the PNG shown (${png.suggestedFilename()})`);
 
   check(foreign.length === 0, `no request left the server (${foreign.join(", ") || "none"})`);
   check(errors.length === 0, `no script errors (${errors.join("; ") || "none"})`);
