@@ -595,6 +595,77 @@ impl Controls {
     }
 }
 
+/// A scene file's TOML as text laid out as `docs/scene-format.md` writes it:
+/// the tables in the reference's order, `[[lights]]` and `[[objects]]`
+/// blocks, `[materials.NAME]` sections, and small tables (`attenuation`,
+/// `sphere`, `transform`, `terms`) inline.
+pub fn scene_text(doc: &Table) -> String {
+    const ORDER: [&str; 8] = [
+        "image",
+        "camera",
+        "render",
+        "ambient",
+        "depth_cue",
+        "lights",
+        "materials",
+        "objects",
+    ];
+    let mut keys: Vec<&String> = doc.keys().collect();
+    keys.sort_by_key(|k| ORDER.iter().position(|o| o == k).unwrap_or(ORDER.len()));
+    let mut out = String::new();
+    let lines = |out: &mut String, t: &Table| {
+        for (k, v) in t {
+            out.push_str(&format!("{} = {v}\n", key(k)));
+        }
+    };
+    // Top-level values first: they cannot follow a table header.
+    for k in &keys {
+        let v = &doc[k.as_str()];
+        if !matches!(v, Toml::Table(_)) && !is_table_array(v) {
+            out.push_str(&format!("{} = {v}\n", key(k)));
+        }
+    }
+    for k in keys {
+        match &doc[k.as_str()] {
+            Toml::Table(t) if k == "materials" && t.values().all(|v| v.is_table()) => {
+                for (name, m) in t {
+                    out.push_str(&format!("\n[{}.{}]\n", key(k), key(name)));
+                    lines(&mut out, m.as_table().expect("a table"));
+                }
+            }
+            Toml::Table(t) => {
+                out.push_str(&format!("\n[{}]\n", key(k)));
+                lines(&mut out, t);
+            }
+            v if is_table_array(v) => {
+                for item in v.as_array().expect("an array") {
+                    out.push_str(&format!("\n[[{}]]\n", key(k)));
+                    lines(&mut out, item.as_table().expect("a table"));
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+fn is_table_array(v: &Toml) -> bool {
+    v.as_array()
+        .is_some_and(|a| !a.is_empty() && a.iter().all(Toml::is_table))
+}
+
+/// A key, bare where TOML allows it, quoted otherwise.
+fn key(k: &str) -> String {
+    if !k.is_empty()
+        && k.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        k.to_string()
+    } else {
+        Toml::String(k.to_string()).to_string()
+    }
+}
+
 /// Refuses a value of the wrong type for its control.
 fn check(c: &Control, v: &Json) -> Result<(), String> {
     let finite = |x: &Json| x.as_f64().is_some_and(f64::is_finite);
@@ -767,6 +838,29 @@ mod tests {
         let off: serde_json::Map<String, Json> =
             serde_json::from_str(r#"{"depth_cue.enabled": false}"#).unwrap();
         assert!(!c.apply(&off).unwrap().contains_key("depth_cue"));
+    }
+
+    #[test]
+    fn scene_text_reads_back_as_the_same_document() {
+        let c = controls();
+        let doc = c.apply(&Default::default()).unwrap();
+        let text = scene_text(&doc);
+        assert!(text.contains("[[lights]]") && text.contains("[materials.gold]"));
+        assert!(
+            text.contains("attenuation = { c1 = 1.0, c2 = 0.02, c3 = 0.002 }"),
+            "{text}"
+        );
+        let back: Table = text.parse().unwrap();
+        assert_eq!(back, doc);
+        let mut odd = Table::new();
+        odd.insert(
+            "materials".into(),
+            Toml::Table(Table::from_iter([(
+                "two words".to_string(),
+                Toml::Table(Table::from_iter([("ka".to_string(), Toml::Float(0.5))])),
+            )])),
+        );
+        assert_eq!(scene_text(&odd).parse::<Table>().unwrap(), odd);
     }
 
     #[test]

@@ -141,7 +141,7 @@ impl Served {
     /// The edited scene file's text: `values` applied to the loaded TOML.
     pub fn toml(&self, values: &serde_json::Map<String, Json>) -> Result<String, String> {
         let doc = self.controls.apply(values)?;
-        toml::to_string(&doc).map_err(|e| format!("cannot write the scene as TOML: {e}"))
+        Ok(controls::scene_text(&doc))
     }
 
     /// The edited scene, parsed from [`Served::toml`]'s text as `illume render` would.
