@@ -516,7 +516,7 @@ async fn save_toml(
                 format!("attachment; filename=\"{stem}-edited.toml\""),
             ),
         ],
-        from + &text,
+        from + text.trim_start(),
     )
         .into_response())
 }

@@ -536,6 +536,39 @@ sphere = { center = [1.5, 0.5, 0.5], radius = 0.5 }
     // And it differs from the unedited scene.
     let plain = post(&s, "/api/render", r#"{"client": "s", "generation": 2}"#);
     assert_ne!(plain.body, image.body);
+
+    // The embedded default scene, saved into a scenes/ folder beside assets/.
+    let d = Server::start(None, &[]);
+    let values = r#"{"materials.gold.ks": 0.3, "lights.1.position": [5.0, 2.0, 3.0],
+        "depth_cue.curve": "smoothstep", "render.specular": "blinn", "image.samples": 1}"#;
+    let image = post(
+        &d,
+        "/api/render",
+        &format!(r#"{{"client": "d", "generation": 1, "values": {values}}}"#),
+    );
+    let toml = post(&d, "/api/scene.toml", &format!(r#"{{"values": {values}}}"#));
+    std::fs::create_dir_all(dir.join("scenes")).unwrap();
+    std::fs::create_dir_all(dir.join("assets")).unwrap();
+    std::fs::copy(
+        super::repo().join("assets/teapot.obj"),
+        dir.join("assets/teapot.obj"),
+    )
+    .unwrap();
+    let saved = dir.join("scenes/default-edited.toml");
+    std::fs::write(&saved, toml.text()).unwrap();
+    let out = dir.join("default-edited.png");
+    let status = Command::new(env!("CARGO_BIN_EXE_illume"))
+        .args(["render", "-q"])
+        .arg(&saved)
+        .arg("-o")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(
+        std::fs::read(&out).unwrap() == image.body,
+        "the saved default scene renders bit for bit as served"
+    );
 }
 
 #[test]
