@@ -492,7 +492,7 @@ fn serve(args: ServeArgs) -> Result<()> {
             std::process::exit(2);
         }
         Err(e) => bail!(
-            "cannot serve on {}:{}: {e}",
+            "cannot serve on {}:{}: {e}\n  fix: pick another port with --port N (0: any free port)",
             options.addr.ip(),
             options.addr.port()
         ),
