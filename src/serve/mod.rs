@@ -543,11 +543,13 @@ pub fn run(options: &Options, on_ready: impl FnOnce(SocketAddr)) -> Result<Stop,
         .build()?;
     runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(options.addr).await?;
+        // The handlers are in place before the URL is printed, so that a
+        // signal sent as soon as it appears still stops the server cleanly.
+        let signals = Signals::install()?;
         on_ready(listener.local_addr()?);
         let (tx, rx) = tokio::sync::oneshot::channel();
         let signal = async move {
-            let stop = stop_signal().await;
-            let _ = tx.send(stop);
+            let _ = tx.send(signals.wait().await);
         };
         axum::serve(listener, router(app))
             .with_graceful_shutdown(signal)
@@ -556,25 +558,44 @@ pub fn run(options: &Options, on_ready: impl FnOnce(SocketAddr)) -> Result<Stop,
     })
 }
 
-async fn stop_signal() -> Stop {
+/// SIGINT and SIGTERM, listened for from the moment they are installed.
+struct Signals {
     #[cfg(unix)]
-    {
-        use tokio::signal::unix::{SignalKind, signal};
-        let mut term = match signal(SignalKind::terminate()) {
-            Ok(s) => s,
-            Err(_) => {
-                let _ = tokio::signal::ctrl_c().await;
-                return Stop::Interrupt;
-            }
-        };
-        tokio::select! {
-            _ = tokio::signal::ctrl_c() => Stop::Interrupt,
-            _ = term.recv() => Stop::Terminate,
+    interrupt: tokio::signal::unix::Signal,
+    #[cfg(unix)]
+    terminate: tokio::signal::unix::Signal,
+}
+
+impl Signals {
+    fn install() -> std::io::Result<Signals> {
+        #[cfg(unix)]
+        {
+            use tokio::signal::unix::{SignalKind, signal};
+            Ok(Signals {
+                interrupt: signal(SignalKind::interrupt())?,
+                terminate: signal(SignalKind::terminate())?,
+            })
         }
+        #[cfg(not(unix))]
+        Ok(Signals {})
     }
-    #[cfg(not(unix))]
-    {
-        let _ = tokio::signal::ctrl_c().await;
-        Stop::Interrupt
+
+    async fn wait(self) -> Stop {
+        #[cfg(unix)]
+        {
+            let Signals {
+                mut interrupt,
+                mut terminate,
+            } = self;
+            tokio::select! {
+                _ = interrupt.recv() => Stop::Interrupt,
+                _ = terminate.recv() => Stop::Terminate,
+            }
+        }
+        #[cfg(not(unix))]
+        {
+            let _ = tokio::signal::ctrl_c().await;
+            Stop::Interrupt
+        }
     }
 }
