@@ -134,6 +134,7 @@ function buildControl(control, folder) {
       break;
     }
     case "bool": {
+      row.classList.add("bool");
       const box = document.createElement("input");
       box.type = "checkbox";
       box.checked = control.value;
