@@ -17,8 +17,8 @@ pub use self::gltf::{
 };
 pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
 pub use image_out::{
-    ImageFormat, OutputFile, aov_for_8bit, aov_path, encode_image, read_png, remove_partial_files,
-    write_image,
+    ImageFormat, OutputFile, aov_for_8bit, aov_path, encode_image, png_bytes, read_png,
+    remove_partial_files, write_image,
 };
 pub use mesh_scene::{
     FILL_LIGHT_INTENSITY, KEY_LIGHT_INTENSITY, MESH_CREASE_ANGLE_DEGREES, MESH_SCENE_AMBIENT,
@@ -28,7 +28,8 @@ pub use mesh_scene::{
 pub use obj::load_obj;
 pub use ply::load_ply;
 pub use scene_file::{
-    DEFAULT_SCENE, MeshLoader, load_scene, load_scene_with_meshes, parse_scene, read_scene_from,
+    DEFAULT_SCENE, MeshLoader, load_scene, load_scene_with_meshes, parse_scene,
+    parse_scene_with_meshes, read_scene_from,
 };
 
 use crate::scene::{Material, Mesh};

@@ -16,6 +16,7 @@ mod plot;
 mod polygons;
 mod properties;
 mod scenes;
+mod serve;
 mod trace;
 
 use glam::Vec3;
