@@ -258,6 +258,11 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
     let mut values: Vec<f64> = Vec::new();
     let mut list: Vec<f64> = Vec::new();
     for (ei, element) in elements.iter().enumerate() {
+        // A binary element without properties takes no bytes, whatever its count
+        // (found by fuzzing: a count of 10¹⁴ spun for hours reading nothing).
+        if element.properties.is_empty() && reader.format != Format::Ascii {
+            continue;
+        }
         for record in 0..element.count {
             let here = reader.location(&element.name, record);
             // The file ending early means the header's count is wrong (or the
@@ -550,6 +555,26 @@ mod tests {
         let text = format!("{HEADER}0 0 0 1\n");
         let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap_err();
         assert!(e.message.contains("ends"), "{e}");
+    }
+
+    #[test]
+    fn a_huge_binary_element_without_properties_takes_no_time() {
+        // A fuzzer's find: an element with no properties and a count of 1.3·10¹⁴.
+        let mut file = b"ply\nformat binary_little_endian 1.0\nelement junk 133712154934787\n\
+            element vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+            element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+            .to_vec();
+        for v in [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
+            file.extend(v.to_le_bytes());
+        }
+        file.push(3);
+        for i in [0i32, 1, 2] {
+            file.extend(i.to_le_bytes());
+        }
+        let start = std::time::Instant::now();
+        let mesh = load_ply(&file, Path::new("junk.ply"), 60.0).unwrap();
+        assert_eq!(mesh.triangles.len(), 1);
+        assert!(start.elapsed().as_secs() < 1);
     }
 
     #[test]

@@ -7,6 +7,7 @@ mod batch;
 mod cli;
 mod explain;
 mod fit;
+mod fuzz_crashers;
 mod gallery;
 mod gltf;
 mod golden;

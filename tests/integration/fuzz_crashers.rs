@@ -1,0 +1,48 @@
+//! Inputs the fuzzers (fuzz/, see fuzz/README.md) found to crash, hang or
+//! exhaust memory, kept in `tests/fuzz-crashers/<target>/`: each must now be
+//! read, accepted or refused, quickly and without a panic.
+
+use super::*;
+use std::time::{Duration, Instant};
+
+fn each_crasher(target: &str, run: impl Fn(&[u8])) {
+    let dir = repo().join("tests/fuzz-crashers").join(target);
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let bytes = std::fs::read(entry.path()).unwrap();
+        let start = Instant::now();
+        run(&bytes);
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "{}: took {:?}",
+            entry.path().display(),
+            start.elapsed()
+        );
+    }
+}
+
+#[test]
+fn ply_crashers_are_handled() {
+    each_crasher("ply", |b| {
+        let _ = illume::io::load_ply(b, Path::new("crasher.ply"), 60.0);
+    });
+}
+
+#[test]
+fn scene_crashers_are_handled() {
+    each_crasher("scene", |b| {
+        if let Ok(t) = std::str::from_utf8(b) {
+            let _ = illume::io::parse_scene(t, Path::new("crasher.toml"), None);
+        }
+    });
+}
+
+#[test]
+fn obj_crashers_are_handled() {
+    each_crasher("obj", |b| {
+        let text = String::from_utf8_lossy(b);
+        let _ = illume::io::load_obj(&text, Path::new("crasher.obj"), 60.0, None);
+    });
+}
