@@ -98,7 +98,7 @@ impl MeshBuilder {
     }
 
     /// Cuts the polygons into triangles (a fan if convex, else ear clipping:
-    /// [`super::triangulate`]) and computes missing normals with the given
+    /// `scene::triangulate`) and computes missing normals with the given
     /// crease angle (degrees) unless the file has smoothing groups.
     pub fn build(self, crease_angle_degrees: f32) -> (Mesh, NormalSource) {
         let n_poly = self.polygon_start.len();
