@@ -102,6 +102,18 @@ pub(super) fn depth_cue(
     })
 }
 
+/// A key this kind of light cannot do without, or an error at the light's line.
+fn required<'k>(
+    ctx: &Ctx,
+    light: &std::ops::Range<usize>,
+    key: &'k Option<S<[f32; 3]>>,
+    message: &str,
+    fix: &str,
+) -> Result<&'k S<[f32; 3]>, FileError> {
+    key.as_ref()
+        .ok_or_else(|| ctx.err(ErrorKind::Missing, light, message, fix))
+}
+
 /// The `[[lights]]` array.
 pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileError> {
     let mut lights = Vec::new();
@@ -132,16 +144,22 @@ pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileE
                 ));
             }
         }
+        // Point and spot lights attenuate with distance; none by default.
+        let light_attenuation = || -> Result<Attenuation, FileError> {
+            Ok(r.attenuation
+                .as_ref()
+                .map(|a| attenuation(ctx, a))
+                .transpose()?
+                .unwrap_or_default())
+        };
+        let required = |key, message, fix| required(ctx, &l.span(), key, message, fix);
         lights.push(match kind {
             RawLightKind::Point => {
-                let Some(p) = &r.position else {
-                    return Err(ctx.err(
-                        ErrorKind::Missing,
-                        &l.span(),
-                        "a point light needs `position`",
-                        "add position = [x, y, z], or kind = \"directional\" with a direction",
-                    ));
-                };
+                let p = required(
+                    &r.position,
+                    "a point light needs `position`",
+                    "add position = [x, y, z], or kind = \"directional\" with a direction",
+                )?;
                 if let Some(d) = &r.direction {
                     return Err(ctx.err(
                         ErrorKind::Conflict,
@@ -153,53 +171,34 @@ pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileE
                 Light::Point {
                     position: ctx.finite3(p, "light position")?,
                     intensity,
-                    attenuation: r
-                        .attenuation
-                        .as_ref()
-                        .map(|a| attenuation(ctx, a))
-                        .transpose()?
-                        .unwrap_or_default(),
+                    attenuation: light_attenuation()?,
                 }
             }
             RawLightKind::Spot => {
-                let Some(p) = &r.position else {
-                    return Err(ctx.err(
-                        ErrorKind::Missing,
-                        &l.span(),
-                        "a spot light needs `position`",
-                        "add position = [x, y, z], where the light is",
-                    ));
-                };
-                let Some(d) = &r.direction else {
-                    return Err(ctx.err(
-                        ErrorKind::Missing,
-                        &l.span(),
-                        "a spot light needs `direction`, its axis",
-                        "add direction = [x, y, z], from the light into the scene",
-                    ));
-                };
+                let p = required(
+                    &r.position,
+                    "a spot light needs `position`",
+                    "add position = [x, y, z], where the light is",
+                )?;
+                let d = required(
+                    &r.direction,
+                    "a spot light needs `direction`, its axis",
+                    "add direction = [x, y, z], from the light into the scene",
+                )?;
                 Light::Spot {
                     position: ctx.finite3(p, "light position")?,
                     direction: unit_direction(ctx, d)?,
                     intensity,
-                    attenuation: r
-                        .attenuation
-                        .as_ref()
-                        .map(|a| attenuation(ctx, a))
-                        .transpose()?
-                        .unwrap_or_default(),
+                    attenuation: light_attenuation()?,
                     cone: spot_cone(ctx, l)?,
                 }
             }
             RawLightKind::Directional => {
-                let Some(d) = &r.direction else {
-                    return Err(ctx.err(
-                        ErrorKind::Missing,
-                        &l.span(),
-                        "a directional light needs `direction`",
-                        "add direction = [x, y, z], the way the light travels",
-                    ));
-                };
+                let d = required(
+                    &r.direction,
+                    "a directional light needs `direction`",
+                    "add direction = [x, y, z], the way the light travels",
+                )?;
                 if let Some(p) = &r.position {
                     return Err(ctx.err(
                         ErrorKind::Conflict,
