@@ -146,7 +146,26 @@ fn gltf_error(path: &Path, e: gltf::Error) -> FileError {
 
 /// Loads a `.gltf` or `.glb` file. Normals the file lacks are computed with
 /// the crease angle (degrees), as for OBJ and PLY.
+///
+/// The `gltf` crate can panic on some malformed files (fuzzing found an index
+/// out of bounds in its mesh validation, gltf-json 1.4.1): such a panic is
+/// caught, silently, and reported as a malformed file.
 pub fn load_gltf(path: &Path, crease_angle_degrees: f32) -> Result<GltfScene, FileError> {
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let result = std::panic::catch_unwind(|| load_gltf_unguarded(path, crease_angle_degrees));
+    std::panic::set_hook(hook);
+    result.unwrap_or_else(|_| {
+        Err(FileError::new(
+            path,
+            None,
+            "the glTF file is malformed (its validation failed inside the gltf reader)",
+            "check the file with the Khronos glTF validator, or export it again",
+        ))
+    })
+}
+
+fn load_gltf_unguarded(path: &Path, crease_angle_degrees: f32) -> Result<GltfScene, FileError> {
     let bytes = std::fs::read(path).map_err(|e| super::read_error(path, &e))?;
     let text_start = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&bytes);
     let gltf::Gltf { document, blob } =

@@ -46,3 +46,18 @@ fn obj_crashers_are_handled() {
         let _ = illume::io::load_obj(&text, Path::new("crasher.obj"), 60.0, None);
     });
 }
+
+#[test]
+fn gltf_crashers_are_handled() {
+    let dir = temp_dir_in("fuzz", "gltf");
+    each_crasher("gltf", |b| {
+        let name = if b.starts_with(b"glTF") {
+            "c.glb"
+        } else {
+            "c.gltf"
+        };
+        std::fs::write(dir.join(name), b).unwrap();
+        let r = illume::io::load_mesh(&dir.join(name), 60.0, true);
+        assert!(r.is_err(), "a malformed glTF is refused");
+    });
+}
