@@ -4,7 +4,8 @@
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
-const OBJ: &str = "mtllib fuzz.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\nusemtl b\nf 1 3 2\n";
+const OBJ: &str =
+    "mtllib fuzz.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\nusemtl b\nf 1 3 2\n";
 
 fuzz_target!(|data: &[u8]| {
     let mtl = String::from_utf8_lossy(data).into_owned();

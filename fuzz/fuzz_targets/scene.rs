@@ -17,7 +17,10 @@ fuzz_target!(|data: &[u8]| {
     scene.image.height = scene.image.height.min(12);
     scene.image.samples = scene.image.samples.min(2);
     scene.render.max_depth = scene.render.max_depth.min(2);
-    for backend in [illume::scene::Backend::Raster, illume::scene::Backend::Trace] {
+    for backend in [
+        illume::scene::Backend::Raster,
+        illume::scene::Backend::Trace,
+    ] {
         scene.render.backend = backend;
         let film = illume::render(&scene, &illume::NoProgress).film;
         assert!(film.pixels.iter().all(|p| !p.is_nan()), "NaN in the image");
