@@ -31,7 +31,7 @@ pub use record::{
 use crate::math::Rgb;
 use crate::scene::{
     Ambient, AmbientField, Attenuation, DepthCue, DepthCueCurve, Light, Material, Scene,
-    SpecularModel, SpotCone, Terms,
+    SpecularModel, SpotCone, Terms, Tint,
 };
 use glam::Vec3;
 
@@ -55,6 +55,9 @@ pub struct SurfaceSample<'a> {
     pub to_viewer: Vec3,
     /// The material at P.
     pub material: &'a Material,
+    /// What the textures and vertex colours at P multiply k_a, k_d and k_s by
+    /// ([`Tint::NONE`] where there are none).
+    pub tint: Tint,
 }
 
 /// One light as seen from a surface point.
@@ -132,6 +135,24 @@ pub struct TermContributions {
 }
 
 impl TermContributions {
+    /// The terms with k_a, k_d and k_s multiplied by `tint` after the fact
+    /// (the model is linear in each): how flat and Gouraud shading apply a
+    /// texture per pixel to intensities computed elsewhere. An unlit
+    /// material's colour (its `emission` here) follows k_d.
+    #[inline]
+    pub fn tinted(self, tint: Tint, unlit: bool) -> TermContributions {
+        TermContributions {
+            ambient: self.ambient * tint.ambient,
+            diffuse: self.diffuse * tint.diffuse,
+            specular: self.specular * tint.specular,
+            emission: if unlit {
+                self.emission * tint.diffuse
+            } else {
+                self.emission
+            },
+        }
+    }
+
     /// The intensity I: the sum of the terms.
     #[inline]
     pub fn total(&self) -> Rgb {
@@ -197,9 +218,11 @@ pub fn shade_terms_observed<O: Observer>(
 ) -> TermContributions {
     let m = sample.material;
     let terms = lighting.terms;
+    let tint = sample.tint;
+    let kd = m.kd * tint.diffuse;
     if m.unlit {
         return TermContributions {
-            emission: if terms.emission { m.kd } else { Rgb::ZERO },
+            emission: if terms.emission { kd } else { Rgb::ZERO },
             ..Default::default()
         };
     }
@@ -212,11 +235,12 @@ pub fn shade_terms_observed<O: Observer>(
         ..Default::default()
     };
     if terms.ambient {
-        out.ambient = ambient_at(lighting.ambient, sample.position) * m.ka;
+        out.ambient = ambient_at(lighting.ambient, sample.position) * m.ka * tint.ambient;
     }
     if !(terms.diffuse || terms.specular || O::WANTS_DETAIL) {
         return out;
     }
+    let ks = m.ks * tint.specular;
     let n = sample.normal;
     let v = sample.to_viewer;
     let model = m.specular.unwrap_or(lighting.specular);
@@ -239,13 +263,13 @@ pub fn shade_terms_observed<O: Observer>(
         };
         if visible {
             if terms.diffuse {
-                record.diffuse = ls.radiance * m.kd * n_dot_l;
+                record.diffuse = ls.radiance * kd * n_dot_l;
                 out.diffuse += record.diffuse;
             }
-            if terms.specular && (m.ks != Rgb::ZERO || O::WANTS_DETAIL) {
+            if terms.specular && (ks != Rgb::ZERO || O::WANTS_DETAIL) {
                 let h = highlight(model, n, ls.to_light, v, m.shininess);
-                if m.ks != Rgb::ZERO {
-                    record.specular = ls.radiance * m.ks * h.factor;
+                if ks != Rgb::ZERO {
+                    record.specular = ls.radiance * ks * h.factor;
                     out.specular += record.specular;
                 }
                 record.highlight = Some(h);
@@ -656,6 +680,7 @@ mod tests {
             normal: Vec3::Y,
             to_viewer: Vec3::Z,
             material: &m,
+            tint: Tint::NONE,
         };
         let i = shade(&s, &lighting(&lights, &ambient), &AlwaysVisible);
         // kd · I / d² with d = 2.
@@ -685,6 +710,7 @@ mod tests {
             normal: Vec3::Y,
             to_viewer: Vec3::Y,
             material: &m,
+            tint: Tint::NONE,
         };
         let i = shade(&s, &lighting(&lights, &ambient), &AlwaysVisible);
         assert!(close(i, m.kd * 0.5), "{i}");
@@ -704,6 +730,7 @@ mod tests {
             normal: Vec3::Z,
             to_viewer: Vec3::Z,
             material: &m,
+            tint: Tint::NONE,
         };
         let t = shade_terms(&s, &lighting(&lights, &ambient), &AlwaysVisible);
         assert!(close(t.ambient, Rgb::new(0.15, 0.1, 0.05)));
@@ -756,6 +783,7 @@ mod tests {
             normal: Vec3::Y,
             to_viewer: -Vec3::Y,
             material: &m,
+            tint: Tint::NONE,
         };
         let t = shade_terms(&s, &lighting(&lights, &ambient), &AlwaysVisible);
         assert_eq!(t.diffuse, Rgb::ZERO);
@@ -823,6 +851,7 @@ mod tests {
             normal: Vec3::Y,
             to_viewer: Vec3::Y,
             material: &m,
+            tint: Tint::NONE,
         };
         let i = shade(&s, &lighting(&lights, &ambient), &AlwaysVisible);
         assert!(i.is_finite());
@@ -930,6 +959,7 @@ mod tests {
             normal: Vec3::Z,
             to_viewer: Vec3::Z,
             material: &m,
+            tint: Tint::NONE,
         };
         let all = shade_terms(&s, &lighting(&lights, &ambient), &AlwaysVisible);
         for (off, pick) in [
@@ -978,6 +1008,7 @@ mod tests {
             normal: Vec3::Z,
             to_viewer: Vec3::Z,
             material: &m,
+            tint: Tint::NONE,
         };
         assert_eq!(shade(&s, &lighting(&[], &ambient), &AlwaysVisible), m.kd);
     }
@@ -1090,6 +1121,7 @@ mod tests {
             normal: Vec3::Y,
             to_viewer: Vec3::Y,
             material: &m,
+            tint: Tint::NONE,
         };
         let i = shade(&s, &lighting(&lights, &ambient), &AlwaysVisible);
         let n_dot_l = 2.0 / 5f32.sqrt();

@@ -5,7 +5,7 @@
 
 use super::{LightTerm, TermContributions};
 use crate::math::Rgb;
-use crate::scene::Aov;
+use crate::scene::{Aov, Tint};
 use glam::{Vec2, Vec3};
 
 /// One sample of a pixel: what it hit and every quantity of the model there.
@@ -53,6 +53,12 @@ pub struct HitRecord {
     pub depth: f32,
     /// Whether the surface was seen from behind (culling off: lit with its normal turned).
     pub back_face: bool,
+    /// The texture coordinates at P, where the surface has them.
+    pub uv: Option<Vec2>,
+    /// What the textures (and, per sample, the vertex colours) multiplied
+    /// k_a, k_d and k_s by at this sample; flat and Gouraud shading apply
+    /// vertex colours where they evaluate the model and the textures here.
+    pub tint: Tint,
 }
 
 /// Flat and Gouraud shading: where the model was evaluated, and how the

@@ -11,12 +11,17 @@
 
 use super::{ErrorKind, FileError, MeshPart};
 use crate::math::{Aabb, Rgb};
-use crate::scene::{Attenuation, Camera, Light, Material, MeshBuilder, Projection, SpotCone};
-use glam::{Mat3, Mat4, Vec3};
+use crate::scene::{
+    Attenuation, Camera, Light, Material, MeshBuilder, Projection, SpotCone, Texture, TextureMap,
+    Wrap,
+};
+use glam::{Mat3, Mat4, Vec2, Vec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::khr_lights_punctual::Kind;
 use gltf::mesh::Mode;
+use std::collections::HashMap;
 use std::path::Path;
+use std::sync::Arc;
 
 /// What a glTF file holds that illume can show.
 #[derive(Clone, Debug)]
@@ -176,6 +181,8 @@ fn load_gltf_unguarded(path: &Path, crease_angle_degrees: f32) -> Result<GltfSce
 
     let mut loader = Loader {
         path,
+        base: base.unwrap_or(Path::new(".")).to_path_buf(),
+        textures: HashMap::new(),
         buffers: &buffers,
         crease: crease_angle_degrees,
         out: GltfScene {
@@ -227,6 +234,10 @@ const MAX_NODE_DEPTH: usize = 256;
 
 struct Loader<'a> {
     path: &'a Path,
+    /// The folder that relative URIs start from.
+    base: std::path::PathBuf,
+    /// Images decoded so far, by index.
+    textures: HashMap<usize, Arc<Texture>>,
     buffers: &'a [gltf::buffer::Data],
     crease: f32,
     out: GltfScene,
@@ -342,6 +353,70 @@ impl<'a> Loader<'a> {
                     .then_some(n)
             }
         };
+        let gm = primitive.material();
+        let base_texture = gm.pbr_metallic_roughness().base_color_texture();
+        let set = base_texture.as_ref().map_or(0, |t| t.tex_coord());
+        let uvs: Option<Vec<Vec2>> = match primitive.get(&gltf::Semantic::TexCoords(set)) {
+            Some(a) if base_texture.is_some() => {
+                self.check_accessor(
+                    &what,
+                    "TEXCOORD",
+                    &a,
+                    &[DataType::F32, DataType::U8, DataType::U16],
+                    Dimensions::Vec2,
+                )?;
+                let t: Vec<Vec2> = reader
+                    .read_tex_coords(set)
+                    .map(|it| it.into_f32().map(Vec2::from).collect())
+                    .unwrap_or_default();
+                if t.len() != count {
+                    return Err(self.outside(&what, "TEXCOORD"));
+                }
+                Some(
+                    t.into_iter()
+                        .map(|v| if v.is_finite() { v } else { Vec2::ZERO })
+                        .collect(),
+                )
+            }
+            _ => None,
+        };
+        let colors: Option<Vec<Rgb>> = match primitive.get(&gltf::Semantic::Colors(0)) {
+            Some(a) => {
+                self.check_accessor(
+                    &what,
+                    "COLOR_0",
+                    &a,
+                    &[DataType::F32, DataType::U8, DataType::U16],
+                    a.dimensions(),
+                )?;
+                if !matches!(a.dimensions(), Dimensions::Vec3 | Dimensions::Vec4) {
+                    return Err(error(
+                        self.path,
+                        format!("{what}: COLOR_0 must be a VEC3 or VEC4"),
+                        "re-export the vertex colours as RGB or RGBA",
+                    ));
+                }
+                let c: Vec<Rgb> = reader
+                    .read_colors(0)
+                    .map(|it| it.into_rgb_f32().map(Rgb::from).collect())
+                    .unwrap_or_default();
+                if c.len() != count {
+                    return Err(self.outside(&what, "COLOR_0"));
+                }
+                Some(
+                    c.into_iter()
+                        .map(|v| {
+                            if v.is_finite() {
+                                v.max(Rgb::ZERO)
+                            } else {
+                                Rgb::ONE
+                            }
+                        })
+                        .collect(),
+                )
+            }
+            None => None,
+        };
         let indices: Vec<u32> = match primitive.indices() {
             None => (0..count as u32).collect(),
             Some(a) => {
@@ -392,15 +467,27 @@ impl<'a> Loader<'a> {
                 .collect();
         }
         let with_normals = normals.is_some();
+        let with_uvs = uvs.is_some();
+        b.uvs = uvs.unwrap_or_default();
+        b.colors = colors.unwrap_or_default();
         for [a, c1, c2] in triangles {
             let [a, c1, c2] = if mirrored { [a, c2, c1] } else { [a, c1, c2] };
-            b.add_polygon([a, c1, c2].map(|i| (i, with_normals.then_some(i))), 0);
+            b.add_textured_polygon(
+                [a, c1, c2].map(|i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
+                0,
+            );
         }
         let (built, _) = b.build(self.crease);
-        let material = primitive
-            .material()
-            .index()
-            .map(|_| material_from(&primitive.material()));
+        let material = match gm.index() {
+            Some(_) => {
+                let mut m = material_from(&gm);
+                if let Some(info) = base_texture {
+                    m.maps.diffuse = Some(self.texture_map(&info.texture())?);
+                }
+                Some(m)
+            }
+            None => None,
+        };
         let name = match (mesh.name(), mesh.primitives().len()) {
             (Some(n), 1) => n.to_string(),
             (Some(n), _) => format!("{n} #{}", primitive.index()),
@@ -412,6 +499,88 @@ impl<'a> Loader<'a> {
             material,
         });
         Ok(())
+    }
+
+    /// A texture of the file, its image decoded (once) from sRGB, wrapped as its sampler says.
+    fn texture_map(&mut self, t: &gltf::Texture) -> Result<TextureMap, FileError> {
+        let image = t.source();
+        let wrap = |m: gltf::texture::WrappingMode| match m {
+            gltf::texture::WrappingMode::ClampToEdge => Wrap::Clamp,
+            gltf::texture::WrappingMode::MirroredRepeat => Wrap::Mirror,
+            gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+        };
+        let sampler = t.sampler();
+        let source = match image.source() {
+            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => uri.to_string(),
+            _ => format!("{} image {}", self.path.display(), image.index()),
+        };
+        let texture = match self.textures.get(&image.index()) {
+            Some(t) => t.clone(),
+            None => {
+                let t = self.decode_image(&image)?;
+                self.textures.insert(image.index(), t.clone());
+                t
+            }
+        };
+        Ok(TextureMap {
+            texture,
+            wrap: [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())],
+            source,
+            transform: None,
+        })
+    }
+
+    fn decode_image(&self, image: &gltf::Image) -> Result<Arc<Texture>, FileError> {
+        let here = format!("image {}", image.index());
+        let fail = |message: String| {
+            error(
+                self.path,
+                format!("{here}: {message}"),
+                "re-export the model with its textures as PNG or JPEG",
+            )
+        };
+        match image.source() {
+            gltf::image::Source::View { view, .. } => {
+                let data = self
+                    .buffers
+                    .get(view.buffer().index())
+                    .map(|d| &d.0[..])
+                    .ok_or_else(|| fail("its buffer is missing".into()))?;
+                let bytes = data
+                    .get(view.offset()..view.offset().saturating_add(view.length()))
+                    .ok_or_else(|| fail("its buffer view reaches outside the buffer".into()))?;
+                super::decode_texture(bytes, self.path)
+                    .map(Arc::new)
+                    .map_err(|e| fail(e.message))
+            }
+            gltf::image::Source::Uri { uri, .. } => {
+                if let Some(rest) = uri.strip_prefix("data:") {
+                    use base64::Engine;
+                    let encoded = rest
+                        .split_once(";base64,")
+                        .map(|(_, d)| d)
+                        .ok_or_else(|| fail("its data URI is not base64".into()))?;
+                    let bytes = base64::engine::general_purpose::STANDARD
+                        .decode(encoded)
+                        .map_err(|e| fail(format!("its data URI does not decode: {e}")))?;
+                    super::decode_texture(&bytes, self.path)
+                        .map(Arc::new)
+                        .map_err(|e| fail(e.message))
+                } else {
+                    let name = urlencoding::decode(uri)
+                        .map(|c| c.into_owned())
+                        .unwrap_or_else(|_| uri.to_string());
+                    super::load_texture(&self.base.join(name)).map_err(|e| {
+                        error(
+                            &e.path,
+                            format!("{here} of {}: {}", self.path.display(), e.message),
+                            "put the texture beside the glTF file, as its URI says",
+                        )
+                        .kind(e.kind)
+                    })
+                }
+            }
+        }
     }
 
     fn outside(&self, what: &str, attribute: &str) -> FileError {

@@ -10,6 +10,7 @@ mod mesh_scene;
 mod obj;
 mod ply;
 mod scene_file;
+mod texture;
 
 pub use self::exr::{ExrLayer, ExrPixels, encode_exr, write_exr};
 pub use self::gltf::{
@@ -31,6 +32,7 @@ pub use scene_file::{
     DEFAULT_SCENE, MeshLoader, load_scene, load_scene_with_meshes, parse_scene,
     parse_scene_with_meshes, read_scene_from,
 };
+pub use texture::{MAX_TEXTURE_SIZE, decode_texture, load_texture};
 
 use crate::scene::{Material, Mesh};
 use std::fmt;

@@ -7,8 +7,8 @@
 
 use super::{ErrorKind, FileError, MeshPart};
 use crate::math::Rgb;
-use crate::scene::{Material, MeshBuilder};
-use glam::Vec3;
+use crate::scene::{Material, MaterialMaps, MeshBuilder, TextureMap, Wrap};
+use glam::{Vec2, Vec3};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -30,7 +30,9 @@ pub fn load_obj(
         |line: usize, message: String, fix: &str| FileError::new(path, Some(line), message, fix);
     let mut positions: Vec<Vec3> = Vec::new();
     let mut normals: Vec<Vec3> = Vec::new();
-    let mut texcoords = 0usize;
+    let mut texcoords: Vec<Vec2> = Vec::new();
+    // Vertex colours (`v x y z r g b`), one per position once any vertex has one.
+    let mut colors: Vec<Rgb> = Vec::new();
     let mut materials: HashMap<String, Material> = HashMap::new();
     let mut mtl_loaded = false;
     // Parts by material name ("" = none).
@@ -43,7 +45,7 @@ pub fn load_obj(
     let mut face_part: Vec<u16> = Vec::new();
     let mut face_smoothing: Vec<u32> = Vec::new();
     let mut face_start: Vec<u32> = Vec::new();
-    let mut corners: Vec<(u32, u32)> = Vec::new();
+    let mut corners: Vec<(u32, u32, u32)> = Vec::new();
 
     for (index, raw) in text.lines().enumerate() {
         let line_no = index + 1;
@@ -74,11 +76,54 @@ pub fn load_obj(
                 }
                 if keyword == "v" {
                     positions.push(Vec3::from(xyz));
+                    // `v x y z r g b`: a vertex colour (a fourth number alone is a weight w).
+                    let rest: Vec<&str> = words.collect();
+                    if rest.len() >= 3 {
+                        let mut rgb = [0.0f32; 3];
+                        for (c, w) in rgb.iter_mut().zip(&rest) {
+                            *c = parse_float(w).filter(|v| *v >= 0.0).ok_or_else(|| {
+                                err(
+                                    line_no,
+                                    format!("vertex colour '{w}' is not a finite number ≥ 0"),
+                                    "write 'v x y z r g b' with colours between 0 and 1",
+                                )
+                            })?;
+                        }
+                        if colors.is_empty() {
+                            colors = vec![Rgb::ONE; positions.len() - 1];
+                        }
+                        colors.push(Rgb::from(rgb));
+                    } else if !colors.is_empty() {
+                        colors.push(Rgb::ONE);
+                    }
                 } else {
                     normals.push(Vec3::from(xyz));
                 }
             }
-            "vt" => texcoords += 1,
+            "vt" => {
+                let mut uv = [0.0f32; 2];
+                for (k, c) in uv.iter_mut().enumerate() {
+                    let Some(w) = words.next() else {
+                        if k == 1 {
+                            break; // 'vt u' alone: v = 0
+                        }
+                        return Err(err(
+                            line_no,
+                            "'vt' needs 2 numbers, found 0".into(),
+                            "write vt u v",
+                        ));
+                    };
+                    *c = parse_float(w).ok_or_else(|| {
+                        err(
+                            line_no,
+                            format!("'{w}' is not a finite number"),
+                            "write a decimal number such as 0.5",
+                        )
+                    })?;
+                }
+                // OBJ counts v up from the bottom of the image; textures count rows down.
+                texcoords.push(Vec2::new(uv[0], 1.0 - uv[1]));
+            }
             "f" => {
                 face_part.push(current_part);
                 face_smoothing.push(smoothing);
@@ -121,9 +166,9 @@ pub fn load_obj(
                                 "write v, v/vt, v//vn or v/vt/vn",
                             )
                         })?;
-                    resolve(fields.next(), texcoords, "texture coordinate")?;
+                    let t = resolve(fields.next(), texcoords.len(), "texture coordinate")?;
                     let n = resolve(fields.next(), normals.len(), "normal")?;
-                    corners.push((p, n.unwrap_or(u32::MAX)));
+                    corners.push((p, n.unwrap_or(u32::MAX), t.unwrap_or(u32::MAX)));
                     count += 1;
                 }
                 if count < 3 {
@@ -212,6 +257,7 @@ pub fn load_obj(
     for (pid, name) in part_names.iter().enumerate() {
         let mut builder = MeshBuilder::new();
         builder.normals = normals.clone();
+        builder.uvs = texcoords.clone();
         if has_smoothing_groups {
             builder.honour_smoothing_groups();
         }
@@ -222,15 +268,19 @@ pub fn load_obj(
             }
             let end = face_start.get(f + 1).map_or(corners.len(), |&e| e as usize);
             let face = &corners[face_start[f] as usize..end];
-            for &(p, _) in face {
+            for &(p, _, _) in face {
                 if remap[p as usize] == u32::MAX {
                     remap[p as usize] = builder.positions.len() as u32;
                     builder.positions.push(positions[p as usize]);
+                    if !colors.is_empty() {
+                        builder.colors.push(colors[p as usize]);
+                    }
                 }
             }
-            builder.add_polygon(
+            let some = |i: u32| (i != u32::MAX).then_some(i);
+            builder.add_textured_polygon(
                 face.iter()
-                    .map(|&(p, n)| (remap[p as usize], (n != u32::MAX).then_some(n))),
+                    .map(|&(p, n, t)| (remap[p as usize], some(n), some(t))),
                 face_smoothing[f],
             );
         }
@@ -294,6 +344,7 @@ fn parse_mtl(
         ke: Option<Rgb>,
         ns: Option<f32>,
         illum: u32,
+        maps: MaterialMaps,
     }
     let finish = |r: Raw| {
         let kd = r.kd.unwrap_or(Rgb::splat(0.8));
@@ -312,6 +363,7 @@ fn parse_mtl(
             specular: None,
             emission: r.ke.unwrap_or(Rgb::ZERO),
             unlit: r.illum == 0,
+            maps: r.maps,
         }
     };
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
@@ -336,6 +388,7 @@ fn parse_mtl(
                 ke: None,
                 ns: None,
                 illum: 2,
+                maps: MaterialMaps::default(),
             });
             continue;
         }
@@ -428,13 +481,120 @@ fn parse_mtl(
                     )
                 })?;
             }
-            _ => {} // Ni, d, Tr, Tf, map_*: not part of this model
+            "map_Kd" | "map_Ka" | "map_Ks" => {
+                let rest = line[keyword.len()..].trim();
+                let map = texture_statement(rest, path)
+                    .map_err(|(message, fix)| err(format!("{keyword}: {message}"), &fix))?;
+                match keyword {
+                    "map_Kd" => m.maps.diffuse = Some(map),
+                    "map_Ka" => m.maps.ambient = Some(map),
+                    _ => m.maps.specular = Some(map),
+                }
+            }
+            _ => {} // Ni, d, Tr, Tf, bump and other maps: not part of this model
         }
     }
     if let Some(done) = current.take() {
         materials.insert(done.name.clone(), finish(done));
     }
     Ok(())
+}
+
+/// A `map_K?` statement's options and file: `-clamp on|off` sets the wrap
+/// mode, `-s u v` and `-o u v` scale and offset the texture coordinates; the
+/// other options of the format (`-blendu`, `-blendv`, `-bm`, `-boost`,
+/// `-cc`, `-imfchan`, `-mm`, `-t`, `-texres`) are read and have no effect.
+/// The file is relative to the MTL file and is read at once.
+fn texture_statement(rest: &str, mtl: &Path) -> Result<TextureMap, (String, String)> {
+    let words: Vec<&str> = rest.split_ascii_whitespace().collect();
+    let mut i = 0;
+    let mut wrap = Wrap::Repeat;
+    let mut scale = Vec2::ONE;
+    let mut offset = Vec2::ZERO;
+    let numbers = |i: &mut usize, most: usize| -> Vec<f32> {
+        let mut out = Vec::new();
+        while out.len() < most
+            && let Some(v) = words.get(*i).and_then(|w| parse_float(w))
+        {
+            out.push(v);
+            *i += 1;
+        }
+        out
+    };
+    while i < words.len() && words[i].starts_with('-') && words[i].len() > 1 {
+        let option = words[i];
+        i += 1;
+        match option {
+            "-clamp" => {
+                wrap = match words.get(i) {
+                    Some(&"on") => Wrap::Clamp,
+                    Some(&"off") => Wrap::Repeat,
+                    _ => {
+                        return Err((
+                            "-clamp needs 'on' or 'off'".into(),
+                            "write e.g. 'map_Kd -clamp on wood.png'".into(),
+                        ));
+                    }
+                };
+                i += 1;
+            }
+            "-blendu" | "-blendv" | "-cc" => i += 1,
+            "-bm" | "-boost" | "-texres" | "-imfchan" => i += 1,
+            "-mm" => i += 2,
+            "-s" | "-o" => {
+                let v = numbers(&mut i, 3);
+                if v.is_empty() {
+                    return Err((
+                        format!("{option} needs 1 to 3 numbers"),
+                        format!("write e.g. 'map_Kd {option} 2 2 wood.png'"),
+                    ));
+                }
+                let uv = Vec2::new(
+                    v[0],
+                    *v.get(1).unwrap_or(&if option == "-s" { 1.0 } else { 0.0 }),
+                );
+                if option == "-s" {
+                    scale = uv;
+                } else {
+                    offset = uv;
+                }
+            }
+            "-t" => {
+                numbers(&mut i, 3);
+            }
+            _ => {
+                return Err((
+                    format!("unknown option '{option}'"),
+                    "use -clamp, -s, -o (or -blendu, -blendv, -bm, -boost, -cc, -imfchan, -mm, -t, -texres)".into(),
+                ));
+            }
+        }
+    }
+    let name = words.get(i..).map(|w| w.join(" ")).unwrap_or_default();
+    if name.is_empty() {
+        return Err((
+            "no texture file is named".into(),
+            "write e.g. 'map_Kd wood.png'".into(),
+        ));
+    }
+    let file = mtl
+        .parent()
+        .unwrap_or(Path::new(""))
+        .join(name.replace('\\', "/"));
+    let texture = super::load_texture(&file).map_err(|e| {
+        (
+            format!("texture {}: {}", file.display(), e.message),
+            "put the texture beside the MTL file, remove the line, or give the object a `material` in the scene (which replaces the file's)".to_string(),
+        )
+    })?;
+    Ok(TextureMap {
+        texture,
+        wrap: [wrap; 2],
+        source: file.display().to_string(),
+        // In OBJ's coordinates (v up) u' = s·u + o; rows count down, v = 1 − v_obj.
+        transform: Some((scale, Vec2::new(offset.x, 1.0 - offset.y - scale.y)))
+            .filter(|_| scale != Vec2::ONE || offset != Vec2::ZERO),
+    })
 }
 
 #[cfg(test)]

@@ -2,13 +2,17 @@
 //!
 //! Hand-written: the PLY crates on crates.io report no line or record
 //! numbers, and this parser reads the 34 MB ASCII dragon in well under a
-//! second. Only `vertex` (x, y, z, optional nx, ny, nz) and `face`
-//! (`vertex_indices` or `vertex_index`) are used; every other element and
-//! property is read past.
+//! second. Only `vertex` (x, y, z; optional nx, ny, nz; optional colours
+//! red, green, blue — integers scaled by their type's maximum, so uchar
+//! 255 is 1, floats as they are; optional texture coordinates u, v, s, t or
+//! texture_u, texture_v, with v counted up from the bottom as in OBJ) and
+//! `face` (`vertex_indices` or `vertex_index`) are used; every other element
+//! and property is read past.
 
 use super::FileError;
+use crate::math::Rgb;
 use crate::scene::{Mesh, MeshBuilder};
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use std::path::Path;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -36,6 +40,16 @@ impl Scalar {
             "double" | "float64" => Scalar::F64,
             _ => return None,
         })
+    }
+
+    /// The factor that maps the type's range to [0, 1] for colours.
+    fn colour_scale(self) -> f64 {
+        match self {
+            Scalar::U8 | Scalar::I8 => 1.0 / 255.0,
+            Scalar::U16 | Scalar::I16 => 1.0 / 65535.0,
+            Scalar::U32 | Scalar::I32 => 1.0 / 4294967295.0,
+            Scalar::F32 | Scalar::F64 => 1.0,
+        }
     }
 
     fn size(self) -> usize {
@@ -215,6 +229,13 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
                 "give a PLY mesh with faces (a point cloud cannot be drawn)",
             )
         })?;
+    if face < vertex {
+        return Err(err(
+            Some(elements[face].line),
+            "the face element comes before the vertex element".into(),
+            "declare (and write) the vertex element first, as PLY writers do",
+        ));
+    }
     let find = |e: usize, name: &str| {
         elements[e]
             .properties
@@ -233,6 +254,20 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
         (Some(a), Some(b), Some(c)) => Some([a, b, c]),
         _ => None,
     };
+    let colour_props = match (
+        find(vertex, "red").or(find(vertex, "diffuse_red")),
+        find(vertex, "green").or(find(vertex, "diffuse_green")),
+        find(vertex, "blue").or(find(vertex, "diffuse_blue")),
+    ) {
+        (Some(a), Some(b), Some(c)) => {
+            let scale = |i: usize| elements[vertex].properties[i].item.colour_scale();
+            Some([(a, scale(a)), (b, scale(b)), (c, scale(c))])
+        }
+        _ => None,
+    };
+    let uv_props = [("u", "v"), ("s", "t"), ("texture_u", "texture_v")]
+        .iter()
+        .find_map(|(u, v)| Some([find(vertex, u)?, find(vertex, v)?]));
     let Some(indices) = elements[face]
         .properties
         .iter()
@@ -332,6 +367,23 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
                     ));
                 }
                 builder.positions.push(p);
+                if let Some(k) = colour_props {
+                    let c = Rgb::from(k.map(|(i, scale)| (values[i] * scale) as f32));
+                    if !(c.is_finite() && c.min_element() >= 0.0) {
+                        return Err(err(
+                            here.0,
+                            format!("{}: the colour is negative or not finite", here.1),
+                            "give colours between 0 and 255 (integers) or 0 and 1 (floats)",
+                        ));
+                    }
+                    builder.colors.push(c);
+                }
+                if let Some([u, v]) = uv_props {
+                    let uv = Vec2::new(values[u] as f32, 1.0 - values[v] as f32);
+                    builder
+                        .uvs
+                        .push(if uv.is_finite() { uv } else { Vec2::ZERO });
+                }
                 if let Some([a, b, c]) = normal_props {
                     builder.normals.push(Vec3::new(
                         values[a] as f32,
@@ -364,9 +416,12 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
                     }
                 }
                 let with_normals = normal_props.is_some();
-                builder.add_polygon(
-                    list.iter()
-                        .map(|&i| (i as u32, with_normals.then_some(i as u32))),
+                let with_uvs = uv_props.is_some();
+                builder.add_textured_polygon(
+                    list.iter().map(|&i| {
+                        let i = i as u32;
+                        (i, with_normals.then_some(i), with_uvs.then_some(i))
+                    }),
                     0,
                 );
             }

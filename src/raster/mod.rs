@@ -29,7 +29,9 @@ use crate::illumination::{
     shade_terms_observed,
 };
 use crate::math::Rgb;
-use crate::scene::{Aov, Material, Mesh, Scene, Shading, Shape, ShapeHit, TriangleRanges, View};
+use crate::scene::{
+    Aov, Material, Mesh, Scene, Shading, Shape, ShapeHit, Tint, TriangleRanges, View,
+};
 use fill::{EMPTY, TileBuffer};
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
@@ -367,14 +369,11 @@ fn light_vertices(
     });
     for (part, [front, back]) in parts.iter_mut().zip(&masks) {
         let material = part.material;
-        let shade_at = |position: Vec3, normal: Vec3| {
-            shade(
-                &vertex_sample(view, position, normal, material),
-                lighting,
-                &AlwaysVisible,
-            )
-        };
+        // A textured material keeps its terms apart: the texture multiplies
+        // them per pixel (see `Resolver::shade_sample`).
+        let with_terms = with_terms || material.maps.any();
         let mesh = &part.mesh;
+        let tint = |i: usize| vertex_tint(mesh, i, per_vertex);
         let points: Vec<(Vec3, Vec3)> = if per_vertex {
             Vec::new()
         } else {
@@ -393,7 +392,11 @@ fn light_vertices(
                 .map(|i| {
                     if mask.contains(i) {
                         let (p, n) = point(i);
-                        shade_at(p, sign * n)
+                        shade(
+                            &vertex_sample(view, p, sign * n, material, tint(i)),
+                            lighting,
+                            &AlwaysVisible,
+                        )
                     } else {
                         Rgb::ZERO
                     }
@@ -407,7 +410,7 @@ fn light_vertices(
                     if mask.contains(i) {
                         let (p, n) = point(i);
                         shade_terms(
-                            &vertex_sample(view, p, sign * n, material),
+                            &vertex_sample(view, p, sign * n, material, tint(i)),
                             lighting,
                             &AlwaysVisible,
                         )
@@ -545,6 +548,7 @@ impl Resolver<'_> {
         let (slot, local) = self.ranges.locate(gid);
         let part = &self.parts[slot];
         let mesh = &part.mesh;
+        let material = part.material;
         let tri = mesh.triangles[local as usize];
         let [p0, p1, p2] = mesh.triangle_positions(local as usize);
         let (ray, _) = self.view.primary_ray(x, y);
@@ -558,66 +562,99 @@ impl Resolver<'_> {
         let lerp = |a: Vec3, b: Vec3, c: Vec3| a * weights.x + b * weights.y + c * weights.z;
         let mut position = lerp(p0, p1, p2);
         let table = if back { &part.back } else { &part.front };
+        let side_terms = if back {
+            &part.back_terms
+        } else {
+            &part.front_terms
+        };
         let sign = if back { -1.0 } else { 1.0 };
+        let hit = ShapeHit::Triangle {
+            index: local,
+            weights,
+        };
+        let textured = material.maps.any();
+        let per_pixel = term.is_some() || record.is_some();
         let mut normal = Vec3::ZERO;
         let mut detail: Option<(Vec<LightTerm>, TermContributions)> = None;
         let mut terms = None;
         let mut interpolation = None;
+        let mut uv = None;
+        let mut tint = Tint::NONE;
+        let mut albedo = material.kd;
         let intensity = match self.shading {
-            Shading::Flat => {
+            Shading::Flat | Shading::Gouraud => {
+                let flat = self.shading == Shading::Flat;
                 if record.is_some() {
-                    let (p, n) = mesh.flat_anchors()[local as usize];
-                    let anchor = self.vertex_shade(local, p, sign * n, part.material);
-                    debug_assert_eq!(anchor.intensity, table[local as usize]);
-                    normal = anchor.normal;
-                    interpolation = Some(Interpolation::Flat { anchor });
-                }
-                if term.is_some() {
-                    let t = if back {
-                        &part.back_terms
+                    if flat {
+                        let (p, n) = mesh.flat_anchors()[local as usize];
+                        let t = vertex_tint(mesh, local as usize, false);
+                        let anchor = self.vertex_shade(local, p, sign * n, material, t);
+                        debug_assert!(textured || anchor.intensity == table[local as usize]);
+                        normal = anchor.normal;
+                        interpolation = Some(Interpolation::Flat { anchor });
                     } else {
-                        &part.front_terms
-                    };
-                    terms = Some(t[local as usize]);
-                    normal = sign * mesh.face_normal(local as usize);
+                        let v = tri.map(|i| {
+                            let (p, n) = (mesh.positions[i as usize], mesh.normals[i as usize]);
+                            let t = vertex_tint(mesh, i as usize, true);
+                            self.vertex_shade(i, p, sign * n, material, t)
+                        });
+                        normal = lerp(v[0].normal, v[1].normal, v[2].normal).normalize_or_zero();
+                        interpolation = Some(Interpolation::Gouraud {
+                            weights,
+                            vertices: Box::new(v),
+                        });
+                    }
                 }
-                table[local as usize]
-            }
-            Shading::Gouraud => {
-                if record.is_some() {
-                    let v = tri.map(|i| {
-                        let (p, n) = (mesh.positions[i as usize], mesh.normals[i as usize]);
-                        self.vertex_shade(i, p, sign * n, part.material)
-                    });
-                    normal = lerp(v[0].normal, v[1].normal, v[2].normal).normalize_or_zero();
-                    interpolation = Some(Interpolation::Gouraud {
-                        weights,
-                        vertices: Box::new(v),
-                    });
+                if per_pixel || textured {
+                    let g = part.shape.surface_at(position, hit, Shading::Phong);
+                    uv = g.uv;
+                    if textured {
+                        let footprint = self.footprint(part.shape, position, hit, g.uv, x, y);
+                        tint = material.maps.tint(g.uv, footprint);
+                    }
+                    albedo = material.kd * tint.diffuse * g.color.unwrap_or(Rgb::ONE);
                 }
-                if term.is_some() {
-                    let t = if back {
-                        &part.back_terms
+                let interpolated = (term.is_some() || textured).then(|| {
+                    if flat {
+                        side_terms[local as usize]
                     } else {
-                        &part.front_terms
+                        let [a, b, c] = tri.map(|i| side_terms[i as usize]);
+                        TermContributions {
+                            ambient: lerp(a.ambient, b.ambient, c.ambient),
+                            diffuse: lerp(a.diffuse, b.diffuse, c.diffuse),
+                            specular: lerp(a.specular, b.specular, c.specular),
+                            emission: lerp(a.emission, b.emission, c.emission),
+                        }
+                    }
+                });
+                if term.is_some() {
+                    normal = if flat {
+                        sign * mesh.face_normal(local as usize)
+                    } else {
+                        let n = &mesh.normals;
+                        (sign * lerp(n[tri[0] as usize], n[tri[1] as usize], n[tri[2] as usize]))
+                            .normalize_or_zero()
                     };
-                    let [a, b, c] = tri.map(|i| t[i as usize]);
-                    terms = Some(TermContributions {
-                        ambient: lerp(a.ambient, b.ambient, c.ambient),
-                        diffuse: lerp(a.diffuse, b.diffuse, c.diffuse),
-                        specular: lerp(a.specular, b.specular, c.specular),
-                        emission: lerp(a.emission, b.emission, c.emission),
-                    });
-                    let n = &mesh.normals;
-                    normal = (sign
-                        * lerp(n[tri[0] as usize], n[tri[1] as usize], n[tri[2] as usize]))
-                    .normalize_or_zero();
                 }
-                lerp(
-                    table[tri[0] as usize],
-                    table[tri[1] as usize],
-                    table[tri[2] as usize],
-                )
+                match interpolated {
+                    Some(t) if textured => {
+                        let t = t.tinted(tint, material.unlit);
+                        terms = Some(t);
+                        t.total()
+                    }
+                    other => {
+                        terms = other;
+                        if flat {
+                            table[local as usize]
+                        } else {
+                            lerp(
+                                table[tri[0] as usize],
+                                table[tri[1] as usize],
+                                table[tri[2] as usize],
+                            )
+                        }
+                    }
+                }
             }
             Shading::Phong => {
                 // Spheres and planes are shaded on their exact surface.
@@ -635,17 +672,22 @@ impl Resolver<'_> {
                 if let Some(t) = exact {
                     position = ray.at(t);
                 }
-                let hit = ShapeHit::Triangle {
-                    index: local,
-                    weights,
-                };
                 let g = part.shape.surface_at(position, hit, Shading::Phong);
                 normal = if back { -g.normal } else { g.normal };
+                uv = g.uv;
+                let footprint = if textured {
+                    self.footprint(part.shape, position, hit, g.uv, x, y)
+                } else {
+                    0.0
+                };
+                tint = material.tint_at(&g, footprint);
+                albedo = material.kd * tint.diffuse;
                 let sample = SurfaceSample {
                     position,
                     normal,
                     to_viewer: -ray.direction,
-                    material: part.material,
+                    material,
+                    tint,
                 };
                 if record.is_some() {
                     let mut lights = Vec::new();
@@ -672,7 +714,7 @@ impl Resolver<'_> {
                 normal,
                 depth,
                 cue: self.lighting.cue_record(depth).map_or(1.0, |c| c.s),
-                albedo: part.material.kd,
+                albedo,
             };
         }
         if let Some(r) = record {
@@ -684,14 +726,19 @@ impl Resolver<'_> {
                 to_viewer: -ray.direction,
                 depth,
                 back_face: back,
+                uv,
+                tint,
             });
             r.ambient_light = ambient_at(self.lighting.ambient, position);
+            let unlit = material.unlit;
             match (detail, &interpolation) {
                 (Some((lights, terms)), _) => {
                     r.lights = lights;
                     r.terms = terms;
                 }
-                (None, Some(Interpolation::Flat { anchor })) => r.terms = anchor.terms,
+                (None, Some(Interpolation::Flat { anchor })) => {
+                    r.terms = anchor.terms.tinted(tint, unlit)
+                }
                 (None, Some(Interpolation::Gouraud { vertices: v, .. })) => {
                     let mix = |f: fn(&TermContributions) -> Rgb| {
                         lerp(f(&v[0].terms), f(&v[1].terms), f(&v[2].terms))
@@ -701,7 +748,8 @@ impl Resolver<'_> {
                         diffuse: mix(|t| t.diffuse),
                         specular: mix(|t| t.specular),
                         emission: mix(|t| t.emission),
-                    };
+                    }
+                    .tinted(tint, unlit);
                 }
                 (None, None) => {}
             }
@@ -712,9 +760,36 @@ impl Resolver<'_> {
         value
     }
 
+    /// The extent in uv units of pixel `(x, y)`'s image on the surface at a
+    /// hit with texture coordinates `uv` (the rays through the next pixels
+    /// right and below, as the tracer does): the mipmap level's measure.
+    fn footprint(
+        &self,
+        shape: &Shape,
+        position: Vec3,
+        hit: ShapeHit,
+        uv: Option<glam::Vec2>,
+        x: f32,
+        y: f32,
+    ) -> f32 {
+        let Some(uv) = uv else { return 0.0 };
+        let neighbours = [
+            self.view.primary_ray(x + 1.0, y).0,
+            self.view.primary_ray(x, y + 1.0).0,
+        ];
+        shape.uv_footprint(position, hit, uv, &neighbours)
+    }
+
     /// The model at a vertex or polygon anchor, recorded (for flat and Gouraud).
-    fn vertex_shade(&self, index: u32, position: Vec3, normal: Vec3, m: &Material) -> VertexShade {
-        let sample = vertex_sample(self.view, position, normal, m);
+    fn vertex_shade(
+        &self,
+        index: u32,
+        position: Vec3,
+        normal: Vec3,
+        m: &Material,
+        tint: Tint,
+    ) -> VertexShade {
+        let sample = vertex_sample(self.view, position, normal, m, tint);
         let mut lights = Vec::new();
         let terms = shade_terms_observed(&sample, self.lighting, &AlwaysVisible, &mut lights);
         VertexShade {
@@ -736,11 +811,27 @@ fn vertex_sample<'m>(
     position: Vec3,
     normal: Vec3,
     material: &'m Material,
+    tint: Tint,
 ) -> SurfaceSample<'m> {
     SurfaceSample {
         position,
         normal,
         to_viewer: view.to_viewer(position),
         material,
+        tint,
+    }
+}
+
+/// The vertex colour where flat and Gouraud shading evaluate the model:
+/// vertex `i`'s own (Gouraud), or the mean of triangle `i`'s three (flat).
+#[inline]
+fn vertex_tint(mesh: &Mesh, i: usize, per_vertex: bool) -> Tint {
+    if mesh.colors.is_empty() {
+        Tint::NONE
+    } else if per_vertex {
+        Tint::color(mesh.colors[i])
+    } else {
+        let c = mesh.triangles[i].map(|v| mesh.colors[v as usize]);
+        Tint::color((c[0] + c[1] + c[2]) / 3.0)
     }
 }

@@ -9,8 +9,8 @@
 //! angle, so a cube stays sharp and a sphere smooth.
 
 use super::triangulate;
-use crate::math::{Aabb, Transform};
-use glam::Vec3;
+use crate::math::{Aabb, Rgb, Transform};
+use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::f32::consts::PI;
@@ -18,8 +18,9 @@ use std::f32::consts::PI;
 /// An indexed triangle mesh in world space, with one unit normal per vertex.
 ///
 /// # Guarantees
-/// `positions.len() == normals.len()`, every index is in range, and
-/// `polygons` is empty or has one entry per triangle.
+/// `positions.len() == normals.len()`; `uvs` and `colors` are empty or as
+/// long as `positions`; every index is in range, and `polygons` is empty or
+/// has one entry per triangle.
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
     /// Vertex positions.
@@ -31,6 +32,10 @@ pub struct Mesh {
     /// The polygon each triangle was cut from, for flat shading of polygons;
     /// empty when every polygon is a triangle.
     pub polygons: Vec<u32>,
+    /// Texture coordinates per vertex, (0, 0) the top-left of an image; empty if none.
+    pub uvs: Vec<Vec2>,
+    /// Linear vertex colours, which multiply the material colour; empty if none.
+    pub colors: Vec<Rgb>,
 }
 
 /// Where a mesh's vertex normals came from.
@@ -53,8 +58,14 @@ pub struct MeshBuilder {
     pub positions: Vec<Vec3>,
     /// Normals referred to by corners (from the file).
     pub normals: Vec<Vec3>,
+    /// Texture coordinates referred to by corners, (0, 0) the top-left of an image.
+    pub uvs: Vec<Vec2>,
+    /// Linear vertex colours, one per position, or empty.
+    pub colors: Vec<Rgb>,
     corner_position: Vec<u32>,
     corner_normal: Vec<u32>,
+    /// Per corner, or empty while no corner has texture coordinates.
+    corner_uv: Vec<u32>,
     polygon_start: Vec<u32>,
     polygon_smoothing: Vec<u32>,
     has_smoothing: bool,
@@ -76,11 +87,30 @@ impl MeshBuilder {
         corners: impl IntoIterator<Item = (u32, Option<u32>)>,
         smoothing: u32,
     ) {
+        self.add_textured_polygon(corners.into_iter().map(|(p, n)| (p, n, None)), smoothing);
+    }
+
+    /// [`MeshBuilder::add_polygon`] with a texture-coordinate index per corner
+    /// (into `uvs`; a corner without one gets (0, 0) when others have them).
+    pub fn add_textured_polygon(
+        &mut self,
+        corners: impl IntoIterator<Item = (u32, Option<u32>, Option<u32>)>,
+        smoothing: u32,
+    ) {
         self.polygon_start.push(self.corner_position.len() as u32);
-        for (p, n) in corners {
+        for (p, n, t) in corners {
             debug_assert!((p as usize) < self.positions.len());
             self.corner_position.push(p);
             self.corner_normal.push(n.unwrap_or(NO_NORMAL));
+            if let Some(t) = t {
+                debug_assert!((t as usize) < self.uvs.len());
+                if self.corner_uv.is_empty() {
+                    self.corner_uv = vec![NO_NORMAL; self.corner_position.len() - 1];
+                }
+                self.corner_uv.push(t);
+            } else if !self.corner_uv.is_empty() {
+                self.corner_uv.push(NO_NORMAL);
+            }
         }
         self.polygon_smoothing.push(smoothing);
         self.has_smoothing |= smoothing != 0;
@@ -176,25 +206,42 @@ impl MeshBuilder {
             (normals, source)
         };
 
-        // Unify corners into vertices: same position index and same normal bits.
+        // Unify corners into vertices: same position index, same normal bits
+        // and same texture coordinates.
+        let with_uv = !self.corner_uv.is_empty();
+        let with_color = self.colors.len() == self.positions.len() && !self.colors.is_empty();
+        let corner_uv = |c: usize| -> Vec2 {
+            match self.corner_uv.get(c) {
+                Some(&t) if t != NO_NORMAL => self.uvs[t as usize],
+                _ => Vec2::ZERO,
+            }
+        };
         let mut head = vec![u32::MAX; self.positions.len()];
         let mut next: Vec<u32> = Vec::new();
         let mut positions = Vec::new();
         let mut normals = Vec::new();
-        let mut vertex_position: Vec<u32> = Vec::new();
+        let mut uvs: Vec<Vec2> = Vec::new();
+        let mut colors: Vec<Rgb> = Vec::new();
         let mut corner_vertex = vec![0u32; self.corner_position.len()];
         for c in 0..self.corner_position.len() {
             let p = self.corner_position[c];
             let n = corner_normal_vec[c];
+            let uv = if with_uv { corner_uv(c) } else { Vec2::ZERO };
             let mut v = head[p as usize];
-            while v != u32::MAX && normals[v as usize] != n {
+            while v != u32::MAX && (normals[v as usize] != n || (with_uv && uvs[v as usize] != uv))
+            {
                 v = next[v as usize];
             }
             if v == u32::MAX {
                 v = positions.len() as u32;
                 positions.push(self.positions[p as usize]);
                 normals.push(n);
-                vertex_position.push(p);
+                if with_uv {
+                    uvs.push(uv);
+                }
+                if with_color {
+                    colors.push(self.colors[p as usize]);
+                }
                 next.push(head[p as usize]);
                 head[p as usize] = v;
             }
@@ -215,6 +262,8 @@ impl MeshBuilder {
             normals,
             triangles,
             polygons: if any_polygon { tri_polygon } else { Vec::new() },
+            uvs,
+            colors,
         };
         (mesh, source)
     }

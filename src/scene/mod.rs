@@ -11,6 +11,7 @@ mod framing;
 mod mesh;
 mod overrides;
 mod surface;
+mod texture;
 mod triangulate;
 
 pub use camera::{Camera, Projection, View, clip_to_raster};
@@ -20,7 +21,8 @@ pub use framing::{
 };
 pub use mesh::{Mesh, MeshBuilder, NormalSource};
 pub use overrides::{MAX_DEPTH, MAX_IMAGE_SIZE, MAX_SAMPLES, Overrides, TermOverrides};
-pub use surface::{ShapeHit, SurfaceGeometry, TriangleRanges};
+pub use surface::{ShapeHit, SurfaceGeometry, TriangleRanges, plane_uv, sphere_uv};
+pub use texture::{MaterialMaps, Texture, TextureMap, Tint, Wrap, srgb_to_linear};
 
 use crate::film::Encoding;
 use crate::math::Rgb;
@@ -482,6 +484,24 @@ pub struct Material {
     pub emission: Rgb,
     /// Colour only (MTL `illum 0`): the surface shows k_d, unlit.
     pub unlit: bool,
+    /// Textures that vary k_a, k_d and k_s over the surface.
+    pub maps: MaterialMaps,
+}
+
+impl Material {
+    /// The multipliers of k_a, k_d and k_s at a surface point: its vertex
+    /// colour (which multiplies the material colour, k_a and k_d) times its
+    /// textures at the point's texture coordinates, read over a footprint of
+    /// `footprint` in uv units (see [`Texture::sample`]).
+    #[inline]
+    pub fn tint_at(&self, surface: &SurfaceGeometry, footprint: f32) -> Tint {
+        let color = surface.color.map_or(Tint::NONE, Tint::color);
+        if self.maps.any() {
+            color.then(self.maps.tint(surface.uv, footprint))
+        } else {
+            color
+        }
+    }
 }
 
 impl Default for Material {
@@ -496,6 +516,7 @@ impl Default for Material {
             specular: None,
             emission: Rgb::ZERO,
             unlit: false,
+            maps: MaterialMaps::default(),
         }
     }
 }

@@ -5,7 +5,9 @@
 //! [`Shape::surface_at`]; textures, vertex colours and `explain` extend it here.
 
 use super::{Mesh, Shading, Shape};
-use glam::Vec3;
+use crate::math::{Ray, Rgb};
+use glam::{Vec2, Vec3};
+use std::f32::consts::PI;
 
 /// Where on a shape a visible point lies.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -34,6 +36,12 @@ pub struct SurfaceGeometry {
     /// The shading normal: the face normal for flat shading, else the
     /// interpolated vertex normal or the analytic normal.
     pub normal: Vec3,
+    /// Texture coordinates (u, v), (0, 0) the top-left of an image: the
+    /// mesh's interpolated, or a sphere's or plane's own ([`sphere_uv`],
+    /// [`plane_uv`]); `None` for a mesh without them.
+    pub uv: Option<Vec2>,
+    /// The interpolated vertex colour, for a mesh that has vertex colours.
+    pub color: Option<Rgb>,
 }
 
 impl Shape {
@@ -49,7 +57,12 @@ impl Shape {
                     Shading::Flat => geometric,
                     _ => mesh.interpolated_normal(index as usize, weights, geometric),
                 };
-                SurfaceGeometry { geometric, normal }
+                SurfaceGeometry {
+                    geometric,
+                    normal,
+                    uv: mesh.interpolated_uv(index as usize, weights),
+                    color: mesh.interpolated_color(index as usize, weights),
+                }
             }
             (&Shape::Sphere { center, radius }, _) => {
                 let n = ((position - center) / radius)
@@ -58,18 +71,103 @@ impl Shape {
                 SurfaceGeometry {
                     geometric: n,
                     normal: n,
+                    uv: Some(sphere_uv(n)),
+                    color: None,
                 }
             }
-            (&Shape::Plane { normal, .. }, _) => SurfaceGeometry {
+            (&Shape::Plane { point, normal }, _) => SurfaceGeometry {
                 geometric: normal,
                 normal,
+                uv: Some(plane_uv(position - point, normal)),
+                color: None,
             },
             (Shape::Mesh(_), ShapeHit::Exact) => SurfaceGeometry {
                 geometric: Vec3::Y,
                 normal: Vec3::Y,
+                uv: None,
+                color: None,
             },
         }
     }
+
+    /// The extent in uv units of one pixel's image on the surface near a hit
+    /// with texture coordinates `uv`: the larger distance from `uv` to where
+    /// `neighbours` (the rays through the next pixel to the right and below)
+    /// meet the surface's plane at the hit (its tangent plane for a sphere).
+    /// Textures choose their mipmap level by it; 0 where it cannot be told.
+    pub fn uv_footprint(
+        &self,
+        position: Vec3,
+        hit: ShapeHit,
+        uv: Vec2,
+        neighbours: &[Ray; 2],
+    ) -> f32 {
+        let wrapped = |d: Vec2| {
+            // A sphere's u wraps around: the short way round.
+            let du = d.x.abs();
+            Vec2::new(du.min((1.0 - du).abs()), d.y)
+        };
+        let mut extent = 0.0f32;
+        for ray in neighbours {
+            let other = match (self, hit) {
+                (Shape::Mesh(mesh), ShapeHit::Triangle { index, .. }) => {
+                    let [p0, p1, p2] = mesh.triangle_positions(index as usize);
+                    ray.triangle_plane_hit(p0, p1 - p0, p2 - p0)
+                        .and_then(|(_, u, v)| {
+                            mesh.interpolated_uv(index as usize, Vec3::new(1.0 - u - v, u, v))
+                        })
+                }
+                (&Shape::Sphere { center, radius }, _) => {
+                    let n = ((position - center) / radius).try_normalize();
+                    n.and_then(|n| ray.intersect_plane(position, n, 0.0, f32::INFINITY))
+                        .and_then(|t| ((ray.at(t) - center) / radius).try_normalize())
+                        .map(sphere_uv)
+                }
+                (&Shape::Plane { point, normal }, _) => ray
+                    .intersect_plane(point, normal, 0.0, f32::INFINITY)
+                    .or_else(|| ray.intersect_plane(point, -normal, 0.0, f32::INFINITY))
+                    .map(|t| plane_uv(ray.at(t) - point, normal)),
+                (Shape::Mesh(_), ShapeHit::Exact) => None,
+            };
+            let Some(other) = other else { continue };
+            let d = other - uv;
+            let d = if matches!(self, Shape::Sphere { .. }) {
+                wrapped(d)
+            } else {
+                d
+            };
+            if d.is_finite() {
+                extent = extent.max(d.abs().max_element());
+            }
+        }
+        extent
+    }
+}
+
+/// A sphere's texture coordinates at unit normal `n`: longitude and latitude
+/// (equirectangular), u = φ/2π with φ measured from +x towards −z about the
+/// y axis, v = θ/π with θ from the +y pole, so the top of the image is the
+/// north pole, as `Mesh::uv_sphere` lays out its vertices.
+#[inline]
+pub fn sphere_uv(n: Vec3) -> Vec2 {
+    let phi = (-n.z).atan2(n.x);
+    let phi = if phi < 0.0 { phi + 2.0 * PI } else { phi };
+    Vec2::new(phi / (2.0 * PI), n.y.clamp(-1.0, 1.0).acos() / PI)
+}
+
+/// A plane's texture coordinates at offset `d` from its point: world units
+/// along two directions in the plane (a texture repeats every unit). For a
+/// floor (normal +y), u = x and v = z.
+#[inline]
+pub fn plane_uv(d: Vec3, normal: Vec3) -> Vec2 {
+    let a = if normal.x.abs() < 0.9 {
+        Vec3::X
+    } else {
+        Vec3::Y
+    };
+    let t1 = (a - normal * a.dot(normal)).normalize_or_zero();
+    let t2 = normal.cross(t1);
+    Vec2::new(d.dot(t1), -d.dot(t2))
 }
 
 impl Mesh {
@@ -90,6 +188,30 @@ impl Mesh {
         (n[a as usize] * weights.x + n[b as usize] * weights.y + n[c as usize] * weights.z)
             .try_normalize()
             .unwrap_or(fallback)
+    }
+
+    /// The vertex texture coordinates of triangle `t` interpolated with
+    /// barycentric `weights`; `None` if the mesh has none.
+    #[inline]
+    pub fn interpolated_uv(&self, t: usize, weights: Vec3) -> Option<Vec2> {
+        if self.uvs.is_empty() {
+            return None;
+        }
+        let [a, b, c] = self.triangles[t];
+        let uv = &self.uvs;
+        Some(uv[a as usize] * weights.x + uv[b as usize] * weights.y + uv[c as usize] * weights.z)
+    }
+
+    /// The vertex colours of triangle `t` interpolated with barycentric
+    /// `weights`; `None` if the mesh has none.
+    #[inline]
+    pub fn interpolated_color(&self, t: usize, weights: Vec3) -> Option<Rgb> {
+        if self.colors.is_empty() {
+            return None;
+        }
+        let [a, b, c] = self.triangles[t];
+        let k = &self.colors;
+        Some(k[a as usize] * weights.x + k[b as usize] * weights.y + k[c as usize] * weights.z)
     }
 }
 
@@ -154,7 +276,7 @@ mod tests {
             positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
             normals: vec![Vec3::Z, Vec3::new(1.0, 0.0, 1.0).normalize(), Vec3::Z],
             triangles: vec![[0, 1, 2]],
-            polygons: Vec::new(),
+            ..Default::default()
         };
         let shape = Shape::Mesh(mesh);
         let hit = ShapeHit::Triangle {

@@ -24,7 +24,9 @@ use crate::illumination::{
     shade_terms_observed,
 };
 use crate::math::{Aabb, Ray, Rgb};
-use crate::scene::{Material, Mesh, Scene, Shading, Shape, ShapeHit, TriangleRanges, View};
+use crate::scene::{
+    Material, Mesh, Scene, Shading, Shape, ShapeHit, SurfaceGeometry, TriangleRanges, View,
+};
 use bvh::Bvh;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -330,6 +332,11 @@ struct Surface<'a> {
     /// Whether the ray met the surface's back (the normals were turned).
     geometric_flipped: bool,
     material: &'a Material,
+    /// The shape and where on it, for the texture footprint.
+    shape: &'a Shape,
+    shape_hit: ShapeHit,
+    /// Texture coordinates and vertex colour, as `Shape::surface_at` gives them.
+    geometry: SurfaceGeometry,
 }
 
 impl Triangle {
@@ -377,6 +384,9 @@ impl Tracer<'_> {
             normal: side * g.normal,
             geometric_flipped: flipped,
             material,
+            shape,
+            shape_hit,
+            geometry: g,
         }
     }
 }
@@ -507,7 +517,8 @@ impl Context<'_> {
         // Clip to the view volume between the near and far planes, as the rasterizer does.
         let t_min = self.view.near / depth_per_t;
         let t_max = self.view.far / depth_per_t;
-        let value = match self.radiance(&ray, t_min, t_max, 0, record.as_deref_mut()) {
+        let value = match self.radiance(&ray, t_min, t_max, 0, Some((x, y)), record.as_deref_mut())
+        {
             Some(seen) => {
                 let depth = self.view.depth(seen.position);
                 if let Some(r) = record.as_deref_mut() {
@@ -552,6 +563,7 @@ impl Context<'_> {
         t_min: f32,
         t_max: f32,
         depth: u32,
+        pixel: Option<(f32, f32)>,
         mut record: Option<&mut SampleRecord>,
     ) -> Option<Seen> {
         let scene = self.tracer.scene;
@@ -560,11 +572,26 @@ impl Context<'_> {
             .tracer
             .closest_hit(ray, t_min, t_max, self.tracer.cull_backfaces)?;
         let s = self.tracer.surface(ray, t, hit, settings.shading);
+        // Textures: a primary ray's footprint is the pixel's (the rays through
+        // the next pixels right and below); mirror rays read the full-size level.
+        let footprint = match (pixel, s.geometry.uv) {
+            (Some((x, y)), Some(uv)) if s.material.maps.any() => {
+                let neighbours = [
+                    self.view.primary_ray(x + 1.0, y).0,
+                    self.view.primary_ray(x, y + 1.0).0,
+                ];
+                s.shape
+                    .uv_footprint(s.position, s.shape_hit, uv, &neighbours)
+            }
+            _ => 0.0,
+        };
+        let tint = s.material.tint_at(&s.geometry, footprint);
         let sample = SurfaceSample {
             position: s.position,
             normal: s.normal,
             to_viewer: -ray.direction,
             material: s.material,
+            tint,
         };
         let mut lights = Vec::new();
         let primary = depth == 0 && record.is_some();
@@ -600,6 +627,7 @@ impl Context<'_> {
                     0.0,
                     f32::INFINITY,
                     depth + 1,
+                    None,
                     record.as_deref_mut(),
                 ) {
                     Some(seen) => (seen.intensity, Some((seen.object, seen.position))),
@@ -630,6 +658,8 @@ impl Context<'_> {
                 to_viewer: -ray.direction,
                 depth: 0.0,
                 back_face: s.geometric_flipped,
+                uv: s.geometry.uv,
+                tint,
             });
             r.ambient_light = ambient_at(self.lighting.ambient, s.position);
             r.lights = lights;
@@ -644,7 +674,7 @@ impl Context<'_> {
             terms,
             mirror,
             normal: s.normal,
-            albedo: s.material.kd,
+            albedo: s.material.kd * tint.diffuse,
         })
     }
 }
@@ -732,6 +762,7 @@ mod tests {
             positions,
             triangles,
             polygons: Vec::new(),
+            ..Default::default()
         }
     }
 

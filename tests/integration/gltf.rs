@@ -3,7 +3,7 @@
 
 use super::*;
 use illume::io::{MESH_SCENE_BACKGROUND, load_mesh_scene};
-use illume::scene::{Attenuation, Light, Overrides, SpotCone, Turntable};
+use illume::scene::{Attenuation, Light, Overrides, SpotCone, Turntable, Wrap};
 
 const SAMPLES: [&str; 7] = [
     "gltf-box/glTF-Embedded/Box.gltf",
@@ -58,22 +58,49 @@ fn gltf_samples_render_with_both_backends() {
     }
 }
 
+/// The three containers of BoxTextured hold the same mesh, material and
+/// PNG; the published samples differ only in the sampler: the separate-files
+/// form wraps MIRRORED_REPEAT × CLAMP_TO_EDGE, the other two REPEAT. So the
+/// .glb and embedded forms give one image bit for bit, and the .gltf form the
+/// same image with its texture taken off (and its own wrap modes on).
 #[test]
 fn gltf_box_textured_in_three_containers_gives_one_image() {
     let Some(dir) = shared_models() else { return };
-    let films: Vec<Film> = SAMPLES[1..4]
+    let scenes: Vec<Scene> = SAMPLES[1..4].iter().map(|r| load(&dir, r)).collect();
+    let wraps: Vec<[Wrap; 2]> = scenes
         .iter()
-        .map(|relative| render(&load(&dir, relative), Backend::Raster))
+        .map(|s| {
+            let m = s.materials.iter().find(|m| m.maps.diffuse.is_some());
+            m.expect("BoxTextured has its base-colour texture")
+                .maps
+                .diffuse
+                .as_ref()
+                .unwrap()
+                .wrap
+        })
         .collect();
+    assert_eq!(wraps[0], [Wrap::Mirror, Wrap::Clamp]);
+    assert_eq!(wraps[1], [Wrap::Repeat, Wrap::Repeat]);
+    assert_eq!(wraps[2], [Wrap::Repeat, Wrap::Repeat]);
+    let films: Vec<Film> = scenes.iter().map(|s| render(s, Backend::Raster)).collect();
     assert!(covered(&films[0]) > 0.05);
     assert!(
-        films[0].pixels == films[1].pixels,
-        ".gltf and .glb BoxTextured differ"
+        films[1].pixels == films[2].pixels,
+        ".glb and embedded BoxTextured differ"
     );
+    let untextured: Vec<Film> = scenes
+        .into_iter()
+        .map(|mut s| {
+            s.materials.iter_mut().for_each(|m| m.maps = Default::default());
+            render(&s, Backend::Raster)
+        })
+        .collect();
     assert!(
-        films[0].pixels == films[2].pixels,
-        ".gltf and embedded BoxTextured differ"
+        untextured[0].pixels == untextured[1].pixels,
+        ".gltf and .glb BoxTextured differ beyond their samplers"
     );
+    // The texture shows: the textured image is not the untextured one.
+    assert!(films[1].pixels != untextured[1].pixels);
 }
 
 #[test]

@@ -195,6 +195,7 @@ proptest! {
             normals: vec![Vec3::Z; 3],
             triangles: vec![[0, 1, 2]],
             polygons: Vec::new(),
+            ..Default::default()
         };
         s.materials.push(illume::scene::Material { name: "m".into(), ..Default::default() });
         add_mesh(&mut s, mesh, "m");

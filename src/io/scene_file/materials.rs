@@ -1,10 +1,11 @@
 //! The `[materials.NAME]` tables.
 
+use super::MeshSource;
 use super::check::Ctx;
-use super::raw::{RawCoef, RawMaterial, S};
-use crate::io::{ErrorKind, FileError};
+use super::raw::{RawCoef, RawMaterial, RawWrap, S};
+use crate::io::{ErrorKind, FileError, load_texture};
 use crate::math::Rgb;
-use crate::scene::{Material, MaterialId};
+use crate::scene::{Material, MaterialId, MaterialMaps, TextureMap, Wrap};
 use std::collections::{BTreeMap, HashMap};
 
 /// The `[materials.NAME]` tables, after the built-in `default` (id 0), and
@@ -12,6 +13,7 @@ use std::collections::{BTreeMap, HashMap};
 pub(super) fn materials(
     ctx: &Ctx,
     raw: &BTreeMap<String, S<RawMaterial>>,
+    files: &MeshSource,
 ) -> Result<(Vec<Material>, HashMap<String, MaterialId>), FileError> {
     let mut materials = vec![Material::default()];
     let mut material_ids: HashMap<String, MaterialId> = HashMap::new();
@@ -66,9 +68,53 @@ pub(super) fn materials(
                 .transpose()?
                 .unwrap_or(Rgb::ZERO),
             unlit: r.unlit.unwrap_or(false),
+            maps: maps(ctx, r, files)?,
         });
         material_ids.insert(name.clone(), materials.len() as MaterialId - 1);
     }
 
     Ok((materials, material_ids))
+}
+
+/// A material's `texture`, `ambient_texture` and `specular_texture`, read
+/// relative to the scene file, with its `texture_wrap`.
+fn maps(ctx: &Ctx, r: &RawMaterial, files: &MeshSource) -> Result<MaterialMaps, FileError> {
+    let wrap = match r.texture_wrap.unwrap_or(RawWrap::Repeat) {
+        RawWrap::Repeat => Wrap::Repeat,
+        RawWrap::Clamp => Wrap::Clamp,
+        RawWrap::Mirror => Wrap::Mirror,
+    };
+    let map = |key: &str, v: &Option<S<String>>| -> Result<Option<TextureMap>, FileError> {
+        let Some(name) = v else { return Ok(None) };
+        let Some(dir) = files.dir() else {
+            return Err(ctx.err(
+                ErrorKind::Unsupported,
+                &name.span(),
+                format!(
+                    "`{key}` needs a scene file: the embedded scene has no folder to read it from"
+                ),
+                "write the scene to a file beside the texture and render that file",
+            ));
+        };
+        let path = dir.join(name.get_ref());
+        let texture = load_texture(&path).map_err(|e| {
+            ctx.err(
+                e.kind,
+                &name.span(),
+                format!("{key} '{}': {}", name.get_ref(), e.message),
+                e.fix,
+            )
+        })?;
+        Ok(Some(TextureMap {
+            texture,
+            wrap: [wrap; 2],
+            source: path.display().to_string(),
+            transform: None,
+        }))
+    };
+    Ok(MaterialMaps {
+        ambient: map("ambient_texture", &r.ambient_texture)?,
+        diffuse: map("texture", &r.texture)?,
+        specular: map("specular_texture", &r.specular_texture)?,
+    })
 }

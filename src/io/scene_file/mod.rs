@@ -134,7 +134,7 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
     let ambient = lighting::ambient(&ctx, raw.ambient.as_ref(), &meshes)?;
     let depth_cue = lighting::depth_cue(&ctx, raw.depth_cue.as_ref())?;
     let lights = lighting::lights(&ctx, &raw.lights)?;
-    let (mut materials, material_ids) = materials::materials(&ctx, &raw.materials)?;
+    let (mut materials, material_ids) = materials::materials(&ctx, &raw.materials, &meshes)?;
     let objects = objects::objects(&ctx, &raw.objects, &material_ids, &mut materials, &meshes)?;
     Ok(Scene {
         image,

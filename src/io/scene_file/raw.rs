@@ -182,6 +182,18 @@ pub(super) struct RawMaterial {
     pub(super) specular: Option<SpecularModel>,
     pub(super) emission: Option<S<RawCoef>>,
     pub(super) unlit: Option<bool>,
+    pub(super) texture: Option<S<String>>,
+    pub(super) ambient_texture: Option<S<String>>,
+    pub(super) specular_texture: Option<S<String>>,
+    pub(super) texture_wrap: Option<RawWrap>,
+}
+
+#[derive(Deserialize, Clone, Copy)]
+#[serde(rename_all = "lowercase")]
+pub(super) enum RawWrap {
+    Repeat,
+    Clamp,
+    Mirror,
 }
 
 #[derive(Deserialize)]
