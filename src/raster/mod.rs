@@ -678,7 +678,7 @@ impl Resolver<'_> {
                 let footprint = if textured {
                     self.footprint(part.shape, position, hit, g.uv, x, y)
                 } else {
-                    0.0
+                    glam::Vec2::ZERO
                 };
                 tint = material.tint_at(&g, footprint);
                 albedo = material.kd * tint.diffuse;
@@ -771,8 +771,10 @@ impl Resolver<'_> {
         uv: Option<glam::Vec2>,
         x: f32,
         y: f32,
-    ) -> f32 {
-        let Some(uv) = uv else { return 0.0 };
+    ) -> glam::Vec2 {
+        let Some(uv) = uv else {
+            return glam::Vec2::ZERO;
+        };
         let neighbours = [
             self.view.primary_ray(x + 1.0, y).0,
             self.view.primary_ray(x, y + 1.0).0,

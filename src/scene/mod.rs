@@ -492,9 +492,10 @@ impl Material {
     /// The multipliers of k_a, k_d and k_s at a surface point: its vertex
     /// colour (which multiplies the material colour, k_a and k_d) times its
     /// textures at the point's texture coordinates, read over a footprint of
-    /// `footprint` in uv units (see [`Texture::sample`]).
+    /// `footprint` (a pixel's extent along u and v, in uv units; see
+    /// [`Shape::uv_footprint`] and [`Texture::sample`]).
     #[inline]
-    pub fn tint_at(&self, surface: &SurfaceGeometry, footprint: f32) -> Tint {
+    pub fn tint_at(&self, surface: &SurfaceGeometry, footprint: glam::Vec2) -> Tint {
         let color = surface.color.map_or(Tint::NONE, Tint::color);
         if self.maps.any() {
             color.then(self.maps.tint(surface.uv, footprint))

@@ -90,24 +90,25 @@ impl Shape {
         }
     }
 
-    /// The extent in uv units of one pixel's image on the surface near a hit
-    /// with texture coordinates `uv`: the larger distance from `uv` to where
-    /// `neighbours` (the rays through the next pixel to the right and below)
-    /// meet the surface's plane at the hit (its tangent plane for a sphere).
-    /// Textures choose their mipmap level by it; 0 where it cannot be told.
+    /// The extent along u and along v of one pixel's image on the surface
+    /// near a hit with texture coordinates `uv`: the larger distance, per
+    /// axis, from `uv` to where `neighbours` (the rays through the next pixel
+    /// to the right and below) meet the surface's plane at the hit (its
+    /// tangent plane for a sphere). Textures choose their mipmap level by it;
+    /// 0 where it cannot be told.
     pub fn uv_footprint(
         &self,
         position: Vec3,
         hit: ShapeHit,
         uv: Vec2,
         neighbours: &[Ray; 2],
-    ) -> f32 {
+    ) -> Vec2 {
         let wrapped = |d: Vec2| {
             // A sphere's u wraps around: the short way round.
             let du = d.x.abs();
             Vec2::new(du.min((1.0 - du).abs()), d.y)
         };
-        let mut extent = 0.0f32;
+        let mut extent = Vec2::ZERO;
         for ray in neighbours {
             let other = match (self, hit) {
                 (Shape::Mesh(mesh), ShapeHit::Triangle { index, .. }) => {
@@ -137,7 +138,7 @@ impl Shape {
                 d
             };
             if d.is_finite() {
-                extent = extent.max(d.abs().max_element());
+                extent = extent.max(d.abs());
             }
         }
         extent

@@ -187,16 +187,17 @@ impl PartialEq for TextureMap {
 }
 
 impl TextureMap {
-    /// The texture's value at `uv` with a footprint of `footprint` (in uv units).
+    /// The texture's value at `uv` over a footprint of `footprint` (the
+    /// extent of a pixel along u and along v, in uv units).
     #[inline]
-    pub fn sample(&self, uv: Vec2, footprint: f32) -> Rgb {
+    pub fn sample(&self, uv: Vec2, footprint: Vec2) -> Rgb {
         let (w, h) = self.texture.size();
         let (uv, footprint) = match self.transform {
-            Some((scale, offset)) => (uv * scale + offset, footprint * scale.abs().max_element()),
+            Some((scale, offset)) => (uv * scale + offset, footprint * scale.abs()),
             None => (uv, footprint),
         };
-        self.texture
-            .sample(uv, self.wrap, footprint * w.max(h) as f32)
+        let texels = (footprint * Vec2::new(w as f32, h as f32)).max_element();
+        self.texture.sample(uv, self.wrap, texels)
     }
 }
 
@@ -261,7 +262,7 @@ impl Tint {
 impl MaterialMaps {
     /// The texture tint at `uv` (footprint in uv units); [`Tint::NONE`]
     /// without maps or without texture coordinates.
-    pub fn tint(&self, uv: Option<Vec2>, footprint: f32) -> Tint {
+    pub fn tint(&self, uv: Option<Vec2>, footprint: Vec2) -> Tint {
         let Some(uv) = uv else { return Tint::NONE };
         let look = |m: &Option<TextureMap>| m.as_ref().map(|m| m.sample(uv, footprint));
         let diffuse = look(&self.diffuse);

@@ -583,7 +583,7 @@ impl Context<'_> {
                 s.shape
                     .uv_footprint(s.position, s.shape_hit, uv, &neighbours)
             }
-            _ => 0.0,
+            _ => glam::Vec2::ZERO,
         };
         let tint = s.material.tint_at(&s.geometry, footprint);
         let sample = SurfaceSample {

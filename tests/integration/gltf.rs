@@ -91,7 +91,9 @@ fn gltf_box_textured_in_three_containers_gives_one_image() {
     let untextured: Vec<Film> = scenes
         .into_iter()
         .map(|mut s| {
-            s.materials.iter_mut().for_each(|m| m.maps = Default::default());
+            s.materials
+                .iter_mut()
+                .for_each(|m| m.maps = Default::default());
             render(&s, Backend::Raster)
         })
         .collect();

@@ -18,6 +18,7 @@ mod polygons;
 mod properties;
 mod scenes;
 mod serve;
+mod textures;
 mod trace;
 
 use glam::Vec3;
