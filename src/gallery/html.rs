@@ -104,13 +104,19 @@ fn section(s: &mut String, d: &Demonstration, films: &BTreeMap<&str, Film>) {
         let mark_note = marked(image.scene)
             .map(|row| format!(" The dashed line marks row {row}, plotted below."))
             .unwrap_or_default();
+        // A scene file, or a model file rendered on its own.
+        let link = super::MODEL_SCENES
+            .iter()
+            .find(|(name, _)| *name == image.scene)
+            .map_or(format!("scenes/gallery/{}", image.scene), |(_, model)| {
+                format!("scenes/{model}")
+            });
+        let label = link.rsplit('/').next().unwrap_or_default().to_string();
         let _ = writeln!(
             s,
-            "<figcaption>{}{} <a href=\"scenes/gallery/{}\">{}</a></figcaption>\n</figure>",
+            "<figcaption>{}{} <a href=\"{link}\">{label}</a></figcaption>\n</figure>",
             escape(image.caption),
             escape(&mark_note),
-            image.scene,
-            image.scene
         );
     }
     s.push_str("</div>\n");

@@ -186,12 +186,28 @@ pub const MESH_FILES: &[(&str, &[u8])] = &[
         include_bytes!("../../scenes/models/bunny/bun_zipper_res2.ply"),
     ),
     (
+        "models/gltf-lights-spot/LightsSpot.gltf",
+        include_bytes!("../../scenes/models/gltf-lights-spot/LightsSpot.gltf"),
+    ),
+    (
+        "models/gltf-lights-spot/LightsSpot.bin",
+        include_bytes!("../../scenes/models/gltf-lights-spot/LightsSpot.bin"),
+    ),
+    (
         "models/PROVENANCE.md",
         include_bytes!("../../scenes/models/PROVENANCE.md"),
     ),
 ];
 
-/// The eight demonstrations, in the order of SPEC §7.
+/// Model files the gallery renders on their own, as `illume render MODEL`
+/// does (framed by the automatic camera, lit by their own lights):
+/// `(image name, path under scenes/)`.
+pub const MODEL_SCENES: &[(&str, &str)] = &[(
+    "gltf_lights_spot",
+    "models/gltf-lights-spot/LightsSpot.gltf",
+)];
+
+/// The demonstrations: the eight of SPEC §7, in its order, then a glTF file under its own lights.
 pub const DEMONSTRATIONS: &[Demonstration] = &[
     Demonstration {
         id: "ambient",
@@ -412,6 +428,29 @@ pub const DEMONSTRATIONS: &[Demonstration] = &[
         plots: &[],
         grid: None,
     },
+    Demonstration {
+        id: "gltf",
+        title: "9. A glTF file under its own lights",
+        text: "A glTF 2.0 file rendered on its own, as `illume render LightsSpot.gltf` does: \
+               framed by the automatic camera and lit by the file's own KHR_lights_punctual \
+               lights. A grey plane (base colour 0.8, metallic 0: k_d = 0.8) under three spot \
+               lights 5 units above it, pointing down, each of colour × intensity = 0.8 × 450 \
+               in its own channel, with glTF's cone f_spot = clamp((cos α − cos θ_outer) / \
+               (cos θ_inner − cos θ_outer), 0, 1)², θ_inner = 18°, θ_outer = 30°, and glTF's \
+               inverse-square attenuation (the blue light's range = 40 windows it smoothly to 0 \
+               at 40 units). Under each light's axis I = 0.8 · 360 / 5² ≈ 11.5 in its channel, \
+               clipped to 1, so each disc is flat out to where f_spot falls below 1/11.5, just \
+               inside the outer cone (radius 5·tan 30° ≈ 2.9); where the discs overlap their \
+               channels add: yellow, cyan, magenta and white. Elsewhere the plane shows the \
+               default ambient light alone. Model: © 2022 Andreas Atteneder, \
+               CC BY 4.0.",
+        images: &[Image {
+            scene: "gltf_lights_spot",
+            caption: "LightsSpot.gltf: three spot lights (red, green, blue) on a plane, 4 samples per pixel.",
+        }],
+        plots: &[],
+        grid: None,
+    },
 ];
 
 /// Why the gallery could not be written.
@@ -474,10 +513,21 @@ pub fn write_gallery(dir: &Path) -> Result<GalleryReport, GalleryError> {
 
     // Load, then render every scene in parallel (each render is parallel too).
     let scene_dir = dir.join("scenes/gallery");
-    let scenes: Vec<(&str, Scene)> = SCENE_FILES
+    let mut scenes: Vec<(&str, Scene)> = SCENE_FILES
         .par_iter()
         .map(|(name, _)| Ok((*name, io::load_scene(&scene_dir.join(name))?)))
         .collect::<Result<_, FileError>>()?;
+    for (name, model) in MODEL_SCENES {
+        let overrides = crate::scene::Overrides {
+            width: Some(560),
+            height: Some(420),
+            samples: Some(4),
+            ..Default::default()
+        };
+        let path = dir.join("scenes").join(model);
+        let scene = io::load_mesh_scene(&path, crate::scene::Turntable::STILL, &overrides)?;
+        scenes.push((name, scene));
+    }
     let films: BTreeMap<&str, Film> = scenes
         .par_iter()
         .map(|(name, scene)| (*name, crate::render(scene, &NoProgress).film))

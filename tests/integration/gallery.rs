@@ -39,7 +39,7 @@ fn gallery_writes_its_page_and_everything_it_refers_to() {
     let sources = attributes(&html, "src");
     let pngs = sources.iter().filter(|s| s.ends_with(".png")).count();
     let svgs = sources.iter().filter(|s| s.ends_with(".svg")).count();
-    assert_eq!(pngs, 20);
+    assert_eq!(pngs, 21);
     assert_eq!(svgs, 3);
     for src in &sources {
         let path = dir.join(src);
@@ -60,7 +60,7 @@ fn gallery_writes_its_page_and_everything_it_refers_to() {
             "the page links {href}, which is missing"
         );
     }
-    for heading in 1..=8 {
+    for heading in 1..=9 {
         assert!(
             html.contains(&format!("<h2>{heading}. ")),
             "demonstration {heading}"
@@ -75,7 +75,46 @@ fn gallery_writes_its_page_and_everything_it_refers_to() {
     assert_eq!(rgb, film.to_rgb8(Encoding::Linear));
 
     ambient_grid_rises(&dir);
+    gltf_spot_lights_show(&dir);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The glTF demonstration is the file rendered on its own, and shows its
+/// three spot lights: discs of pure red, green and blue, and their overlaps.
+fn gltf_spot_lights_show(dir: &Path) {
+    let model = dir.join("scenes/models/gltf-lights-spot/LightsSpot.gltf");
+    let out = dir.join("spot-check.png");
+    let status = Command::new(env!("CARGO_BIN_EXE_illume"))
+        .arg("render")
+        .arg(&model)
+        .args(["--width", "560", "--height", "420", "--samples", "4", "-o"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let (_, _, mine) = illume::io::read_png(&out).unwrap();
+    let (w, h, gallery) = illume::io::read_png(&dir.join("images/gltf_lights_spot.png")).unwrap();
+    assert_eq!((w, h), (560, 420));
+    assert_eq!(
+        mine, gallery,
+        "the gallery's image is `illume render LightsSpot.gltf`"
+    );
+    // A channel a light reaches is clipped at 255; one it does not shows
+    // the ambient light on the grey plane alone (about 37).
+    let count = |on: [bool; 3]| {
+        gallery
+            .chunks(3)
+            .filter(|p| (0..3).all(|c| if on[c] { p[c] >= 250 } else { p[c] <= 60 }))
+            .count()
+    };
+    for (on, least) in [
+        ([true, false, false], 1000),
+        ([false, true, false], 1000),
+        ([false, false, true], 1000),
+        ([true, true, true], 100),
+    ] {
+        assert!(count(on) > least, "{on:?}: {} pixels", count(on));
+    }
 }
 
 /// The red channel at each sphere's centre rises left to right and bottom to top.

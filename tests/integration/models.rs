@@ -127,3 +127,61 @@ fn spot_with_uvs_and_polygons_loads() {
     let tris: usize = parts.iter().map(|p| p.mesh.triangles.len()).sum();
     assert_eq!(tris, 372);
 }
+
+/// Every model file in `../shared/data/models` (OBJ, PLY, glTF) renders on
+/// its own — framed by the automatic camera, lit by its own lights or the
+/// default pair — with both backends: finite, the model in view, and the two
+/// backends agreeing (without mirrors, which only the tracer draws).
+#[test]
+fn every_shared_model_renders_with_both_backends() {
+    let Some(dir) = shared_models() else { return };
+    let mut files = Vec::new();
+    let mut stack = vec![dir.clone()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap().flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if illume::io::is_mesh_path(&path) {
+                files.push(path);
+            }
+        }
+    }
+    files.sort();
+    assert!(files.len() >= 30, "found only {} model files", files.len());
+    let overrides = illume::scene::Overrides {
+        width: Some(64),
+        height: Some(48),
+        ..Default::default()
+    };
+    for path in &files {
+        let name = path.strip_prefix(&dir).unwrap().display().to_string();
+        let scene = illume::io::load_mesh_scene(path, illume::scene::Turntable::STILL, &overrides)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let raster = render(&scene, Backend::Raster);
+        let trace = render(&scene, Backend::Trace);
+        for (film, backend) in [(&raster, "raster"), (&trace, "trace")] {
+            assert!(
+                film.pixels
+                    .iter()
+                    .all(|p| p.is_finite() && p.min_element() >= 0.0),
+                "{name} {backend}: a NaN, infinite or negative pixel"
+            );
+            let background = scene.image.background;
+            let covered = film.pixels.iter().filter(|p| **p != background).count();
+            assert!(
+                covered * 20 > film.pixels.len(),
+                "{name} {backend}: the model covers only {covered} pixels"
+            );
+        }
+        // Where both apply: without the tracer's mirrors (MTL illum 3).
+        let mut plain = scene.clone();
+        plain.render.terms.mirror = false;
+        let db = psnr(&raster, &render(&plain, Backend::Trace));
+        assert!(db > 25.0, "{name}: raster and trace differ: {db:.1} dB");
+        eprintln!(
+            "{name}: {} triangles, raster/trace {db:.1} dB",
+            scene.triangle_count()
+        );
+    }
+}
