@@ -140,7 +140,18 @@ fn sample_json(scene: &Scene, s: &SampleRecord) -> Value {
                 "mirror": v3(m.mirror),
                 "emission": v3(m.emission),
                 "unlit": m.unlit,
+                "textures": {
+                    "ambient": m.maps.ambient.as_ref().map(|t| t.source.clone()),
+                    "diffuse": m.maps.diffuse.as_ref().map(|t| t.source.clone()),
+                    "specular": m.maps.specular.as_ref().map(|t| t.source.clone()),
+                },
             })),
+            "uv": h.uv.map(|uv| [uv.x, uv.y]),
+            "tint": {
+                "ambient": v3(h.tint.ambient),
+                "diffuse": v3(h.tint.diffuse),
+                "specular": v3(h.tint.specular),
+            },
         })
     });
     let interpolation = s.interpolation.as_ref().map(|i| match i {
@@ -246,6 +257,27 @@ impl Explanation {
                 c(m.mirror),
                 c(m.emission)
             );
+            for (what, map) in [
+                ("map_Ka", &m.maps.ambient),
+                ("map_Kd", &m.maps.diffuse),
+                ("map_Ks", &m.maps.specular),
+            ] {
+                if let Some(map) = map {
+                    let _ = writeln!(t, "    {what} {}", map.source);
+                }
+            }
+            if let Some(uv) = h.uv {
+                let _ = writeln!(t, "  (u, v) = ({:.4}, {:.4})", uv.x, uv.y);
+            }
+            if h.tint != crate::scene::Tint::NONE {
+                let _ = writeln!(
+                    t,
+                    "  textures and vertex colour at P multiply k_a by {}, k_d by {}, k_s by {}",
+                    c(h.tint.ambient),
+                    c(h.tint.diffuse),
+                    c(h.tint.specular)
+                );
+            }
             let _ = writeln!(t, "  I_a(P) = {}", c(s.ambient_light));
             let lights = |t: &mut String, lights: &[LightTerm], indent: &str| {
                 for l in lights {

@@ -102,6 +102,41 @@ fn an_unlit_textured_quad_reproduces_the_texture_texel_for_texel() {
     let (ow, oh, pixels) = illume::io::read_png(&out).unwrap();
     assert_eq!((ow, oh), (w, h));
     assert_eq!(pixels, texels, "the written PNG is the texture");
+    // `explain` shows the texture coordinates and the texel that multiplies k_d.
+    let out = illume_command()
+        .args(["explain"])
+        .arg(dir.join("scene.toml"))
+        .args(["--pixel", "5,3", "--json", "--srgb"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let hit = &json["samples"][0]["hit"];
+    let uv = hit["uv"].as_array().unwrap();
+    assert!(
+        (uv[0].as_f64().unwrap() - 5.5 / 24.0).abs() < 1e-5,
+        "{uv:?}"
+    );
+    assert!(
+        (uv[1].as_f64().unwrap() - 3.5 / 16.0).abs() < 1e-5,
+        "{uv:?}"
+    );
+    let i = ((3 * w + 5) * 3) as usize;
+    for c in 0..3 {
+        let t = hit["tint"]["diffuse"][c].as_f64().unwrap() as f32;
+        assert!((t - srgb_to_linear(texels[i + c] as f32 / 255.0)).abs() < 1e-6);
+        assert_eq!(json["rgb8"][c].as_u64().unwrap() as u8, texels[i + c]);
+    }
+    assert!(
+        hit["material"]["textures"]["diffuse"]
+            .as_str()
+            .unwrap()
+            .ends_with("t.png")
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -323,5 +358,40 @@ fn spot_renders_with_its_texture() {
         .map(|p| p.to_array().map(|c| encode(c, Encoding::Linear) / 32))
         .collect();
     assert!(hues.len() > 10, "{} colours", hues.len());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A textured sphere and a textured floor: spheres are mapped by longitude
+/// and latitude, planes by world units; the rasterizer (on its tessellation)
+/// and the tracer (on the exact surfaces) give the same picture.
+#[test]
+fn textured_spheres_and_planes_agree_between_backends() {
+    let dir = temp_dir_in("textures", "sphere");
+    let n = 64u32;
+    let texels: Vec<u8> = (0..n * n)
+        .flat_map(|i| {
+            let (x, y) = (i % n, i / n);
+            let on = (x / 8 + y / 8) % 2 == 0;
+            if on { [230, 200, 40] } else { [30, 60, 200] }
+        })
+        .collect();
+    write_png(&dir.join("checker.png"), n, n, &texels);
+    let text = "[image]\nwidth = 160\nheight = 120\n\
+        [camera]\neye = [0.0, 1.5, 4.0]\ntarget = [0.0, 0.6, 0.0]\nfov = 45.0\n\
+        [[lights]]\nposition = [2.0, 4.0, 3.0]\n\
+        [materials.ball]\nks = 0.3\ntexture = \"checker.png\"\n\
+        [materials.floor]\ntexture = \"checker.png\"\n\
+        [[objects]]\nsphere = { center = [0.0, 1.0, 0.0], radius = 1.0 }\nmaterial = \"ball\"\n\
+        [[objects]]\nplane = { point = [0.0, 0.0, 0.0], normal = [0.0, 1.0, 0.0] }\nmaterial = \"floor\"\n";
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, text).unwrap();
+    let s = illume::io::load_scene(&path).unwrap_or_else(|e| panic!("{e}"));
+    let raster = render(&s, Backend::Raster);
+    let trace = render(&s, Backend::Trace);
+    let db = psnr(&raster, &trace);
+    assert!(db > 28.0, "raster and trace differ: {db:.1} dB");
+    // Both colours of the checker show on the sphere (its centre column).
+    let column: Vec<[u8; 3]> = (20..60).map(|y| pixel8(&trace, 80, y)).collect();
+    assert!(column.iter().any(|p| p[0] > p[2]) && column.iter().any(|p| p[2] > p[0]));
     let _ = std::fs::remove_dir_all(&dir);
 }
