@@ -40,6 +40,10 @@ pub struct GltfScene {
     pub lights: Vec<Light>,
     /// The first camera met in the node hierarchy, if any.
     pub camera: Option<Camera>,
+    /// Every camera placed in the node hierarchy, in the order met, with its
+    /// name (the camera's, else its node's) and its index in the file's
+    /// `cameras` array: a scene file picks one by either.
+    pub cameras: Vec<(Option<String>, usize, Camera)>,
 }
 
 /// The shininess range of [`material_from_metallic_roughness`]: n = 2/α² − 2
@@ -189,6 +193,7 @@ fn load_gltf_unguarded(path: &Path, crease_angle_degrees: f32) -> Result<GltfSce
             parts: Vec::new(),
             lights: Vec::new(),
             camera: None,
+            cameras: Vec::new(),
         },
         cameras: Vec::new(),
         bounds: Aabb::EMPTY,
@@ -221,11 +226,13 @@ fn load_gltf_unguarded(path: &Path, crease_angle_degrees: f32) -> Result<GltfSce
     let bounds = loader.bounds;
     let cameras = std::mem::take(&mut loader.cameras);
     let mut out = loader.out;
-    out.camera = cameras
-        .into_iter()
-        .next()
-        .map(|(camera, world)| camera_from(path, &camera, world, bounds))
-        .transpose()?;
+    for (camera, world, node_name) in cameras {
+        let name = camera.name().map(str::to_string).or(node_name);
+        let index = camera.index();
+        out.cameras
+            .push((name, index, camera_from(path, &camera, world, bounds)?));
+    }
+    out.camera = out.cameras.first().map(|c| c.2.clone());
     Ok(out)
 }
 
@@ -241,7 +248,7 @@ struct Loader<'a> {
     buffers: &'a [gltf::buffer::Data],
     crease: f32,
     out: GltfScene,
-    cameras: Vec<(gltf::Camera<'a>, Mat4)>,
+    cameras: Vec<(gltf::Camera<'a>, Mat4, Option<String>)>,
     bounds: Aabb,
     depth: usize,
 }
@@ -274,7 +281,8 @@ impl<'a> Loader<'a> {
             self.out.lights.push(light_from(&light, world));
         }
         if let Some(camera) = node.camera() {
-            self.cameras.push((camera, world));
+            self.cameras
+                .push((camera, world, node.name().map(str::to_string)));
         }
         self.depth += 1;
         for child in node.children() {
@@ -657,9 +665,10 @@ fn material_from(m: &gltf::Material) -> Material {
         .name()
         .map(str::to_string)
         .unwrap_or_else(|| format!("material {}", m.index().unwrap_or(0)));
-    material_from_metallic_roughness(
+    let base = Rgb::new(r, g, b);
+    let mut material = material_from_metallic_roughness(
         &name,
-        Rgb::new(r, g, b),
+        base,
         pbr.metallic_factor(),
         pbr.roughness_factor(),
         if emission.is_finite() {
@@ -667,7 +676,39 @@ fn material_from(m: &gltf::Material) -> Material {
         } else {
             Rgb::ZERO
         },
-    )
+    );
+    if let Some(s) = m.specular() {
+        material.ks = specular_extension(
+            base,
+            pbr.metallic_factor(),
+            s.specular_factor(),
+            Rgb::from(s.specular_color_factor()),
+        );
+    }
+    material
+}
+
+/// k_s under KHR_materials_specular: the dielectric's 4 % scaled by
+/// `specularColorFactor · specularFactor` (clamped to 1), mixed with the base
+/// colour by metallic as without the extension:
+/// k_s = min(0.04·color·factor, 1)·(1 − metallic) + base·metallic.
+pub fn specular_extension(base: Rgb, metallic: f32, factor: f32, color: Rgb) -> Rgb {
+    let clean = |v: f32, default: f32| {
+        if v.is_finite() {
+            v.clamp(0.0, 1.0)
+        } else {
+            default
+        }
+    };
+    let metallic = clean(metallic, 0.0);
+    let factor = clean(factor, 1.0);
+    let color = if color.is_finite() {
+        color.max(Rgb::ZERO)
+    } else {
+        Rgb::ONE
+    };
+    let dielectric = (Rgb::splat(0.04) * color * factor).min(Rgb::ONE);
+    dielectric * (1.0 - metallic) + base.clamp(Rgb::ZERO, Rgb::ONE) * metallic
 }
 
 /// A KHR_lights_punctual light at its node: at the node's origin, shining
@@ -799,6 +840,25 @@ fn camera_from(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_specular_extension_scales_the_dielectric_reflectance() {
+        let base = Rgb::new(0.8, 0.4, 0.2);
+        // Without tint or scale it is the plain rule's k_s.
+        let plain = material_from_metallic_roughness("m", base, 0.25, 0.5, Rgb::ZERO).ks;
+        let same = specular_extension(base, 0.25, 1.0, Rgb::ONE);
+        assert!((plain - same).abs().max_element() < 1e-7);
+        // Factor 0.5 and a red tint on a dielectric: 0.04 · (1, 0.5, 0.5) · 0.5.
+        let k = specular_extension(base, 0.0, 0.5, Rgb::new(1.0, 0.5, 0.5));
+        assert!((k - Rgb::new(0.02, 0.01, 0.01)).abs().max_element() < 1e-7);
+        // A metal ignores it: k_s = base.
+        assert_eq!(specular_extension(base, 1.0, 0.0, Rgb::ZERO), base);
+        // Colour factors up to 1/0.04 would exceed 1: clamped.
+        assert_eq!(
+            specular_extension(base, 0.0, 1.0, Rgb::splat(100.0)),
+            Rgb::ONE
+        );
+    }
 
     #[test]
     fn metallic_roughness_maps_to_the_classic_coefficients() {

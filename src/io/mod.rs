@@ -15,6 +15,7 @@ mod texture;
 pub use self::exr::{ExrLayer, ExrPixels, encode_exr, write_exr};
 pub use self::gltf::{
     GLTF_SHININESS_RANGE, GltfScene, load_gltf, material_from_metallic_roughness,
+    specular_extension,
 };
 pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
 pub use image_out::{

@@ -150,7 +150,7 @@ impl Texture {
     /// less than 1 reads level 0). Never negative, never NaN for finite input.
     pub fn sample(&self, uv: Vec2, wrap: [Wrap; 2], footprint: f32) -> Rgb {
         let uv = if uv.is_finite() { uv } else { Vec2::ZERO };
-        if !(footprint > 1.0) || self.levels.len() == 1 {
+        if footprint.is_nan() || footprint <= 1.0 || self.levels.len() == 1 {
             return self.levels[0].bilinear(uv, wrap);
         }
         let lod = footprint.log2().min((self.levels.len() - 1) as f32);

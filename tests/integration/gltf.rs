@@ -229,3 +229,85 @@ fn gltf_mesh_in_a_scene_file() {
     let film = render(&s, Backend::Trace);
     assert!(film.pixels.iter().filter(|p| **p != Vec3::ZERO).count() > 300);
 }
+
+/// A glTF file with one triangle and two cameras, written to `dir`.
+fn two_camera_gltf(dir: &Path) {
+    use base64::Engine;
+    let mut bin = Vec::new();
+    for v in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+        for c in v {
+            bin.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    let data = base64::engine::general_purpose::STANDARD.encode(&bin);
+    let text = format!(
+        r#"{{
+  "asset": {{ "version": "2.0" }},
+  "scene": 0,
+  "scenes": [{{ "nodes": [0, 1, 2] }}],
+  "nodes": [
+    {{ "mesh": 0 }},
+    {{ "name": "FrontNode", "camera": 0, "translation": [0.3, 0.3, 4.0] }},
+    {{ "camera": 1, "translation": [4.0, 0.3, 0.0], "rotation": [0.0, 0.7071068, 0.0, 0.7071068] }}
+  ],
+  "cameras": [
+    {{ "type": "perspective", "perspective": {{ "yfov": 0.6, "znear": 0.1 }} }},
+    {{ "name": "Side", "type": "perspective", "perspective": {{ "yfov": 0.8, "znear": 0.1 }} }}
+  ],
+  "meshes": [{{ "primitives": [{{ "attributes": {{ "POSITION": 0 }} }}] }}],
+  "accessors": [{{ "bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                   "min": [0, 0, 0], "max": [1, 1, 0] }}],
+  "bufferViews": [{{ "buffer": 0, "byteLength": 36 }}],
+  "buffers": [{{ "byteLength": 36, "uri": "data:application/octet-stream;base64,{data}" }}]
+}}"#
+    );
+    std::fs::write(dir.join("two.gltf"), text).unwrap();
+}
+
+#[test]
+fn a_scene_file_picks_a_gltf_camera_by_name_or_index() {
+    let dir = temp_dir_in("gltf", "cameras");
+    two_camera_gltf(&dir);
+    let load = |camera: &str| {
+        let path = dir.join("scene.toml");
+        std::fs::write(
+            &path,
+            format!("[camera]\ngltf = \"two.gltf\"\n{camera}\n[[objects]]\nmesh = \"two.gltf\"\n"),
+        )
+        .unwrap();
+        illume::io::load_scene(&path)
+    };
+    // The first camera by default: its node's name stands for the unnamed camera.
+    let first = load("").unwrap().camera;
+    assert!(first.eye.distance(Vec3::new(0.3, 0.3, 4.0)) < 1e-5);
+    assert!((first.fov_y_degrees - 0.6f32.to_degrees()).abs() < 1e-3);
+    assert_eq!(
+        load("gltf_camera = \"FrontNode\"").unwrap().camera.eye,
+        first.eye
+    );
+    // By name and by index: the side camera, looking along its node's −z (turned to −x).
+    for pick in ["gltf_camera = \"Side\"", "gltf_camera = 1"] {
+        let side = load(pick).unwrap().camera;
+        assert!(side.eye.distance(Vec3::new(4.0, 0.3, 0.0)) < 1e-5, "{pick}");
+        let forward = (side.target - side.eye).normalize();
+        assert!(
+            forward.distance(-Vec3::X) < 1e-4,
+            "{pick}: looks along {forward}"
+        );
+        assert!((side.fov_y_degrees - 0.8f32.to_degrees()).abs() < 1e-3);
+    }
+    // Unknown cameras are named, contradictions refused, with the line.
+    let e = load("gltf_camera = \"Top\"").unwrap_err();
+    assert!(
+        e.message.contains("Side (1)") && e.message.contains("FrontNode (0)"),
+        "{e}"
+    );
+    assert_eq!(e.line, Some(3));
+    let e = load("eye = [0.0, 0.0, 5.0]").unwrap_err();
+    assert_eq!(
+        (e.kind, e.line),
+        (illume::io::ErrorKind::Conflict, Some(3)),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -190,7 +190,7 @@ fn a_minified_checker_does_not_alias() {
     let n = 256u32;
     let texels: Vec<u8> = (0..n * n)
         .flat_map(|i| {
-            let v = if (i % n + i / n) % 2 == 0 { 255 } else { 0 };
+            let v = if (i % n + i / n).is_multiple_of(2) { 255 } else { 0 };
             [v, v, v]
         })
         .collect();
@@ -371,7 +371,7 @@ fn textured_spheres_and_planes_agree_between_backends() {
     let texels: Vec<u8> = (0..n * n)
         .flat_map(|i| {
             let (x, y) = (i % n, i / n);
-            let on = (x / 8 + y / 8) % 2 == 0;
+            let on = (x / 8 + y / 8).is_multiple_of(2);
             if on { [230, 200, 40] } else { [30, 60, 200] }
         })
         .collect();

@@ -129,7 +129,7 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
 
     // Table by table, in the order of the format's reference.
     let image = settings::image(&ctx, raw.image.as_ref())?;
-    let camera = settings::camera(&ctx, raw.camera.as_ref())?;
+    let camera = settings::camera(&ctx, raw.camera.as_ref(), &meshes)?;
     let render = settings::render(&ctx, raw.render.as_ref())?;
     let ambient = lighting::ambient(&ctx, raw.ambient.as_ref(), &meshes)?;
     let depth_cue = lighting::depth_cue(&ctx, raw.depth_cue.as_ref())?;

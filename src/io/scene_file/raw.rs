@@ -49,6 +49,15 @@ pub(super) struct RawCamera {
     pub(super) far: Option<S<f32>>,
     pub(super) projection: Option<RawProjection>,
     pub(super) view_height: Option<S<f32>>,
+    pub(super) gltf: Option<S<String>>,
+    pub(super) gltf_camera: Option<S<RawCameraPick>>,
+}
+
+#[derive(Deserialize, Clone)]
+#[serde(untagged)]
+pub(super) enum RawCameraPick {
+    Index(i64),
+    Name(String),
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq)]

@@ -35,7 +35,26 @@ pub(super) fn image(ctx: &Ctx, raw: Option<&RawImage>) -> Result<ImageSettings, 
 pub(super) const MIN_FOV_DEGREES: f32 = 1e-6;
 
 /// The `[camera]` table.
-pub(super) fn camera(ctx: &Ctx, raw: Option<&RawCamera>) -> Result<Camera, FileError> {
+pub(super) fn camera(
+    ctx: &Ctx,
+    raw: Option<&RawCamera>,
+    files: &super::MeshSource,
+) -> Result<Camera, FileError> {
+    if let Some(c) = raw
+        && let Some(file) = &c.gltf
+    {
+        return gltf_camera(ctx, c, file, files);
+    }
+    if let Some(c) = raw
+        && let Some(pick) = &c.gltf_camera
+    {
+        return Err(ctx.err(
+            ErrorKind::Missing,
+            &pick.span(),
+            "`gltf_camera` picks a camera of the file named by `gltf`, and there is none",
+            "add gltf = \"model.glb\" to [camera]",
+        ));
+    }
     let mut camera = Camera::default();
     let mut camera_span = 0..0;
     if let Some(c) = raw {
@@ -134,6 +153,93 @@ pub(super) fn camera(ctx: &Ctx, raw: Option<&RawCamera>) -> Result<Camera, FileE
     }
 
     Ok(camera)
+}
+
+/// `[camera]` with `gltf = "FILE"`: a camera of that glTF file (relative to
+/// the scene file), the first in its node hierarchy or the one `gltf_camera`
+/// names (by name, or by index in the file's `cameras`), in the file's own
+/// coordinates. The other camera keys would contradict it.
+fn gltf_camera(
+    ctx: &Ctx,
+    c: &RawCamera,
+    file: &super::raw::S<String>,
+    files: &super::MeshSource,
+) -> Result<Camera, FileError> {
+    use super::raw::RawCameraPick;
+    let others = [
+        ("eye", c.eye.as_ref().map(|v| v.span())),
+        ("target", c.target.as_ref().map(|v| v.span())),
+        ("up", c.up.as_ref().map(|v| v.span())),
+        ("fov", c.fov.as_ref().map(|v| v.span())),
+        ("near", c.near.as_ref().map(|v| v.span())),
+        ("far", c.far.as_ref().map(|v| v.span())),
+        ("view_height", c.view_height.as_ref().map(|v| v.span())),
+    ];
+    if let Some((key, Some(span))) = others.iter().find(|(_, s)| s.is_some()) {
+        return Err(ctx.err(
+            ErrorKind::Conflict,
+            span,
+            format!("`{key}` contradicts `gltf`: the camera comes from the glTF file"),
+            format!("remove `{key}`, or remove `gltf` to place the camera yourself"),
+        ));
+    }
+    if c.projection.is_some() {
+        return Err(FileError::new(
+            ctx.path,
+            ctx.table_line("camera"),
+            "`projection` contradicts `gltf`: the camera comes from the glTF file",
+            "remove `projection`",
+        )
+        .kind(ErrorKind::Conflict));
+    }
+    let Some(dir) = files.dir() else {
+        return Err(ctx.err(
+            ErrorKind::Unsupported,
+            &file.span(),
+            "`gltf` needs a scene file: the embedded scene has no folder to read it from",
+            "write the scene to a file beside the glTF file",
+        ));
+    };
+    let path = dir.join(file.get_ref());
+    let g = crate::io::load_gltf(&path, 60.0).map_err(|e| {
+        ctx.err(
+            e.kind,
+            &file.span(),
+            format!("gltf '{}': {}", file.get_ref(), e.message),
+            e.fix,
+        )
+    })?;
+    let names = || {
+        g.cameras
+            .iter()
+            .map(|(n, i, _)| format!("{} ({i})", n.as_deref().unwrap_or("unnamed")))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let found = match c.gltf_camera.as_ref().map(|p| (p.get_ref(), p.span())) {
+        None => g.cameras.first(),
+        Some((RawCameraPick::Index(i), _)) => g.cameras.iter().find(|c| c.1 as i64 == *i),
+        Some((RawCameraPick::Name(n), _)) => g.cameras.iter().find(|c| c.0.as_deref() == Some(n)),
+    };
+    match found {
+        Some((_, _, camera)) => Ok(camera.clone()),
+        None if g.cameras.is_empty() => Err(ctx.err(
+            ErrorKind::Undefined,
+            &file.span(),
+            format!("'{}' places no camera in its scene", file.get_ref()),
+            "remove `gltf` and give eye and target, or add a camera to the file",
+        )),
+        None => Err(ctx.err(
+            ErrorKind::Undefined,
+            &c.gltf_camera.as_ref().map_or(file.span(), |p| p.span()),
+            format!(
+                "'{}' has no such camera; it has: {}",
+                file.get_ref(),
+                names()
+            ),
+            "pick one of those by name or index",
+        )),
+    }
 }
 
 /// The `[render]` table.
