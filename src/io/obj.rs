@@ -602,6 +602,55 @@ mod tests {
     use super::*;
 
     #[test]
+    fn texture_statements_read_their_options() {
+        let dir = std::env::temp_dir().join(format!("illume-mtl-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut png = Vec::new();
+        {
+            let mut e = png::Encoder::new(&mut png, 1, 1);
+            e.set_color(png::ColorType::Rgb);
+            e.write_header()
+                .unwrap()
+                .write_image_data(&[1, 2, 3])
+                .unwrap();
+        }
+        std::fs::write(dir.join("t.png"), &png).unwrap();
+        let mtl = dir.join("m.mtl");
+        let map = texture_statement("-s 2 2 -o 0.5 0 -bm 1 -clamp on t.png", &mtl).unwrap();
+        assert_eq!(map.wrap, [Wrap::Clamp; 2]);
+        // OBJ's u' = 2u + 0.5, v' = 2v; rows count down: v_img' = 1 − 2·(1 − v_img).
+        assert_eq!(
+            map.transform,
+            Some((Vec2::new(2.0, 2.0), Vec2::new(0.5, -1.0)))
+        );
+        let plain = texture_statement("t.png", &mtl).unwrap();
+        assert_eq!((plain.wrap, plain.transform), ([Wrap::Repeat; 2], None));
+        let (message, fix) = texture_statement("-zz t.png", &mtl).unwrap_err();
+        assert!(message.contains("unknown option '-zz'") && fix.contains("-clamp"));
+        let (message, _) = texture_statement("-clamp t.png", &mtl).unwrap_err();
+        assert!(message.contains("'on' or 'off'"), "{message}");
+        let (message, _) = texture_statement("-clamp on", &mtl).unwrap_err();
+        assert!(message.contains("no texture file"), "{message}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn texture_coordinates_and_vertex_colours_reach_the_mesh() {
+        let text = "v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n";
+        let parts = load_obj(text, Path::new("c.obj"), 60.0, None).unwrap();
+        let m = &parts[0].mesh;
+        // A vertex without a colour is white; v counts down in the mesh.
+        let at = |p: Vec3| m.positions.iter().position(|q| *q == p).unwrap();
+        assert_eq!(m.colors[at(Vec3::ZERO)], Rgb::new(1.0, 0.0, 0.0));
+        assert_eq!(m.colors[at(Vec3::Y)], Rgb::ONE);
+        assert_eq!(m.uvs[at(Vec3::Y)], Vec2::new(0.0, 0.0));
+        assert_eq!(m.uvs[at(Vec3::ZERO)], Vec2::new(0.0, 1.0));
+        let e = load_obj("v 0 0 0 1 x 0\n", Path::new("c.obj"), 60.0, None).unwrap_err();
+        assert_eq!(e.line, Some(1));
+        assert!(e.message.contains("vertex colour 'x'"), "{e}");
+    }
+
+    #[test]
     fn quads_negative_indices_and_crlf() {
         let text = "v 0 0 0\r\nv 1 0 0\r\nv 1 1 0\r\nv 0 1 0\r\nf -4 -3 -2 -1\r\n";
         let parts = load_obj(text, Path::new("q.obj"), 60.0, None).unwrap();

@@ -551,6 +551,36 @@ mod tests {
     const HEADER: &str = "ply\nformat ascii 1.0\ncomment test\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty float confidence\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n";
 
     #[test]
+    fn colours_and_texture_coordinates_are_read() {
+        let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+            property ushort red\nproperty ushort green\nproperty ushort blue\nproperty float s\nproperty float t\n\
+            element face 1\nproperty list uchar int vertex_indices\nend_header\n\
+            0 0 0 65535 0 0 0 0\n1 0 0 0 65535 0 1 0\n0 1 0 0 0 32768 0 1\n3 0 1 2\n";
+        let m = load_ply(text.as_bytes(), Path::new("c.ply"), 60.0).unwrap();
+        let at = |p: Vec3| m.positions.iter().position(|q| *q == p).unwrap();
+        assert_eq!(m.colors[at(Vec3::ZERO)], Rgb::new(1.0, 0.0, 0.0));
+        assert!((m.colors[at(Vec3::Y)].z - 32768.0 / 65535.0).abs() < 1e-6);
+        // t counts up from the bottom of the image; the mesh's v counts down.
+        assert_eq!(m.uvs[at(Vec3::Y)], Vec2::new(0.0, 0.0));
+        assert_eq!(m.uvs[at(Vec3::X)], Vec2::new(1.0, 1.0));
+        let bad = text
+            .replace("0 0 0 65535 0 0 0 0", "0 0 0 -1 0 0 0 0")
+            .replace("ushort red", "float red");
+        let e = load_ply(bad.as_bytes(), Path::new("c.ply"), 60.0).unwrap_err();
+        assert!(e.message.contains("colour"), "{e}");
+    }
+
+    #[test]
+    fn faces_before_vertices_are_refused() {
+        let text = "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\n\
+            element vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n\
+            3 0 1 2\n0 0 0\n1 0 0\n0 1 0\n";
+        let e = load_ply(text.as_bytes(), Path::new("f.ply"), 60.0).unwrap_err();
+        assert_eq!(e.line, Some(3));
+        assert!(e.message.contains("comes before the vertex element"), "{e}");
+    }
+
+    #[test]
     fn ascii_quad() {
         let text = format!("{HEADER}0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n3 0 1 2\n3 0 2 3\n");
         let m = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap();

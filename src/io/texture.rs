@@ -165,6 +165,23 @@ mod tests {
     }
 
     #[test]
+    fn jpeg_texels_are_decoded_too() {
+        // A flat 8×8 JPEG of sRGB (200, 100, 50): lossy, but a flat block keeps its colour.
+        let mut bytes = Vec::new();
+        let rgb: Vec<u8> = (0..64).flat_map(|_| [200u8, 100, 50]).collect();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 95)
+            .encode(&rgb, 8, 8, image::ExtendedColorType::Rgb8)
+            .unwrap();
+        let t = decode_texture(&bytes, Path::new("t.jpg")).unwrap();
+        assert_eq!(t.size(), (8, 8));
+        let v = t.sample(glam::Vec2::splat(0.5), [crate::scene::Wrap::Repeat; 2], 0.0);
+        for (got, code) in v.to_array().into_iter().zip([200.0f32, 100.0, 50.0]) {
+            let want = srgb_to_linear(code / 255.0);
+            assert!((got - want).abs() < 0.02, "{got} vs {want}");
+        }
+    }
+
+    #[test]
     fn a_non_image_is_refused_with_the_fix() {
         let e = decode_texture(b"hello", Path::new("t.png")).unwrap_err();
         assert!(e.message.contains("not a PNG or JPEG"), "{e}");

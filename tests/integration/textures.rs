@@ -190,7 +190,11 @@ fn a_minified_checker_does_not_alias() {
     let n = 256u32;
     let texels: Vec<u8> = (0..n * n)
         .flat_map(|i| {
-            let v = if (i % n + i / n).is_multiple_of(2) { 255 } else { 0 };
+            let v = if (i % n + i / n).is_multiple_of(2) {
+                255
+            } else {
+                0
+            };
             [v, v, v]
         })
         .collect();
