@@ -155,10 +155,8 @@ pub fn load_mesh(
         .unwrap_or_default();
     match ext.as_str() {
         "obj" => {
-            let text = read_text_lenient(path)?;
             let reader = |mtl: &Path| read_text_lenient(mtl);
-            load_obj(
-                &text,
+            obj::load_obj_file(
                 path,
                 crease_angle_degrees,
                 materials.then_some(&reader as &obj::MtlReader),

@@ -2,18 +2,37 @@
 //!
 //! Hand-written rather than tobj because users need errors with line numbers
 //! (tobj reports none) and because smoothing groups (`s`), which tobj drops,
-//! decide where computed normals are sharp. One pass over the text; faces are
-//! kept flat and split by material at the end, one [`MeshPart`] per material.
+//! decide where computed normals are sharp.
+//!
+//! Built for files of hundreds of megabytes (as rapidobj is): the file is read
+//! in blocks (no whole-file copy, no UTF-8 pass: bytes are parsed, names are
+//! decoded leniently), each block is cut at line ends into pieces parsed in
+//! parallel ([`parse_piece`]), and the pieces are stitched in order
+//! ([`Stitcher`]), which resolves indices (relative ones too), turns each
+//! corner into a vertex (one per distinct position/normal/texture-coordinate
+//! triple) and each polygon into triangles at once, so no list of corners is
+//! ever held. A part per material; a mesh whose corners all have file normals
+//! is assembled directly, one without goes through [`MeshBuilder`] for its
+//! computed normals.
 
 use super::{ErrorKind, FileError, MeshPart};
 use crate::math::Rgb;
-use crate::scene::{Material, MaterialMaps, MeshBuilder, TextureMap, Wrap};
+use crate::scene::{
+    Material, MaterialMaps, Mesh, MeshBuilder, TextureMap, Wrap, triangulate_polygon,
+};
 use glam::{Vec2, Vec3};
+use rayon::prelude::*;
 use std::collections::HashMap;
+use std::io::Read;
 use std::path::Path;
 
 /// Reads MTL files named by `mtllib`.
 pub type MtlReader<'a> = dyn Fn(&Path) -> Result<String, FileError> + 'a;
+
+/// The size of the blocks a file is read in.
+const BLOCK: usize = 32 << 20;
+/// Pieces of a block below this size are not split further.
+const MIN_PIECE: usize = 1 << 20;
 
 /// Parses OBJ text from `path`. With `read_mtl`, `mtllib` files are read and
 /// each `usemtl` material becomes the part's material; without it, `mtllib`
@@ -24,196 +43,606 @@ pub fn load_obj(
     crease_angle_degrees: f32,
     read_mtl: Option<&MtlReader>,
 ) -> Result<Vec<MeshPart>, FileError> {
-    // Without this, a byte-order mark would hide the first line's keyword.
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let err =
-        |line: usize, message: String, fix: &str| FileError::new(path, Some(line), message, fix);
-    let mut positions: Vec<Vec3> = Vec::new();
-    let mut normals: Vec<Vec3> = Vec::new();
-    let mut texcoords: Vec<Vec2> = Vec::new();
-    // Vertex colours (`v x y z r g b`), one per position once any vertex has one.
-    let mut colors: Vec<Rgb> = Vec::new();
-    let mut materials: HashMap<String, Material> = HashMap::new();
-    let mut mtl_loaded = false;
-    // Parts by material name ("" = none).
-    let mut part_names: Vec<String> = vec![String::new()];
-    let mut part_of: HashMap<String, u16> = HashMap::from([(String::new(), 0)]);
-    let mut current_part = 0u16;
-    let mut smoothing = 0u32;
-    let mut has_smoothing_groups = false;
-    // Faces, flat.
-    let mut face_part: Vec<u16> = Vec::new();
-    let mut face_smoothing: Vec<u32> = Vec::new();
-    let mut face_start: Vec<u32> = Vec::new();
-    let mut corners: Vec<(u32, u32, u32)> = Vec::new();
+    let mut stitcher = Stitcher::new(path, read_mtl);
+    stitcher.block(strip_bom(text.as_bytes()))?;
+    stitcher.finish(crease_angle_degrees)
+}
 
-    for (index, raw) in text.lines().enumerate() {
-        let line_no = index + 1;
-        let line = raw.split('#').next().unwrap_or("").trim();
-        if line.is_empty() {
+/// [`load_obj`] of the file at `path`, read in blocks and parsed in parallel.
+pub fn load_obj_file(
+    path: &Path,
+    crease_angle_degrees: f32,
+    read_mtl: Option<&MtlReader>,
+) -> Result<Vec<MeshPart>, FileError> {
+    load_obj_blocks(path, crease_angle_degrees, read_mtl, BLOCK)
+}
+
+fn load_obj_blocks(
+    path: &Path,
+    crease_angle_degrees: f32,
+    read_mtl: Option<&MtlReader>,
+    block_size: usize,
+) -> Result<Vec<MeshPart>, FileError> {
+    let mut file = std::fs::File::open(path).map_err(|e| super::read_error(path, &e))?;
+    let mut stitcher = Stitcher::new(path, read_mtl);
+    let mut buffer: Vec<u8> = Vec::new();
+    let mut first = true;
+    // Block k is stitched (in order, on this thread) while block k + 1 is
+    // parsed on the others.
+    let mut pending: Vec<Piece> = Vec::new();
+    loop {
+        // Keep the unfinished last line of the previous block, then fill up.
+        let kept = buffer.len();
+        (&mut file)
+            .take(block_size as u64)
+            .read_to_end(&mut buffer)
+            .map_err(|e| super::read_error(path, &e))?;
+        let at_end = buffer.len() < kept + block_size;
+        let cut = if at_end {
+            buffer.len()
+        } else {
+            match memchr::memrchr(b'\n', &buffer) {
+                Some(i) => i + 1,
+                None => continue, // one line longer than a block: read on
+            }
+        };
+        let block = if first {
+            strip_bom(&buffer[..cut])
+        } else {
+            &buffer[..cut]
+        };
+        first = false;
+        let (stitched, parsed) = std::thread::scope(|scope| {
+            let parsing = scope.spawn(|| parse_block(block));
+            let stitched = stitcher.pieces(std::mem::take(&mut pending));
+            (stitched, parsing.join())
+        });
+        stitched?;
+        pending = parsed.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        if at_end {
+            break;
+        }
+        buffer.drain(..cut);
+    }
+    drop(buffer);
+    stitcher.pieces(pending)?;
+    stitcher.finish(crease_angle_degrees)
+}
+
+/// Parses a block (whole lines) in pieces, in parallel.
+fn parse_block(block: &[u8]) -> Vec<Piece> {
+    pieces(block).into_par_iter().map(parse_piece).collect()
+}
+
+fn strip_bom(bytes: &[u8]) -> &[u8] {
+    // Without this, a byte-order mark would hide the first line's keyword.
+    bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes)
+}
+
+/// Absent index (OBJ indices are never 0).
+const NONE: u32 = u32::MAX;
+
+/// A statement that changes the parser's state, between faces.
+enum Event {
+    Usemtl(String),
+    Smoothing(u32),
+    Mtllib(String),
+}
+
+/// A face of a piece: where its corners end, the counts of each kind of
+/// vertex data before its line (for range checks and relative indices), and
+/// its line within the piece (0-based).
+struct FaceRecord {
+    corners_end: u32,
+    v: u32,
+    vt: u32,
+    vn: u32,
+    line: u32,
+}
+
+/// One piece of a block, parsed on its own.
+#[derive(Default)]
+struct Piece {
+    /// Line ends in the piece.
+    lines: u32,
+    positions: Vec<Vec3>,
+    /// Vertex colours, as long as `positions` once any vertex of the piece has one.
+    colors: Vec<Rgb>,
+    normals: Vec<Vec3>,
+    texcoords: Vec<Vec2>,
+    /// Raw (position, texcoord, normal) indices as written; 0 = absent.
+    corners: Vec<[i64; 3]>,
+    faces: Vec<FaceRecord>,
+    /// Events, each before face `.0` of the piece, at line `.1`.
+    events: Vec<(u32, u32, Event)>,
+    /// The first error: its line in the piece, message, fix.
+    error: Option<(u32, String, String)>,
+}
+
+/// Splits `block` at line ends into pieces for the threads.
+fn pieces(block: &[u8]) -> Vec<&[u8]> {
+    let n = (block.len() / MIN_PIECE).clamp(1, 4 * rayon::current_num_threads());
+    let mut out = Vec::with_capacity(n);
+    let mut start = 0;
+    for k in 1..n {
+        let target = block.len() * k / n;
+        if target <= start {
             continue;
         }
-        let mut words = line.split_ascii_whitespace();
-        let keyword = words.next().unwrap_or("");
+        match memchr::memchr(b'\n', &block[target..]) {
+            Some(i) => {
+                let end = target + i + 1;
+                out.push(&block[start..end]);
+                start = end;
+            }
+            None => break,
+        }
+    }
+    out.push(&block[start..]);
+    out
+}
+
+/// The next whitespace-separated word of `line` after `*at`.
+#[inline]
+fn word<'a>(line: &'a [u8], at: &mut usize) -> Option<&'a [u8]> {
+    let mut i = *at;
+    while i < line.len() && line[i].is_ascii_whitespace() {
+        i += 1;
+    }
+    if i == line.len() {
+        *at = i;
+        return None;
+    }
+    let s = i;
+    while i < line.len() && !line[i].is_ascii_whitespace() {
+        i += 1;
+    }
+    *at = i;
+    Some(&line[s..i])
+}
+
+/// A decimal integer with an optional sign, if `w` is one (and fits).
+#[inline]
+fn integer(w: &[u8]) -> Option<i64> {
+    let (negative, digits) = match w.first() {
+        Some(b'-') => (true, &w[1..]),
+        Some(b'+') => (false, &w[1..]),
+        _ => (false, w),
+    };
+    if digits.is_empty() || digits.len() > 18 {
+        return None;
+    }
+    let mut v: i64 = 0;
+    for &d in digits {
+        if !d.is_ascii_digit() {
+            return None;
+        }
+        v = v * 10 + (d - b'0') as i64;
+    }
+    Some(if negative { -v } else { v })
+}
+
+#[inline]
+fn number(w: &[u8]) -> Option<f32> {
+    fast_float2::parse::<f32, _>(w)
+        .ok()
+        .filter(|v| v.is_finite())
+}
+
+/// Bytes as text; bytes that are not UTF-8 (Latin-1 names) read as Latin-1,
+/// as MTL files are read, so the names match.
+fn text(w: &[u8]) -> String {
+    super::text_from_bytes_lenient(w)
+}
+
+/// Parses one piece: vertex data, faces (raw) and state changes.
+fn parse_piece(bytes: &[u8]) -> Piece {
+    let mut p = Piece::default();
+    let mut line_no = 0u32;
+    // Each line without its comment: one search for the first '\n' or '#'.
+    let mut rest = bytes;
+    let lines = std::iter::from_fn(move || {
+        if rest.is_empty() {
+            return None;
+        }
+        let (line, after) = match memchr::memchr2(b'\n', b'#', rest) {
+            Some(i) if rest[i] == b'\n' => (&rest[..i], &rest[i + 1..]),
+            Some(i) => match memchr::memchr(b'\n', &rest[i..]) {
+                Some(j) => (&rest[..i], &rest[i + j + 1..]),
+                None => (&rest[..i], &rest[rest.len()..]),
+            },
+            None => (rest, &rest[rest.len()..]),
+        };
+        rest = after;
+        Some(line)
+    });
+    for line in lines {
+        let line_here = line_no;
+        line_no += 1;
+        let mut at = 0;
+        let Some(keyword) = word(line, &mut at) else {
+            continue;
+        };
+        let mut fail = |message: String, fix: &str| {
+            p.error = Some((line_here, message, fix.to_string()));
+        };
         match keyword {
-            "v" | "vn" => {
+            b"v" | b"vn" => {
                 let mut xyz = [0.0f32; 3];
+                let what = if keyword == b"v" { "v" } else { "vn" };
+                let mut bad = false;
                 for (k, c) in xyz.iter_mut().enumerate() {
-                    let w = words.next().ok_or_else(|| {
-                        err(
-                            line_no,
-                            format!("'{keyword}' needs 3 numbers, found {k}"),
+                    let Some(w) = word(line, &mut at) else {
+                        fail(
+                            format!("'{what}' needs 3 numbers, found {k}"),
                             "write x y z",
-                        )
-                    })?;
-                    *c = parse_float(w).ok_or_else(|| {
-                        err(
-                            line_no,
-                            format!("'{w}' is not a finite number"),
-                            "write a decimal number such as 0.5",
-                        )
-                    })?;
-                }
-                if keyword == "v" {
-                    positions.push(Vec3::from(xyz));
-                    // `v x y z r g b`: a vertex colour (a fourth number alone is a weight w).
-                    let rest: Vec<&str> = words.collect();
-                    if rest.len() >= 3 {
-                        let mut rgb = [0.0f32; 3];
-                        for (c, w) in rgb.iter_mut().zip(&rest) {
-                            *c = parse_float(w).filter(|v| *v >= 0.0).ok_or_else(|| {
-                                err(
-                                    line_no,
-                                    format!("vertex colour '{w}' is not a finite number ≥ 0"),
-                                    "write 'v x y z r g b' with colours between 0 and 1",
-                                )
-                            })?;
+                        );
+                        bad = true;
+                        break;
+                    };
+                    match number(w) {
+                        Some(v) => *c = v,
+                        None => {
+                            fail(
+                                format!("'{}' is not a finite number", text(w)),
+                                "write a decimal number such as 0.5",
+                            );
+                            bad = true;
+                            break;
                         }
-                        if colors.is_empty() {
-                            colors = vec![Rgb::ONE; positions.len() - 1];
-                        }
-                        colors.push(Rgb::from(rgb));
-                    } else if !colors.is_empty() {
-                        colors.push(Rgb::ONE);
                     }
-                } else {
-                    normals.push(Vec3::from(xyz));
+                }
+                if bad {
+                    break;
+                }
+                if keyword == b"vn" {
+                    p.normals.push(Vec3::from(xyz));
+                    continue;
+                }
+                p.positions.push(Vec3::from(xyz));
+                // `v x y z r g b`: a vertex colour (a fourth number alone is a weight w).
+                let mut rest: [&[u8]; 3] = [b""; 3];
+                let mut found = 0;
+                while found < 3 {
+                    match word(line, &mut at) {
+                        Some(w) => rest[found] = w,
+                        None => break,
+                    }
+                    found += 1;
+                }
+                if found == 3 {
+                    let mut rgb = [0.0f32; 3];
+                    for (c, w) in rgb.iter_mut().zip(&rest) {
+                        match number(w).filter(|v| *v >= 0.0) {
+                            Some(v) => *c = v,
+                            None => {
+                                fail(
+                                    format!(
+                                        "vertex colour '{}' is not a finite number ≥ 0",
+                                        text(w)
+                                    ),
+                                    "write 'v x y z r g b' with colours between 0 and 1",
+                                );
+                                bad = true;
+                                break;
+                            }
+                        }
+                    }
+                    if bad {
+                        break;
+                    }
+                    if p.colors.is_empty() {
+                        p.colors = vec![Rgb::ONE; p.positions.len() - 1];
+                    }
+                    p.colors.push(Rgb::from(rgb));
+                } else if !p.colors.is_empty() {
+                    p.colors.push(Rgb::ONE);
                 }
             }
-            "vt" => {
+            b"vt" => {
                 let mut uv = [0.0f32; 2];
+                let mut bad = false;
                 for (k, c) in uv.iter_mut().enumerate() {
-                    let Some(w) = words.next() else {
-                        if k == 1 {
-                            break; // 'vt u' alone: v = 0
+                    let Some(w) = word(line, &mut at) else {
+                        if k == 0 {
+                            fail("'vt' needs 2 numbers, found 0".into(), "write vt u v");
+                            bad = true;
                         }
-                        return Err(err(
-                            line_no,
-                            "'vt' needs 2 numbers, found 0".into(),
-                            "write vt u v",
-                        ));
+                        break; // 'vt u' alone: v = 0
                     };
-                    *c = parse_float(w).ok_or_else(|| {
-                        err(
-                            line_no,
-                            format!("'{w}' is not a finite number"),
-                            "write a decimal number such as 0.5",
-                        )
-                    })?;
+                    match number(w) {
+                        Some(v) => *c = v,
+                        None => {
+                            fail(
+                                format!("'{}' is not a finite number", text(w)),
+                                "write a decimal number such as 0.5",
+                            );
+                            bad = true;
+                            break;
+                        }
+                    }
+                }
+                if bad {
+                    break;
                 }
                 // OBJ counts v up from the bottom of the image; textures count rows down.
-                texcoords.push(Vec2::new(uv[0], 1.0 - uv[1]));
+                p.texcoords.push(Vec2::new(uv[0], 1.0 - uv[1]));
             }
-            "f" => {
-                face_part.push(current_part);
-                face_smoothing.push(smoothing);
-                face_start.push(corners.len() as u32);
-                let mut count = 0;
-                for w in words {
-                    let mut fields = w.split('/');
-                    let resolve = |field: Option<&str>,
-                                   len: usize,
-                                   what: &str|
-                     -> Result<Option<u32>, FileError> {
-                        let Some(f) = field.filter(|f| !f.is_empty()) else {
-                            return Ok(None);
-                        };
-                        let i: i64 = f.parse().map_err(|_| {
-                            err(
-                                line_no,
-                                format!("'{w}' is not a valid face vertex"),
-                                "write v, v/vt, v//vn or v/vt/vn with integer indices",
-                            )
-                        })?;
-                        let resolved = if i > 0 { i - 1 } else { len as i64 + i };
-                        if i == 0 || resolved < 0 || resolved >= len as i64 {
-                            return Err(err(
-                                line_no,
-                                format!(
-                                    "{what} index {i} is out of range: {len} {} defined before this line",
-                                    plural(len, what)
-                                ),
-                                "refer only to earlier vertices (1-based, or negative counting back)",
-                            ));
+            b"f" => {
+                let first = p.corners.len();
+                let mut bad = false;
+                while let Some(w) = word(line, &mut at) {
+                    let mut fields = w.split(|&b| b == b'/');
+                    let mut c = [0i64; 3];
+                    for (k, slot) in c.iter_mut().enumerate() {
+                        let Some(f) = fields.next() else { break };
+                        if f.is_empty() {
+                            if k == 0 {
+                                fail(
+                                    format!("'{}' has no vertex index", text(w)),
+                                    "write v, v/vt, v//vn or v/vt/vn",
+                                );
+                                bad = true;
+                            }
+                            continue;
                         }
-                        Ok(Some(resolved as u32))
-                    };
-                    let p =
-                        resolve(fields.next(), positions.len(), "vertex")?.ok_or_else(|| {
-                            err(
-                                line_no,
-                                format!("'{w}' has no vertex index"),
-                                "write v, v/vt, v//vn or v/vt/vn",
-                            )
-                        })?;
-                    let t = resolve(fields.next(), texcoords.len(), "texture coordinate")?;
-                    let n = resolve(fields.next(), normals.len(), "normal")?;
-                    corners.push((p, n.unwrap_or(u32::MAX), t.unwrap_or(u32::MAX)));
-                    count += 1;
+                        match integer(f) {
+                            Some(i) if i != 0 => *slot = i,
+                            Some(_) => *slot = i64::MIN, // 0: out of range, reported when stitched
+                            None => {
+                                fail(
+                                    format!("'{}' is not a valid face vertex", text(w)),
+                                    "write v, v/vt, v//vn or v/vt/vn with integer indices",
+                                );
+                                bad = true;
+                                break;
+                            }
+                        }
+                    }
+                    if bad {
+                        break;
+                    }
+                    p.corners.push(c);
                 }
+                if bad {
+                    break;
+                }
+                let count = p.corners.len() - first;
                 if count < 3 {
-                    return Err(err(
-                        line_no,
+                    fail(
                         format!("a face needs at least 3 vertices, this one has {count}"),
                         "remove the line or add the missing vertices",
-                    ));
+                    );
+                    break;
                 }
+                p.faces.push(FaceRecord {
+                    corners_end: p.corners.len() as u32,
+                    v: p.positions.len() as u32,
+                    vt: p.texcoords.len() as u32,
+                    vn: p.normals.len() as u32,
+                    line: line_here,
+                });
             }
-            "s" => {
-                has_smoothing_groups = true;
-                let w = words.next().unwrap_or("off");
-                smoothing = if w == "off" {
+            b"s" => {
+                let w = word(line, &mut at).unwrap_or(b"off");
+                let group = if w == b"off" {
                     0
                 } else {
-                    w.parse().map_err(|_| {
-                        err(
-                            line_no,
-                            format!("smoothing group '{w}' is not a number"),
-                            "write 's N' or 's off'",
-                        )
-                    })?
+                    match std::str::from_utf8(w).ok().and_then(|w| w.parse().ok()) {
+                        Some(g) => g,
+                        None => {
+                            fail(
+                                format!("smoothing group '{}' is not a number", text(w)),
+                                "write 's N' or 's off'",
+                            );
+                            break;
+                        }
+                    }
                 };
+                p.events
+                    .push((p.faces.len() as u32, line_here, Event::Smoothing(group)));
             }
-            "usemtl" => {
-                let name = line[keyword.len()..].trim().to_string();
-                let next = part_of.len() as u16;
-                current_part = *part_of.entry(name.clone()).or_insert_with(|| {
-                    part_names.push(name.clone());
+            b"usemtl" | b"mtllib" => {
+                let rest = text(line[at..].trim_ascii());
+                let event = if keyword == b"usemtl" {
+                    Event::Usemtl(rest)
+                } else {
+                    Event::Mtllib(rest)
+                };
+                p.events.push((p.faces.len() as u32, line_here, event));
+            }
+            _ => {} // o, g, l, p, vp, curves and vendor extensions carry nothing we draw
+        }
+    }
+    // Line ends: the lines read, less an unfinished last one.
+    p.lines = if bytes.ends_with(b"\n") || bytes.is_empty() {
+        line_no
+    } else {
+        line_no - 1
+    };
+    if p.error.is_some() {
+        // Stopped early; only the error's line matters now.
+        p.lines = 0;
+    }
+    p
+}
+
+/// A part's triangles, as they are stitched.
+#[derive(Default)]
+struct PartTriangles {
+    triangles: Vec<[u32; 3]>,
+    /// Per triangle, the polygon it was cut from (numbered within the part).
+    polygon: Vec<u32>,
+    /// Per triangle, its smoothing group.
+    smoothing: Vec<u32>,
+    polygons: u32,
+    any_polygon: bool,
+}
+
+/// The state carried from piece to piece.
+struct Stitcher<'a> {
+    path: &'a Path,
+    read_mtl: Option<&'a MtlReader<'a>>,
+    /// Lines before the current piece.
+    line_base: usize,
+    positions: Vec<Vec3>,
+    /// As long as `positions` once any vertex has a colour (`has_colors`).
+    colors: Vec<Rgb>,
+    has_colors: bool,
+    normals: Vec<Vec3>,
+    texcoords: Vec<Vec2>,
+    /// Vertices: one per distinct (position, normal, texcoord) triple, chained per position.
+    head: Vec<u32>,
+    next: Vec<u32>,
+    vertex: Vec<[u32; 3]>,
+    materials: HashMap<String, Material>,
+    mtl_loaded: bool,
+    part_names: Vec<String>,
+    part_of: HashMap<String, usize>,
+    parts: Vec<PartTriangles>,
+    current_part: usize,
+    smoothing: u32,
+    has_smoothing_groups: bool,
+    faces: usize,
+    scratch: crate::scene::TriangulationScratch,
+    local: Vec<[u32; 3]>,
+    points: Vec<Vec3>,
+    ids: Vec<u32>,
+}
+
+impl<'a> Stitcher<'a> {
+    fn new(path: &'a Path, read_mtl: Option<&'a MtlReader<'a>>) -> Self {
+        Stitcher {
+            path,
+            read_mtl,
+            line_base: 0,
+            positions: Vec::new(),
+            colors: Vec::new(),
+            has_colors: false,
+            normals: Vec::new(),
+            texcoords: Vec::new(),
+            head: Vec::new(),
+            next: Vec::new(),
+            vertex: Vec::new(),
+            materials: HashMap::new(),
+            mtl_loaded: false,
+            part_names: vec![String::new()],
+            part_of: HashMap::from([(String::new(), 0)]),
+            parts: vec![PartTriangles::default()],
+            current_part: 0,
+            smoothing: 0,
+            has_smoothing_groups: false,
+            faces: 0,
+            scratch: Default::default(),
+            local: Vec::new(),
+            points: Vec::new(),
+            ids: Vec::new(),
+        }
+    }
+
+    fn err(&self, line: usize, message: String, fix: &str) -> FileError {
+        FileError::new(self.path, Some(line), message, fix)
+    }
+
+    /// Parses a block (whole lines) in parallel and stitches its pieces in order.
+    fn block(&mut self, block: &[u8]) -> Result<(), FileError> {
+        self.pieces(parse_block(block))
+    }
+
+    /// Stitches parsed pieces, in order.
+    fn pieces(&mut self, parsed: Vec<Piece>) -> Result<(), FileError> {
+        for piece in parsed {
+            self.piece(piece)?;
+        }
+        Ok(())
+    }
+
+    fn piece(&mut self, p: Piece) -> Result<(), FileError> {
+        let (v0, vt0, vn0) = (
+            self.positions.len(),
+            self.texcoords.len(),
+            self.normals.len(),
+        );
+        // Vertex data first: faces refer only to what came before them.
+        if !p.colors.is_empty() && !self.has_colors {
+            self.colors = vec![Rgb::ONE; v0];
+            self.has_colors = true;
+        }
+        if self.has_colors {
+            if p.colors.is_empty() {
+                self.colors
+                    .extend(std::iter::repeat_n(Rgb::ONE, p.positions.len()));
+            } else {
+                self.colors.extend_from_slice(&p.colors);
+            }
+        }
+        self.positions.extend_from_slice(&p.positions);
+        self.normals.extend_from_slice(&p.normals);
+        self.texcoords.extend_from_slice(&p.texcoords);
+        self.head.resize(self.positions.len(), NONE);
+
+        let mut events = p.events.iter().peekable();
+        let mut corner = 0usize;
+        for (f, face) in p.faces.iter().enumerate() {
+            while let Some((_, line, e)) = events.next_if(|(at, _, _)| *at as usize <= f) {
+                self.event(self.line_base + *line as usize + 1, e)?;
+            }
+            let line = self.line_base + face.line as usize + 1;
+            // The first error of the piece lies after its last whole face.
+            let end = face.corners_end as usize;
+            self.face(
+                &p.corners[corner..end],
+                [
+                    v0 + face.v as usize,
+                    vt0 + face.vt as usize,
+                    vn0 + face.vn as usize,
+                ],
+                line,
+            )?;
+            corner = end;
+        }
+        for (_, line, e) in events {
+            if let Some((error_line, _, _)) = &p.error
+                && line > error_line
+            {
+                break;
+            }
+            self.event(self.line_base + *line as usize + 1, e)?;
+        }
+        if let Some((line, message, fix)) = p.error {
+            return Err(self.err(self.line_base + line as usize + 1, message, &fix));
+        }
+        self.line_base += p.lines as usize;
+        Ok(())
+    }
+
+    fn event(&mut self, line: usize, e: &Event) -> Result<(), FileError> {
+        match e {
+            Event::Smoothing(group) => {
+                self.has_smoothing_groups = true;
+                self.smoothing = *group;
+            }
+            Event::Usemtl(name) => {
+                let next = self.part_names.len();
+                self.current_part = *self.part_of.entry(name.clone()).or_insert_with(|| {
+                    self.part_names.push(name.clone());
+                    self.parts.push(PartTriangles::default());
                     next
                 });
-                if mtl_loaded && !materials.contains_key(&name) {
-                    return Err(err(
-                        line_no,
+                if self.mtl_loaded && !self.materials.contains_key(name) {
+                    return Err(self.err(
+                        line,
                         format!("material '{name}' is not defined in the mtllib files"),
                         "add it to the MTL file or fix the name",
                     ));
                 }
             }
-            "mtllib" => {
-                let Some(read_mtl) = read_mtl else { continue };
+            Event::Mtllib(whole) => {
+                let Some(read_mtl) = self.read_mtl else {
+                    return Ok(());
+                };
                 // One file name (which may hold spaces), or several separated by spaces.
-                let whole = line[keyword.len()..].trim();
-                let dir = path.parent().unwrap_or(Path::new(""));
+                let dir = self.path.parent().unwrap_or(Path::new(""));
                 let texts = match read_mtl(&dir.join(whole)) {
                     Ok(text) => vec![(whole.to_string(), text)],
                     Err(first) => {
@@ -227,8 +656,8 @@ pub fn load_obj(
                             Err(first)
                         };
                         each.map_err(|e| {
-                            err(
-                                line_no,
+                            self.err(
+                                line,
                                 format!("mtllib '{whole}': {}: {}", e.path.display(), e.message),
                                 "put the MTL file beside the OBJ, or give the object a `material` in the scene",
                             )
@@ -236,69 +665,222 @@ pub fn load_obj(
                     }
                 };
                 for (name, text) in texts {
-                    parse_mtl(&text, &dir.join(name), &mut materials)?;
+                    parse_mtl(&text, &dir.join(name), &mut self.materials)?;
                 }
-                mtl_loaded = true;
+                self.mtl_loaded = true;
             }
-            _ => {} // o, g, l, p, vp, curves and vendor extensions carry nothing we draw
         }
-    }
-    if face_start.is_empty() {
-        return Err(FileError::new(
-            path,
-            None,
-            "the file has no faces",
-            "export the mesh with faces ('f' lines)",
-        ));
+        Ok(())
     }
 
-    let mut parts = Vec::new();
-    let mut remap = vec![u32::MAX; positions.len()];
-    for (pid, name) in part_names.iter().enumerate() {
-        let mut builder = MeshBuilder::new();
-        builder.normals = normals.clone();
-        builder.uvs = texcoords.clone();
-        if has_smoothing_groups {
-            builder.honour_smoothing_groups();
+    /// Resolves one index written `raw` (0 = absent) against `len` earlier items.
+    fn resolve(&self, raw: i64, len: usize, what: &str, line: usize) -> Result<u32, FileError> {
+        if raw == 0 {
+            return Ok(NONE);
         }
-        remap.iter_mut().for_each(|r| *r = u32::MAX);
-        for f in 0..face_start.len() {
-            if face_part[f] as usize != pid {
+        let resolved = if raw > 0 { raw - 1 } else { len as i64 + raw };
+        if raw == i64::MIN || resolved < 0 || resolved >= len as i64 {
+            let shown = if raw == i64::MIN { 0 } else { raw };
+            return Err(self.err(
+                line,
+                format!(
+                    "{what} index {shown} is out of range: {len} {} defined before this line",
+                    plural(len, what)
+                ),
+                "refer only to earlier vertices (1-based, or negative counting back)",
+            ));
+        }
+        Ok(resolved as u32)
+    }
+
+    /// One face: its corners become vertices, the polygon triangles.
+    fn face(
+        &mut self,
+        corners: &[[i64; 3]],
+        before: [usize; 3],
+        line: usize,
+    ) -> Result<(), FileError> {
+        self.ids.clear();
+        for c in corners {
+            let p = self.resolve(c[0], before[0], "vertex", line)?;
+            let t = self.resolve(c[1], before[1], "texture coordinate", line)?;
+            let n = self.resolve(c[2], before[2], "normal", line)?;
+            // The vertex for (p, n, t): follow p's chain.
+            let mut v = self.head[p as usize];
+            while v != NONE && self.vertex[v as usize] != [p, n, t] {
+                v = self.next[v as usize];
+            }
+            if v == NONE {
+                v = self.vertex.len() as u32;
+                self.vertex.push([p, n, t]);
+                self.next.push(self.head[p as usize]);
+                self.head[p as usize] = v;
+            }
+            self.ids.push(v);
+        }
+        self.faces += 1;
+        let part = &mut self.parts[self.current_part];
+        let polygon = part.polygons;
+        part.polygons += 1;
+        if self.ids.len() == 3 {
+            part.triangles.push([self.ids[0], self.ids[1], self.ids[2]]);
+            part.polygon.push(polygon);
+            part.smoothing.push(self.smoothing);
+            return Ok(());
+        }
+        part.any_polygon = true;
+        self.points.clear();
+        for &v in &self.ids {
+            self.points
+                .push(self.positions[self.vertex[v as usize][0] as usize]);
+        }
+        self.local.clear();
+        triangulate_polygon(&self.points, &mut self.scratch, &mut self.local);
+        for t in &self.local {
+            part.triangles.push(t.map(|k| self.ids[k as usize]));
+            part.polygon.push(polygon);
+            part.smoothing.push(self.smoothing);
+        }
+        Ok(())
+    }
+
+    /// The parts, one per material used, each a mesh of its own vertices.
+    fn finish(mut self, crease_angle_degrees: f32) -> Result<Vec<MeshPart>, FileError> {
+        if self.faces == 0 {
+            return Err(FileError::new(
+                self.path,
+                None,
+                "the file has no faces",
+                "export the mesh with faces ('f' lines)",
+            ));
+        }
+        drop(std::mem::take(&mut self.head));
+        drop(std::mem::take(&mut self.next));
+        let mut out = Vec::new();
+        let mut remap = vec![NONE; self.vertex.len()];
+        let parts = std::mem::take(&mut self.parts);
+        for (pid, part) in parts.into_iter().enumerate() {
+            if part.triangles.is_empty() {
                 continue;
             }
-            let end = face_start.get(f + 1).map_or(corners.len(), |&e| e as usize);
-            let face = &corners[face_start[f] as usize..end];
-            for &(p, _, _) in face {
-                if remap[p as usize] == u32::MAX {
-                    remap[p as usize] = builder.positions.len() as u32;
-                    builder.positions.push(positions[p as usize]);
-                    if !colors.is_empty() {
-                        builder.colors.push(colors[p as usize]);
-                    }
-                }
-            }
-            let some = |i: u32| (i != u32::MAX).then_some(i);
-            builder.add_textured_polygon(
-                face.iter()
-                    .map(|&(p, n, t)| (remap[p as usize], some(n), some(t))),
-                face_smoothing[f],
-            );
+            let name = &self.part_names[pid];
+            let mesh = self.part_mesh(part, &mut remap, crease_angle_degrees);
+            out.push(MeshPart {
+                name: if name.is_empty() {
+                    "default".into()
+                } else {
+                    name.clone()
+                },
+                mesh,
+                material: self.materials.get(name).cloned(),
+            });
         }
-        if builder.polygon_count() == 0 {
-            continue;
-        }
-        let (mesh, _) = builder.build(crease_angle_degrees);
-        parts.push(MeshPart {
-            name: if name.is_empty() {
-                "default".into()
-            } else {
-                name.clone()
-            },
-            mesh,
-            material: materials.get(name).cloned(),
-        });
+        Ok(out)
     }
-    Ok(parts)
+
+    fn part_mesh(&self, mut part: PartTriangles, remap: &mut [u32], crease: f32) -> Mesh {
+        // The part's vertices, in order of first use.
+        let mut used: Vec<u32> = Vec::new();
+        for t in &mut part.triangles {
+            for v in t.iter_mut() {
+                if remap[*v as usize] == NONE {
+                    remap[*v as usize] = used.len() as u32;
+                    used.push(*v);
+                }
+                *v = remap[*v as usize];
+            }
+        }
+        for &v in &used {
+            remap[v as usize] = NONE;
+        }
+        // Plain slices: the closures below run on other threads.
+        let (vertices, positions, normals, texcoords, colors) = (
+            &self.vertex[..],
+            &self.positions[..],
+            &self.normals[..],
+            &self.texcoords[..],
+            &self.colors[..],
+        );
+        let vertex = |i: u32| vertices[i as usize];
+        let with_normals = used.iter().all(|&v| {
+            let n = vertex(v)[1];
+            n != NONE && {
+                let n = normals[n as usize];
+                n.is_finite() && n.length_squared() > 0.0
+            }
+        });
+        let with_uvs = used.iter().any(|&v| vertex(v)[2] != NONE);
+        let uv = |v: [u32; 3]| {
+            if v[2] == NONE {
+                Vec2::ZERO
+            } else {
+                texcoords[v[2] as usize]
+            }
+        };
+        if with_normals {
+            // Every corner has its normal: the vertices are the mesh's.
+            let positions: Vec<Vec3> = used
+                .par_iter()
+                .map(|&v| positions[vertex(v)[0] as usize])
+                .collect();
+            let normals = used
+                .par_iter()
+                .map(|&v| normals[vertex(v)[1] as usize].normalize())
+                .collect();
+            let uvs = if with_uvs {
+                used.par_iter().map(|&v| uv(vertex(v))).collect()
+            } else {
+                Vec::new()
+            };
+            let colors = if colors.is_empty() {
+                Vec::new()
+            } else {
+                used.par_iter()
+                    .map(|&v| colors[vertex(v)[0] as usize])
+                    .collect()
+            };
+            return Mesh {
+                positions,
+                normals,
+                triangles: part.triangles,
+                polygons: if part.any_polygon {
+                    part.polygon
+                } else {
+                    Vec::new()
+                },
+                uvs,
+                colors,
+            };
+        }
+        // Normals to compute: the builder, one corner per vertex of each triangle.
+        let mut b = MeshBuilder::new();
+        if self.has_smoothing_groups {
+            b.honour_smoothing_groups();
+        }
+        b.positions = used
+            .iter()
+            .map(|&v| self.positions[vertex(v)[0] as usize])
+            .collect();
+        if !self.colors.is_empty() {
+            b.colors = used
+                .iter()
+                .map(|&v| self.colors[vertex(v)[0] as usize])
+                .collect();
+        }
+        b.normals = self.normals.clone();
+        if with_uvs {
+            b.uvs = used.iter().map(|&v| uv(vertex(v))).collect();
+        }
+        for (k, t) in part.triangles.iter().enumerate() {
+            let corner = |i: u32| {
+                let n = vertex(used[i as usize])[1];
+                (i, (n != NONE).then_some(n), with_uvs.then_some(i))
+            };
+            b.add_triangle_of_polygon(t.map(corner), part.smoothing[k], part.polygon[k]);
+        }
+        b.polygons_are_triangles(!part.any_polygon);
+        b.build(crease).0
+    }
 }
 
 fn parse_float(w: &str) -> Option<f32> {
@@ -600,6 +1182,70 @@ fn texture_statement(rest: &str, mtl: &Path) -> Result<TextureMap, (String, Stri
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn errors_deep_in_a_large_file_name_their_line() {
+        // Several megabytes: the text is parsed in pieces on several threads.
+        let mut text = String::new();
+        let mut lines = 0;
+        while text.len() < 5 * MIN_PIECE {
+            text.push_str("v 0.125 0.25 0.5\nvn 0 0 1\n# a comment line\n");
+            lines += 3;
+        }
+        text.push_str("f 1//1 2//2 3//3\n");
+        let good = load_obj(&text, Path::new("big.obj"), 60.0, None).unwrap();
+        assert_eq!(good[0].mesh.triangles.len(), 1);
+        for (bad, what) in [
+            ("v 1 2 nope\n", "'nope' is not a finite number"),
+            (
+                "f 1 2 999999999\n",
+                "vertex index 999999999 is out of range",
+            ),
+            ("f 1 2\n", "a face needs at least 3 vertices"),
+        ] {
+            let e =
+                load_obj(&format!("{text}{bad}"), Path::new("big.obj"), 60.0, None).unwrap_err();
+            assert_eq!(e.line, Some(lines + 2), "{bad}: {e}");
+            assert!(e.message.contains(what), "{e}");
+            // The same through the file reader, in blocks.
+            let dir = std::env::temp_dir().join(format!("illume-objbig-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            let path = dir.join("big.obj");
+            std::fs::write(&path, format!("{text}{bad}")).unwrap();
+            let e = load_obj_file(&path, 60.0, None).unwrap_err();
+            assert_eq!(e.line, Some(lines + 2), "{bad}: {e}");
+            // In blocks much smaller than the file.
+            for block in [100_000] {
+                let e = load_obj_blocks(&path, 60.0, None, block).unwrap_err();
+                assert_eq!(e.line, Some(lines + 2), "{bad}, blocks of {block}: {e}");
+            }
+            std::fs::write(&path, &text).unwrap();
+            let parts = load_obj_blocks(&path, 60.0, None, 100_000).unwrap();
+            assert_eq!(parts[0].mesh.positions, good[0].mesh.positions);
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        // Blocks shorter than a line, on a small file.
+        let dir = std::env::temp_dir().join(format!("illume-objsmall-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("small.obj");
+        std::fs::write(
+            &path,
+            "v 0 0 0\nv 1 0 0 # a long comment here\nv 0 1 0\nf 1 2 3\nf 1 2 4\n",
+        )
+        .unwrap();
+        let e = load_obj_blocks(&path, 60.0, None, 7).unwrap_err();
+        assert_eq!(e.line, Some(5), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+        // Relative indices across pieces.
+        let rel = load_obj(
+            &format!("{text}f -3//-1 -2//-1 -1//-1\n"),
+            Path::new("r.obj"),
+            60.0,
+            None,
+        )
+        .unwrap();
+        assert_eq!(rel[0].mesh.triangles.len(), 2);
+    }
 
     #[test]
     fn texture_statements_read_their_options() {

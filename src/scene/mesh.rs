@@ -69,6 +69,11 @@ pub struct MeshBuilder {
     polygon_start: Vec<u32>,
     polygon_smoothing: Vec<u32>,
     has_smoothing: bool,
+    /// Per face, the polygon it belongs to, when faces are triangles already
+    /// cut from polygons ([`MeshBuilder::add_triangle_of_polygon`]); else empty.
+    face_polygon: Vec<u32>,
+    /// With `face_polygon`: whether every polygon was a triangle.
+    all_triangles: bool,
 }
 
 impl MeshBuilder {
@@ -116,6 +121,27 @@ impl MeshBuilder {
         self.has_smoothing |= smoothing != 0;
     }
 
+    /// Adds a triangle that a loader already cut from polygon `polygon`, so
+    /// that flat shading still shades the whole polygon as one.
+    pub fn add_triangle_of_polygon(
+        &mut self,
+        corners: [(u32, Option<u32>, Option<u32>); 3],
+        smoothing: u32,
+        polygon: u32,
+    ) {
+        if self.face_polygon.len() < self.polygon_start.len() {
+            self.face_polygon = (0..self.polygon_start.len() as u32).collect();
+        }
+        self.add_textured_polygon(corners, smoothing);
+        self.face_polygon.push(polygon);
+    }
+
+    /// With [`MeshBuilder::add_triangle_of_polygon`]: say whether every
+    /// polygon was a triangle (then the mesh keeps no polygon numbers).
+    pub fn polygons_are_triangles(&mut self, all: bool) {
+        self.all_triangles = all;
+    }
+
     /// Honours smoothing groups even if every polygon is in group 0 (the file
     /// said `s off`): such polygons are then flat, whatever the crease angle.
     pub fn honour_smoothing_groups(&mut self) {
@@ -153,7 +179,7 @@ impl MeshBuilder {
             any_polygon |= end - start > 3;
             if end - start == 3 {
                 tri_corners.push([start as u32, start as u32 + 1, start as u32 + 2]);
-                tri_polygon.push(p as u32);
+                tri_polygon.push(self.face_polygon.get(p).copied().unwrap_or(p as u32));
                 continue;
             }
             corner_points.clear();
@@ -261,7 +287,11 @@ impl MeshBuilder {
             positions,
             normals,
             triangles,
-            polygons: if any_polygon { tri_polygon } else { Vec::new() },
+            polygons: if any_polygon || (!self.face_polygon.is_empty() && !self.all_triangles) {
+                tri_polygon
+            } else {
+                Vec::new()
+            },
             uvs,
             colors,
         };

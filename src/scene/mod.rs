@@ -23,6 +23,7 @@ pub use mesh::{Mesh, MeshBuilder, NormalSource};
 pub use overrides::{MAX_DEPTH, MAX_IMAGE_SIZE, MAX_SAMPLES, Overrides, TermOverrides};
 pub use surface::{ShapeHit, SurfaceGeometry, TriangleRanges, plane_uv, sphere_uv};
 pub use texture::{MaterialMaps, Texture, TextureMap, Tint, Wrap, srgb_to_linear};
+pub(crate) use triangulate::{Scratch as TriangulationScratch, triangulate as triangulate_polygon};
 
 use crate::film::Encoding;
 use crate::math::Rgb;
