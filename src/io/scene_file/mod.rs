@@ -127,6 +127,32 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
         FileError::new(path, line, message, fix).kind(kind)
     })?;
 
+    // A mesh file named by several objects is read once; each object gets a
+    // copy. (Only those: holding a copy of a mesh used once would double the
+    // memory of a large one.)
+    let shared: Vec<std::path::PathBuf> = match &meshes {
+        MeshSource::Dir(dir) => shared_meshes(&raw, dir),
+        _ => Vec::new(),
+    };
+    type Cache = std::collections::HashMap<(std::path::PathBuf, u32, bool), Vec<super::MeshPart>>;
+    let cache: std::cell::RefCell<Cache> = Default::default();
+    let cached = |file: &Path, crease: f32, materials: bool| {
+        if !shared.iter().any(|s| s == file) {
+            return super::load_mesh(file, crease, materials);
+        }
+        let key = (file.to_path_buf(), crease.to_bits(), materials);
+        if let Some(parts) = cache.borrow().get(&key) {
+            return Ok(parts.clone());
+        }
+        let parts = super::load_mesh(file, crease, materials)?;
+        cache.borrow_mut().insert(key, parts.clone());
+        Ok(parts)
+    };
+    let meshes = match meshes {
+        MeshSource::Dir(dir) if !shared.is_empty() => MeshSource::Loader(dir, &cached),
+        other => other,
+    };
+
     // Table by table, in the order of the format's reference.
     let image = settings::image(&ctx, raw.image.as_ref())?;
     let camera = settings::camera(&ctx, raw.camera.as_ref(), &meshes)?;
@@ -148,6 +174,20 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
     })
 }
 
+/// The mesh files that more than one object names, as paths under `dir`.
+fn shared_meshes(raw: &RawScene, dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut uses: std::collections::BTreeMap<&str, usize> = Default::default();
+    for o in &raw.objects {
+        if let Some(m) = &o.get_ref().mesh {
+            *uses.entry(m.get_ref().as_str()).or_default() += 1;
+        }
+    }
+    uses.iter()
+        .filter(|(_, n)| **n > 1)
+        .map(|(m, _)| dir.join(m))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -156,6 +196,28 @@ mod tests {
 
     fn parse(text: &str) -> Result<Scene, FileError> {
         parse_scene(text, Path::new("test.toml"), None)
+    }
+
+    #[test]
+    fn a_mesh_named_twice_is_shared_and_both_objects_have_it() {
+        let text = "[[objects]]\nmesh = \"models/cube.obj\"\n[[objects]]\nmesh = \"models/cube.obj\"\ntransform = { translate = [3.0, 0.0, 0.0] }\n[[objects]]\nmesh = \"models/quad.obj\"\n";
+        let raw: RawScene = toml::from_str(text).unwrap();
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        assert_eq!(shared_meshes(&raw, &dir), vec![dir.join("models/cube.obj")]);
+        let s = parse_scene(text, Path::new("t.toml"), Some(&dir)).unwrap();
+        let bounds: Vec<_> = s
+            .objects
+            .iter()
+            .map(|o| match &o.shape {
+                Shape::Mesh(m) => m.bounds(),
+                _ => unreachable!(),
+            })
+            .collect();
+        assert_eq!(
+            bounds[1].min,
+            bounds[0].min + glam::Vec3::new(3.0, 0.0, 0.0)
+        );
+        assert_eq!(bounds[0].extent(), bounds[1].extent());
     }
 
     #[test]
