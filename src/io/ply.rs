@@ -449,13 +449,38 @@ struct Reader<'a> {
     format: Format,
 }
 
-impl Reader<'_> {
-    /// The line (ASCII) and a description of the record, for messages.
-    fn location(&self, element: &str, record: usize) -> (Option<usize>, String) {
-        match self.format {
-            Format::Ascii => (Some(self.line + 1), format!("{element} {record}")),
-            _ => (None, format!("{element} {record} (byte {})", self.pos)),
+/// A record, as messages name it: "vertex 12" or "face 3 (byte 1024)".
+#[derive(Clone, Copy)]
+struct Record<'e> {
+    element: &'e str,
+    record: usize,
+    byte: Option<usize>,
+}
+
+impl std::fmt::Display for Record<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {}", self.element, self.record)?;
+        if let Some(b) = self.byte {
+            write!(f, " (byte {b})")?;
         }
+        Ok(())
+    }
+}
+
+impl Reader<'_> {
+    /// The line (ASCII) and a description of the record, for messages
+    /// (formatted only if a message needs it).
+    fn location<'e>(&self, element: &'e str, record: usize) -> (Option<usize>, Record<'e>) {
+        let binary = (self.format != Format::Ascii).then_some(self.pos);
+        let line = (self.format == Format::Ascii).then_some(self.line + 1);
+        (
+            line,
+            Record {
+                element,
+                record,
+                byte: binary,
+            },
+        )
     }
 
     fn begin_record(&mut self) -> Result<(), String> {
@@ -507,13 +532,12 @@ impl Reader<'_> {
                 if start == self.pos {
                     return Err("the line has fewer values than the header declares".into());
                 }
-                let word = std::str::from_utf8(&self.bytes[start..self.pos])
-                    .map_err(|_| "a value is not text".to_string())?;
-                let v: f64 = word
-                    .parse()
-                    .map_err(|_| format!("'{word}' is not a number"))?;
+                let bytes = &self.bytes[start..self.pos];
+                let word = || String::from_utf8_lossy(bytes);
+                let v: f64 = fast_float2::parse(bytes)
+                    .map_err(|_| format!("'{}' is not a number", word()))?;
                 if !v.is_finite() {
-                    return Err(format!("'{word}' is not a finite number"));
+                    return Err(format!("'{}' is not a finite number", word()));
                 }
                 Ok(v)
             }
