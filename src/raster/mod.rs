@@ -143,13 +143,26 @@ fn run(
 
     // Geometry: meshes as they are, spheres and planes tessellated for this view.
     let mut parts: Vec<Part> = Vec::with_capacity(scene.objects.len());
+    // One tessellation budget for all spheres of the view.
+    let mut slices: Vec<u32> = scene
+        .objects
+        .iter()
+        .filter_map(|o| match o.shape {
+            Shape::Sphere { center, radius } => {
+                Some(tessellate::sphere_slices(center, radius, &view))
+            }
+            _ => None,
+        })
+        .collect();
+    tessellate::fit_sphere_budget(&mut slices);
+    let mut slices = slices.into_iter();
     for object in &scene.objects {
         let material = &scene.materials[object.material as usize];
         let shape = &object.shape;
         let mesh = match shape {
             Shape::Mesh(m) => Cow::Borrowed(m),
             &Shape::Sphere { center, radius } => {
-                let slices = tessellate::sphere_slices(center, radius, &view);
+                let slices = slices.next().unwrap_or(12);
                 Cow::Owned(tessellate::sphere(center, radius, slices))
             }
             &Shape::Plane { point, normal } => {

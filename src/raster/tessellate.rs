@@ -33,6 +33,33 @@ pub fn sphere_slices(center: Vec3, radius: f32, view: &View) -> u32 {
     (slices as u32).clamp(12, 1024)
 }
 
+/// The most triangles all spheres of a view are tessellated into together:
+/// about 2 million (some 150 MiB of meshes, clip positions and bins).
+pub const SPHERE_TRIANGLE_BUDGET: u64 = 2_000_000;
+
+/// The triangles of a sphere of `slices` ([`Mesh::uv_sphere`]: `slices / 2`
+/// stacks of `slices` quads, triangles at the poles).
+pub fn sphere_triangles(slices: u32) -> u64 {
+    let stacks = (slices / 2).max(6) as u64;
+    2 * slices as u64 * (stacks - 1)
+}
+
+/// One budget for the whole view: when the spheres' own slice counts
+/// ([`sphere_slices`], by projected size) would exceed
+/// [`SPHERE_TRIANGLE_BUDGET`] together, every sphere is coarsened by the same
+/// factor (never below 12 slices), so many overlapping spheres cannot
+/// exhaust memory, and large ones stay finer than small ones.
+pub fn fit_sphere_budget(slices: &mut [u32]) {
+    let total: u64 = slices.iter().map(|&s| sphere_triangles(s)).sum();
+    if total <= SPHERE_TRIANGLE_BUDGET {
+        return;
+    }
+    let scale = (SPHERE_TRIANGLE_BUDGET as f64 / total as f64).sqrt();
+    for s in slices.iter_mut() {
+        *s = ((*s as f64 * scale).floor() as u32).max(12);
+    }
+}
+
 /// The sphere's tessellation: a [`Mesh::uv_sphere`] whose vertices lie
 /// slightly outside the sphere, by the factor that gives a regular
 /// `slices`-gon the area of its circle, so that the tessellated silhouette
@@ -99,6 +126,31 @@ pub fn plane(point: Vec3, normal: Vec3, eye: Vec3, reach: f32) -> Mesh {
     mesh.polygons = vec![0; mesh.triangles.len()];
     mesh.orient_outwards(|_| normal);
     mesh
+}
+
+#[cfg(test)]
+mod budget_tests {
+    use super::*;
+
+    #[test]
+    fn many_spheres_share_one_budget() {
+        // A few spheres keep their own counts.
+        let mut few = vec![100, 200];
+        fit_sphere_budget(&mut few);
+        assert_eq!(few, vec![100, 200]);
+        // A thousand large ones are coarsened together, in proportion.
+        let mut many = vec![1024u32; 999];
+        many.push(512);
+        fit_sphere_budget(&mut many);
+        let total: u64 = many.iter().map(|&s| sphere_triangles(s)).sum();
+        assert!(total <= SPHERE_TRIANGLE_BUDGET, "{total}");
+        assert!(many[0] >= 2 * many[999] - 1 && many[999] >= 12, "{many:?}");
+        assert_eq!(sphere_triangles(12), 2 * 12 * 5);
+        assert_eq!(
+            sphere_triangles(64) as usize,
+            sphere(Vec3::ZERO, 1.0, 64).triangles.len()
+        );
+    }
 }
 
 #[cfg(test)]
