@@ -1215,10 +1215,8 @@ mod tests {
             let e = load_obj_file(&path, 60.0, None).unwrap_err();
             assert_eq!(e.line, Some(lines + 2), "{bad}: {e}");
             // In blocks much smaller than the file.
-            for block in [100_000] {
-                let e = load_obj_blocks(&path, 60.0, None, block).unwrap_err();
-                assert_eq!(e.line, Some(lines + 2), "{bad}, blocks of {block}: {e}");
-            }
+            let e = load_obj_blocks(&path, 60.0, None, 100_000).unwrap_err();
+            assert_eq!(e.line, Some(lines + 2), "{bad}, in blocks: {e}");
             std::fs::write(&path, &text).unwrap();
             let parts = load_obj_blocks(&path, 60.0, None, 100_000).unwrap();
             assert_eq!(parts[0].mesh.positions, good[0].mesh.positions);
