@@ -280,6 +280,25 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
         ));
     };
 
+    // Binary files in the usual layout (vertices, then faces of one index
+    // list) are read in bulk; anything unusual, or wrong, goes through the
+    // record reader below, which says exactly where.
+    if format != Format::Ascii
+        && vertex + 1 == face
+        && elements[..vertex].iter().all(|e| e.properties.is_empty())
+        && let Some(builder) = bulk_binary(
+            &bytes[pos..],
+            format == Format::BinaryLittle,
+            &elements[vertex],
+            &elements[face],
+            [px, py, pz],
+            normal_props,
+            colour_props,
+            uv_props,
+        )
+    {
+        return Ok(builder.build(crease_angle_degrees).0);
+    }
     let mut builder = MeshBuilder::new();
     let n_vertices = elements[vertex].count;
     // The header's count is not trusted for allocation: a record takes at least one byte.
@@ -437,6 +456,131 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
     Ok(builder.build(crease_angle_degrees).0)
 }
 
+/// One binary scalar at the start of `b` (which holds at least its size).
+#[inline]
+fn binary_scalar(b: &[u8], t: Scalar, little: bool) -> f64 {
+    let mut a = [0u8; 8];
+    let n = t.size();
+    a[..n].copy_from_slice(&b[..n]);
+    if !little {
+        a[..n].reverse();
+    }
+    match t {
+        Scalar::I8 => a[0] as i8 as f64,
+        Scalar::U8 => a[0] as f64,
+        Scalar::I16 => i16::from_le_bytes([a[0], a[1]]) as f64,
+        Scalar::U16 => u16::from_le_bytes([a[0], a[1]]) as f64,
+        Scalar::I32 => i32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
+        Scalar::U32 => u32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
+        Scalar::F32 => f32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
+        Scalar::F64 => f64::from_le_bytes(a),
+    }
+}
+
+/// The vertex and face elements of a binary file read in bulk: vertices in
+/// parallel (fixed-size records), faces in one pass. `None` when the layout
+/// is not the usual one (a face element with more than its index list) or
+/// anything is wrong (the file too short, a non-finite value, a bad index):
+/// the record reader then reads the file and reports the problem.
+#[allow(clippy::too_many_arguments)]
+fn bulk_binary(
+    data: &[u8],
+    little: bool,
+    vertex: &Element,
+    face: &Element,
+    [px, py, pz]: [usize; 3],
+    normal_props: Option<[usize; 3]>,
+    colour_props: Option<[(usize, f64); 3]>,
+    uv_props: Option<[usize; 2]>,
+) -> Option<MeshBuilder> {
+    use rayon::prelude::*;
+    if vertex.properties.iter().any(|p| p.list.is_some())
+        || face.properties.len() != 1
+        || face.properties[0].list.is_none()
+    {
+        return None;
+    }
+    let mut offset = Vec::with_capacity(vertex.properties.len());
+    let mut stride = 0usize;
+    for p in &vertex.properties {
+        offset.push(stride);
+        stride += p.item.size();
+    }
+    let bytes = vertex.count.checked_mul(stride)?;
+    let records = data.get(..bytes)?;
+    let get =
+        |r: &[u8], i: usize| binary_scalar(&r[offset[i]..], vertex.properties[i].item, little);
+    let chunks = records.par_chunks_exact(stride.max(1));
+    let positions: Vec<Vec3> = chunks
+        .clone()
+        .map(|r| Vec3::new(get(r, px) as f32, get(r, py) as f32, get(r, pz) as f32))
+        .collect();
+    if positions.len() != vertex.count || !positions.par_iter().all(|p| p.is_finite()) {
+        return None;
+    }
+    let mut b = MeshBuilder::new();
+    b.positions = positions;
+    if let Some([x, y, z]) = normal_props {
+        b.normals = chunks
+            .clone()
+            .map(|r| Vec3::new(get(r, x) as f32, get(r, y) as f32, get(r, z) as f32))
+            .collect();
+    }
+    if let Some(k) = colour_props {
+        b.colors = chunks
+            .clone()
+            .map(|r| Rgb::from(k.map(|(i, scale)| (get(r, i) * scale) as f32)))
+            .collect();
+        if !b
+            .colors
+            .par_iter()
+            .all(|c| c.is_finite() && c.min_element() >= 0.0)
+        {
+            return None;
+        }
+    }
+    if let Some([u, v]) = uv_props {
+        b.uvs = chunks
+            .map(|r| {
+                let uv = Vec2::new(get(r, u) as f32, 1.0 - get(r, v) as f32);
+                if uv.is_finite() { uv } else { Vec2::ZERO }
+            })
+            .collect();
+    }
+    let list = &face.properties[0];
+    let (count_type, item) = (list.list?, list.item);
+    let (cs, is) = (count_type.size(), item.size());
+    let mut at = bytes;
+    let n = vertex.count as f64;
+    let mut corners: Vec<u32> = Vec::with_capacity(8);
+    let (with_normals, with_uvs) = (normal_props.is_some(), uv_props.is_some());
+    for _ in 0..face.count {
+        let k = binary_scalar(data.get(at..at + cs)?, count_type, little);
+        at += cs;
+        if !(3.0..=1e6).contains(&k) || k.fract() != 0.0 {
+            return None;
+        }
+        let k = k as usize;
+        let indices = data.get(at..at + k * is)?;
+        at += k * is;
+        corners.clear();
+        for c in indices.chunks_exact(is) {
+            let i = binary_scalar(c, item, little);
+            if !(0.0..n).contains(&i) || i.fract() != 0.0 {
+                return None;
+            }
+            corners.push(i as u32);
+        }
+        b.add_textured_polygon(
+            corners
+                .iter()
+                .map(|&i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
+            0,
+        );
+    }
+    (b.polygon_count() > 0).then_some(b)
+}
+
 fn push_property(elements: &mut [Element], p: Property) -> Option<()> {
     elements.last_mut()?.properties.push(p);
     Some(())
@@ -592,6 +736,51 @@ mod tests {
             .replace("ushort red", "float red");
         let e = load_ply(bad.as_bytes(), Path::new("c.ply"), 60.0).unwrap_err();
         assert!(e.message.contains("colour"), "{e}");
+    }
+
+    #[test]
+    fn bulk_binary_reading_equals_the_record_reader() {
+        // Normals, uchar colours and a quad: read in bulk, and (with an extra
+        // face property that forces the record reader) record by record.
+        let header = |extra: &str| {
+            format!(
+                "ply\nformat binary_big_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n\
+                 property float nx\nproperty float ny\nproperty float nz\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n\
+                 element face 1\nproperty list uchar int vertex_indices\n{extra}end_header\n"
+            )
+        };
+        let mut body = Vec::new();
+        for (p, c) in [
+            ([0f32, 0., 0.], [255u8, 0, 0]),
+            ([1., 0., 0.], [0, 255, 0]),
+            ([1., 1., 0.], [0, 0, 255]),
+            ([0., 1., 0.], [9, 9, 9]),
+        ] {
+            for v in p.iter().chain(&[0.0, 0.0, 1.0]) {
+                body.extend_from_slice(&v.to_be_bytes());
+            }
+            body.extend_from_slice(&c);
+        }
+        body.push(4);
+        for i in [0i32, 1, 2, 3] {
+            body.extend_from_slice(&i.to_be_bytes());
+        }
+        let mut bulk = header("").into_bytes();
+        bulk.extend_from_slice(&body);
+        let mut records = header("property uchar flags\n").into_bytes();
+        records.extend_from_slice(&body);
+        records.push(7);
+        let a = load_ply(&bulk, Path::new("a.ply"), 60.0).unwrap();
+        let b = load_ply(&records, Path::new("b.ply"), 60.0).unwrap();
+        assert_eq!(a.triangles.len(), 2);
+        assert_eq!(
+            (&a.positions, &a.normals, &a.colors, &a.triangles),
+            (&b.positions, &b.normals, &b.colors, &b.triangles)
+        );
+        assert!((a.colors[3].x - 9.0 / 255.0).abs() < 1e-7);
+        // A cut-short file is still reported at the header's count.
+        let e = load_ply(&bulk[..bulk.len() - 3], Path::new("a.ply"), 60.0).unwrap_err();
+        assert!(e.message.contains("ends"), "{e}");
     }
 
     #[test]
