@@ -15,6 +15,7 @@
 //! - [`illumination`]: the model of SPEC §1, written once.
 //! - `raster` (private): clip, cull, bin, scan-convert, resolve and shade.
 //! - `trace` (private): BVH, closest hits, shadow rays, mirror recursion.
+//! - `wide` (private): explicit SIMD (the scan-conversion loop), with a scalar twin.
 //! - [`io`]: scene files, OBJ/MTL, PLY, ambient samples in; PNG, PFM, OpenEXR out.
 //! - [`explain()`]: every quantity of the model behind one pixel.
 //! - [`batch`]: manifests of many renders, sharded over a cluster.
@@ -46,6 +47,7 @@ mod raster;
 pub mod scene;
 pub mod serve;
 mod trace;
+mod wide;
 
 pub use explain::{Explanation, explain};
 pub use film::Film;

@@ -1,11 +1,20 @@
 //! Scan conversion of set-up triangles into one tile's depth and id buffers.
 //!
-//! Edge functions are evaluated exactly in 64-bit fixed point, with the
-//! top-left fill rule, so two triangles sharing an edge cover every sample on
-//! it exactly once. The depth test is `Less` and triangles arrive in
-//! submission order, so the result does not depend on the thread count.
+//! Edge functions are exact integers in fixed point, with the top-left fill
+//! rule, so two triangles sharing an edge cover every sample on it exactly
+//! once. The depth test is `Less` and triangles arrive in submission order,
+//! so the result does not depend on the thread count.
+//!
+//! The buffers are sample-major and column-major (`(s · TILE + column) · TILE
+//! + row`), so that 8 rows of one column are adjacent: triangles whose bounds
+//! span less than 64 pixels (nearly all of a large mesh) are scanned 8 rows at
+//! a time with 32-bit edge values by [`crate::wide`]; larger ones keep the
+//! 64-bit scalar loop. Both compute each sample's depth as the same running
+//! f32 sum along its row, from the triangle's first column in the tile, so
+//! the depth test, and so the image, is the same either way.
 
 use super::setup::{ONE, RasterTri, SamplePattern, TILE};
+use crate::wide::{ColumnScan, LANES, scan_columns};
 
 /// No triangle covers the sample.
 pub const EMPTY: u32 = u32::MAX;
@@ -16,27 +25,58 @@ pub struct TileBuffer {
     pub x0: u32,
     /// The tile's top pixel row.
     pub y0: u32,
-    /// Depth per sample, `(row · TILE + column) · samples + sample`.
+    samples: usize,
+    /// Depth per sample, `(sample · TILE + column) · TILE + row`.
     pub depth: Vec<f32>,
     /// Triangle id per sample, or [`EMPTY`].
     pub id: Vec<u32>,
 }
 
 impl TileBuffer {
-    /// A cleared buffer for the tile whose top-left pixel is `(x0, y0)`.
-    pub fn new(x0: u32, y0: u32, samples: usize) -> Self {
+    /// A buffer for tiles of `samples` samples per pixel; [`clear`](Self::clear)
+    /// it for a tile before filling.
+    pub fn new(samples: usize) -> Self {
         let n = (TILE * TILE) as usize * samples;
         TileBuffer {
-            x0,
-            y0,
+            x0: 0,
+            y0: 0,
+            samples,
             depth: vec![f32::INFINITY; n],
             id: vec![EMPTY; n],
         }
     }
 
+    /// Empties the buffer for the tile whose top-left pixel is `(x0, y0)`.
+    pub fn clear(&mut self, x0: u32, y0: u32) {
+        self.x0 = x0;
+        self.y0 = y0;
+        self.depth.fill(f32::INFINITY);
+        self.id.fill(EMPTY);
+    }
+
+    /// The id of the triangle covering sample `s` of the pixel at `(col, row)`
+    /// of the tile, or [`EMPTY`].
+    #[inline]
+    pub fn id_at(&self, col: u32, row: u32, s: usize) -> u32 {
+        self.id[index(col, row, s)]
+    }
+
+    /// Whether no triangle covers any sample of the pixel at `(col, row)`.
+    #[inline]
+    pub fn is_empty(&self, col: u32, row: u32) -> bool {
+        (0..self.samples).all(|s| self.id_at(col, row, s) == EMPTY)
+    }
+
     /// Rasterizes one triangle into the tile.
     #[inline]
     pub fn fill(&mut self, t: &RasterTri, pattern: &SamplePattern) {
+        self.fill_with(t, pattern, true);
+    }
+
+    /// [`fill`](Self::fill), with the 32-bit SIMD scan allowed or not (tests
+    /// compare the two).
+    #[inline]
+    fn fill_with(&mut self, t: &RasterTri, pattern: &SamplePattern, wide: bool) {
         let x_lo = (t.pixels[0] as u32).max(self.x0);
         let y_lo = (t.pixels[1] as u32).max(self.y0);
         let x_hi = (t.pixels[2] as u32).min(self.x0 + TILE - 1);
@@ -75,31 +115,70 @@ impl TileBuffer {
         let ey = ((xs[2] - xs[0]) as f64, (ys[2] - ys[0]) as f64);
         let dzdx = ((dz1 * ey.1 - dz2 * ex.1) * inv_area) as f32;
         let dzdy = ((dz2 * ex.0 - dz1 * ey.0) * inv_area) as f32;
-        let samples = pattern.offsets.len();
-        let step = ONE;
-        for py in y_lo..=y_hi {
-            let row = ((py - self.y0) * TILE) as usize;
-            let fy = py as i64 * ONE;
-            for (s, &(ox, oy)) in pattern.offsets.iter().enumerate() {
-                let sy = fy + oy;
-                let sx0 = x_lo as i64 * ONE + ox;
+        // The 32-bit scan: every edge value it reaches lies within the bounds
+        // widened by a pixel and an 8-row group, |E| < 2·2¹⁴·(2¹⁴ + 10·2⁸) < 2³¹.
+        let extent = |v: [i32; 3]| v.iter().max().unwrap() - v.iter().min().unwrap();
+        let small = wide && extent(t.x) < 1 << 14 && extent(t.y) < 1 << 14;
+        let columns = (x_hi - x_lo + 1) as usize;
+        for (s, &(ox, oy)) in pattern.offsets.iter().enumerate() {
+            let sx0 = x_lo as i64 * ONE + ox;
+            let zx = t.z[0] + dzdx * (sx0 - xs[0]) as f32;
+            if small {
+                let first = (y_lo - self.y0) as usize / LANES * LANES;
+                for group in (first..=(y_hi - self.y0) as usize).step_by(LANES) {
+                    let sy0 = (self.y0 as i64 + group as i64) * ONE + oy;
+                    let mut scan = ColumnScan {
+                        edges: [[0; LANES]; 3],
+                        edge_step: [0; 3],
+                        depth: [0.0; LANES],
+                        depth_step: dzdx * ONE as f32,
+                        lanes: 0,
+                        id: t.id,
+                    };
+                    for k in 0..3 {
+                        let e = (a[k] * sx0 + b[k] * sy0 + c[k]) as i32;
+                        let down = (b[k] * ONE) as i32;
+                        for (i, v) in scan.edges[k].iter_mut().enumerate() {
+                            *v = e + down * i as i32;
+                        }
+                        scan.edge_step[k] = (a[k] * ONE) as i32;
+                    }
+                    for i in 0..LANES {
+                        let row = self.y0 + (group + i) as u32;
+                        scan.lanes |= ((y_lo..=y_hi).contains(&row) as u8) << i;
+                        let dy = (sy0 + i as i64 * ONE - ys[0]) as f32;
+                        scan.depth[i] = zx + dzdy * dy;
+                    }
+                    let start = index(x_lo - self.x0, group as u32, s);
+                    scan_columns(
+                        &scan,
+                        columns,
+                        TILE as usize,
+                        &mut self.depth[start..],
+                        &mut self.id[start..],
+                    );
+                }
+                continue;
+            }
+            let dz = dzdx * ONE as f32;
+            for py in y_lo..=y_hi {
+                let sy = py as i64 * ONE + oy;
                 let mut e = [0i64; 3];
                 for k in 0..3 {
                     e[k] = a[k] * sx0 + b[k] * sy + c[k];
                 }
-                let mut z = t.z[0] + dzdx * (sx0 - xs[0]) as f32 + dzdy * (sy - ys[0]) as f32;
-                let dz = dzdx * step as f32;
+                let mut z = zx + dzdy * (sy - ys[0]) as f32;
                 for px in x_lo..=x_hi {
                     if (e[0] | e[1] | e[2]) >= 0 {
-                        let i = (row + (px - self.x0) as usize) * samples + s;
+                        let i = index(px - self.x0, py - self.y0, s);
                         if z < self.depth[i] {
                             self.depth[i] = z;
                             self.id[i] = t.id;
                         }
                     }
-                    e[0] += a[0] * step;
-                    e[1] += a[1] * step;
-                    e[2] += a[2] * step;
+                    e[0] += a[0] * ONE;
+                    e[1] += a[1] * ONE;
+                    e[2] += a[2] * ONE;
                     z += dz;
                 }
             }
@@ -107,15 +186,26 @@ impl TileBuffer {
     }
 }
 
+/// Where sample `s` of the tile's pixel at `(col, row)` lives in the buffers.
+#[inline]
+fn index(col: u32, row: u32, s: usize) -> usize {
+    (s * TILE as usize + col as usize) * TILE as usize + row as usize
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::raster::setup::{Bins, SamplePattern, Target, setup_chunk};
+    use crate::raster::setup::{Bins, ONE, SamplePattern, TILE, Target, project, setup_chunk};
     use glam::Vec4;
     use proptest::prelude::*;
 
+    /// One tile's triangle ids, row-major.
+    struct Coverage {
+        id: Vec<u32>,
+    }
+
     /// Rasterizes triangles given in NDC (z = 0.5) into one 64×64 tile.
-    fn raster(ndc: &[[f32; 2]], tris: &[[u32; 3]], cull: bool) -> (TileBuffer, Bins) {
+    fn raster(ndc: &[[f32; 2]], tris: &[[u32; 3]], cull: bool) -> (Coverage, Bins) {
         let pattern = SamplePattern::new(1);
         let target = Target {
             width: 64,
@@ -130,12 +220,14 @@ mod tests {
             .iter()
             .map(|p| Vec4::new(p[0], p[1], 0.5, 1.0))
             .collect();
-        let bins = setup_chunk(&clip, tris, 0, &target);
-        let mut tile = TileBuffer::new(0, 0, 1);
+        let bins = setup_chunk(&clip, &project(&clip, &target), tris, 0, &target);
+        let mut tile = TileBuffer::new(1);
+        tile.clear(0, 0);
         for t in &bins.tris {
             tile.fill(t, &pattern);
         }
-        (tile, bins)
+        let id = (0..64 * 64).map(|i| tile.id_at(i % 64, i / 64, 0)).collect();
+        (Coverage { id }, bins)
     }
 
     /// Whether the pixel centre `(x + ½, y + ½)` lies inside the convex polygon
@@ -283,6 +375,138 @@ mod tests {
             let px = ((cx + 1.0) * 32.0) as usize;
             let py = ((1.0 - cy) * 32.0) as usize;
             prop_assert_eq!(counts[py * 64 + px], 1);
+        }
+    }
+
+    /// A jittered grid of sub-pixel quads, two triangles each, tiling the
+    /// square from raster 8 to 56; its triangles in NDC, with random depths.
+    fn jittered_grid(cells: u32, seed: u64) -> (Vec<Vec4>, Vec<[u32; 3]>) {
+        let mut state = seed | 1;
+        let mut random = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let n = cells + 1;
+        let mut clip = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                let cell = 48.0 / cells as f32;
+                let jitter = |k: u32, r: f32| {
+                    if k == 0 || k == cells { 0.0 } else { (r - 0.5) * 0.8 * cell }
+                };
+                let x = 8.0 + i as f32 * cell + jitter(i, random());
+                let y = 8.0 + j as f32 * cell + jitter(j, random());
+                let z = 0.3 + 0.4 * random();
+                clip.push(Vec4::new(x / 32.0 - 1.0, 1.0 - y / 32.0, z, 1.0));
+            }
+        }
+        let mut tris = Vec::new();
+        for j in 0..cells {
+            for i in 0..cells {
+                let v = j * n + i;
+                let quad = [v, v + 1, v + n + 1, v + n];
+                if random() < 0.5 {
+                    tris.push([quad[0], quad[3], quad[2]]);
+                    tris.push([quad[0], quad[2], quad[1]]);
+                } else {
+                    tris.push([quad[0], quad[3], quad[1]]);
+                    tris.push([quad[1], quad[3], quad[2]]);
+                }
+            }
+        }
+        (clip, tris)
+    }
+
+    fn target(pattern: &SamplePattern) -> Target<'_> {
+        Target {
+            width: 64,
+            height: 64,
+            cull_backfaces: false,
+            pattern,
+            orthographic: false,
+            near: 0.5,
+            far: 2.0,
+        }
+    }
+
+    #[test]
+    fn sub_pixel_grid_covers_each_sample_exactly_once() {
+        for samples in [1, 4, 5] {
+            let pattern = SamplePattern::new(samples);
+            for (cells, seed) in [(70, 1), (100, 2), (31, 3)] {
+                let (clip, tris) = jittered_grid(cells, seed);
+                let target = target(&pattern);
+                let bins = setup_chunk(&clip, &project(&clip, &target), &tris, 0, &target);
+                let mut counts = vec![0u32; 64 * 64 * samples as usize];
+                for t in &bins.tris {
+                    // One buffer per triangle: counts coverage, not visibility.
+                    let mut tile = TileBuffer::new(samples as usize);
+                    tile.clear(0, 0);
+                    tile.fill(t, &pattern);
+                    for (count, id) in counts.iter_mut().zip(&tile.id) {
+                        *count += (*id != EMPTY) as u32;
+                    }
+                }
+                for py in 0..64u32 {
+                    for px in 0..64u32 {
+                        for (s, &(ox, oy)) in pattern.offsets.iter().enumerate() {
+                            let (sx, sy) = (px as i64 * ONE + ox, py as i64 * ONE + oy);
+                            let inside = |v: i64| v > 8 * ONE && v < 56 * ONE;
+                            let outside = |v: i64| !(8 * ONE..=56 * ONE).contains(&v);
+                            let count = counts[index(px, py, s)];
+                            if inside(sx) && inside(sy) {
+                                assert_eq!(count, 1, "sample {s} of pixel {px},{py}, {samples} spp");
+                            } else if outside(sx) || outside(sy) {
+                                assert_eq!(count, 0, "sample {s} of pixel {px},{py}, {samples} spp");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    proptest! {
+        /// The 32-bit SIMD scan and the 64-bit scalar loop leave the same
+        /// depth and id in every sample, for overlapping triangles of every size
+        /// at any place in any tile.
+        #[test]
+        fn wide_scan_equals_64_bit_scan(
+            coords in proptest::collection::vec((-1.2f32..1.2, -1.2f32..1.2, 0.2f32..0.9), 3..30),
+            scale in prop_oneof![Just(0.02f32), Just(0.2), Just(1.0)],
+            samples in prop_oneof![Just(1u32), Just(2), Just(4), Just(9)],
+            tile in 0u32..4,
+        ) {
+            let pattern = SamplePattern::new(samples);
+            let mut target = target(&pattern);
+            target.width = 128;
+            target.height = 128;
+            // Triangles around each coordinate, `scale` in size.
+            let mut clip = Vec::new();
+            let mut tris = Vec::new();
+            for (k, &(x, y, z)) in coords.iter().enumerate() {
+                let base = clip.len() as u32;
+                let d = scale * (1.0 + (k % 3) as f32);
+                clip.push(Vec4::new(x, y, z, 1.0));
+                clip.push(Vec4::new(x + d, y + 0.3 * d, z + 0.1, 1.0));
+                clip.push(Vec4::new(x + 0.2 * d, y + d, z - 0.1, 1.0));
+                tris.push([base, base + 1, base + 2]);
+            }
+            let bins = setup_chunk(&clip, &project(&clip, &target), &tris, 0, &target);
+            let (x0, y0) = ((tile % 2) * TILE, (tile / 2) * TILE);
+            let mut a = TileBuffer::new(samples as usize);
+            let mut b = TileBuffer::new(samples as usize);
+            a.clear(x0, y0);
+            b.clear(x0, y0);
+            for t in &bins.tris {
+                a.fill_with(t, &pattern, true);
+                b.fill_with(t, &pattern, false);
+            }
+            prop_assert_eq!(&a.id, &b.id);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&a.depth), bits(&b.depth));
         }
     }
 }

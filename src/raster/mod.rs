@@ -33,7 +33,7 @@ use crate::scene::{Aov, Material, Mesh, Scene, Shading, Shape, ShapeHit, Triangl
 use fill::{EMPTY, TileBuffer};
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
-use setup::{BACK_FACE, Bins, SamplePattern, TILE, Target, setup_chunk};
+use setup::{BACK_FACE, Bins, SamplePattern, TILE, Target, project, setup_chunk};
 use std::borrow::Cow;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -197,6 +197,7 @@ fn run(
         near: view.near,
         far: view.far,
     };
+    let projected: Vec<_> = parts.iter().map(|p| project(&p.clip, &target)).collect();
     let jobs: Vec<(usize, usize)> = parts
         .iter()
         .enumerate()
@@ -213,6 +214,7 @@ fn run(
             let end = (start + CHUNK).min(p.mesh.triangles.len());
             setup_chunk(
                 &p.clip,
+                &projected[i],
                 &p.mesh.triangles[start..end],
                 ranges.first(i) + start as u32,
                 &target,
@@ -253,15 +255,14 @@ fn run(
         background: image.background,
         pattern: &pattern,
     };
-    let fill_tile = |t: usize| {
-        let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
-        let mut buffer = TileBuffer::new(x0, y0, pattern.offsets.len());
+    let samples = pattern.offsets.len();
+    let fill_tile = |buffer: &mut TileBuffer, t: usize| {
+        buffer.clear((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
         for b in &bins {
             for &r in &b.refs[b.tile_start[t] as usize..b.tile_start[t + 1] as usize] {
                 buffer.fill(&b.tris[r as usize], &pattern);
             }
         }
-        buffer
     };
     let mut film = Film::new(image.width, image.height, image.background);
     let mut aov_films: Vec<Film> = settings
@@ -272,7 +273,8 @@ fn run(
     let mut records = Vec::new();
     if let Some((px, py)) = probe {
         let t = ((py / TILE) * tiles_x + px / TILE) as usize;
-        let buffer = fill_tile(t);
+        let mut buffer = TileBuffer::new(samples);
+        fill_tile(&mut buffer, t);
         let value = resolver.resolve_pixel(
             &buffer,
             px - buffer.x0,
@@ -282,26 +284,46 @@ fn run(
         );
         film.write_rect(px, py, 1, &[value]);
     } else {
-        let tiles: Vec<(Vec<Rgb>, Vec<Vec<Rgb>>)> = (0..n_tiles)
-            .into_par_iter()
-            .map(|t| {
-                let buffer = fill_tile(t);
-                let out = resolver.resolve(&buffer, image.width, image.height, &settings.aovs);
-                progress.advance(1);
-                out
+        // Every tile writes its own rows of the film and term images in place,
+        // and each worker reuses one visibility buffer for all its tiles.
+        let mut term_rows: Vec<_> = aov_films
+            .iter_mut()
+            .map(|f| tile_rows(&mut f.pixels, image.width, tiles_x).into_iter())
+            .collect();
+        let outputs: Vec<_> = tile_rows(&mut film.pixels, image.width, tiles_x)
+            .into_iter()
+            .map(|rows| {
+                let terms: Vec<_> = term_rows.iter_mut().map(|t| t.next().unwrap()).collect();
+                (rows, terms)
             })
             .collect();
-        for (t, (pixels, terms)) in tiles.iter().enumerate() {
-            let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
-            let w = TILE.min(image.width - x0);
-            film.write_rect(x0, y0, w, pixels);
-            for (aov_film, tile) in aov_films.iter_mut().zip(terms) {
-                aov_film.write_rect(x0, y0, w, tile);
-            }
-        }
+        outputs.into_par_iter().enumerate().for_each_init(
+            || TileBuffer::new(samples),
+            |buffer, (t, (mut rows, mut terms))| {
+                fill_tile(buffer, t);
+                resolver.resolve(buffer, &mut rows, &mut terms, &settings.aovs);
+                progress.advance(1);
+            },
+        );
     }
     stats.tile_seconds = clock.elapsed().as_secs_f64();
     (film, aov_films, stats, records)
+}
+
+/// The rows of an image `width` pixels wide, cut at the tile columns: entry
+/// `t` holds tile `t`'s rows, top to bottom (clipped to the image).
+fn tile_rows(pixels: &mut [Rgb], width: u32, tiles_x: u32) -> Vec<Vec<&mut [Rgb]>> {
+    let mut tiles: Vec<Vec<&mut [Rgb]>> = Vec::new();
+    for (y, row) in pixels.chunks_mut(width as usize).enumerate() {
+        if y % TILE as usize == 0 {
+            tiles.extend((0..tiles_x).map(|_| Vec::with_capacity(TILE as usize)));
+        }
+        let first = (y / TILE as usize) * tiles_x as usize;
+        for (tile, part) in tiles[first..].iter_mut().zip(row.chunks_mut(TILE as usize)) {
+            tile.push(part);
+        }
+    }
+    tiles
 }
 
 /// A set of indices, filled from many threads.
@@ -453,35 +475,43 @@ struct Resolver<'a> {
 }
 
 impl Resolver<'_> {
-    /// The tile's pixels (clipped to the image), row-major, each the mean of
-    /// its samples; then one such tile per term image in `aovs`.
+    /// Writes the tile's pixels into `rows` (the tile's rows of the image,
+    /// clipped to it), each the mean of its samples, and into `terms[i]` the
+    /// same rows of the term image `aovs[i]`.
     fn resolve(
         &self,
         buffer: &TileBuffer,
-        width: u32,
-        height: u32,
+        rows: &mut [&mut [Rgb]],
+        terms: &mut [Vec<&mut [Rgb]>],
         aovs: &[Aov],
-    ) -> (Vec<Rgb>, Vec<Vec<Rgb>>) {
-        let w = TILE.min(width - buffer.x0);
-        let h = TILE.min(height - buffer.y0);
-        let n = (w * h) as usize;
-        let mut out = Vec::with_capacity(n);
-        let mut terms: Vec<Vec<Rgb>> = aovs.iter().map(|_| Vec::with_capacity(n)).collect();
-        let mut samples = Vec::new();
-        for row in 0..h {
-            for col in 0..w {
+    ) {
+        // A pixel no triangle covers is the background, computed as
+        // `resolve_pixel` would (the same sum and division, so the same bits).
+        let samples = self.pattern.offsets.len();
+        let mut empty = Rgb::ZERO;
+        for _ in 0..samples {
+            empty += self.background;
+        }
+        let empty = empty / samples as f32;
+        let mut list = Vec::new();
+        for (row, line) in rows.iter_mut().enumerate() {
+            for (col, out) in line.iter_mut().enumerate() {
+                let (col, row) = (col as u32, row as u32);
                 if aovs.is_empty() {
-                    out.push(self.resolve_pixel(buffer, col, row, None, None));
+                    *out = if buffer.is_empty(col, row) {
+                        empty
+                    } else {
+                        self.resolve_pixel(buffer, col, row, None, None)
+                    };
                 } else {
-                    samples.clear();
-                    out.push(self.resolve_pixel(buffer, col, row, None, Some(&mut samples)));
+                    list.clear();
+                    *out = self.resolve_pixel(buffer, col, row, None, Some(&mut list));
                     for (image, &aov) in terms.iter_mut().zip(aovs) {
-                        image.push(TermSample::reduce(aov, &samples));
+                        image[row as usize][col as usize] = TermSample::reduce(aov, &list);
                     }
                 }
             }
         }
-        (out, terms)
     }
 
     /// One pixel of the tile: the mean of its samples; with `records`, what
@@ -495,10 +525,9 @@ impl Resolver<'_> {
         mut terms: Option<&mut Vec<TermSample>>,
     ) -> Rgb {
         let samples = self.pattern.offsets.len();
-        let base = ((row * TILE + col) as usize) * samples;
         let mut sum = Rgb::ZERO;
         for s in 0..samples {
-            let id = buffer.id[base + s];
+            let id = buffer.id_at(col, row, s);
             let (ox, oy) = self.pattern.offset_px(s);
             let mut record = records.as_ref().map(|_| SampleRecord {
                 offset: glam::Vec2::new(ox, oy),

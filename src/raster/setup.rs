@@ -144,6 +144,14 @@ impl Target<'_> {
     fn guard(&self) -> f32 {
         (16384.0 / self.width.max(self.height) as f32).max(1.0)
     }
+
+    fn depth_planes(&self) -> DepthPlanes {
+        DepthPlanes {
+            orthographic: self.orthographic,
+            near: self.near,
+            far: self.far,
+        }
+    }
 }
 
 const OUT_VIEW: u32 = 0b11_1111;
@@ -199,15 +207,81 @@ fn outcode(c: Vec4, guard: f32, depth: DepthPlanes) -> u32 {
         | ((c.y > gw) as u32) << 9
 }
 
-/// Sets up triangles `ids` (global ids `first_id..`) of a mesh whose vertices
-/// are already in clip space, and bins them.
-pub fn setup_chunk(clip: &[Vec4], triangles: &[[u32; 3]], first_id: u32, target: &Target) -> Bins {
+/// A vertex as every triangle using it needs it: its outcode and, when the
+/// vertex lies inside the near and far planes and the guard band, its snapped
+/// raster position and depth (meaningless otherwise: such a triangle is clipped
+/// and goes back to the clip-space positions).
+///
+/// Projecting once per vertex rather than once per triangle corner (a closed
+/// mesh has about six corners per vertex) took set-up of the 871k-triangle
+/// dragon at 1920×1080 from 386 M to 150 M instructions (callgrind, one thread).
+#[derive(Clone, Copy, Debug)]
+pub struct Projected {
+    x: i32,
+    y: i32,
+    z: f32,
+    code: u32,
+}
+
+/// Projects and classifies every clip-space vertex of a mesh, for [`setup_chunk`].
+pub fn project(clip: &[Vec4], target: &Target) -> Vec<Projected> {
+    use rayon::prelude::*;
     let guard = target.guard();
-    let depth = DepthPlanes {
-        orthographic: target.orthographic,
-        near: target.near,
-        far: target.far,
-    };
+    let depth = target.depth_planes();
+    let (width, height) = (target.width as f32, target.height as f32);
+    let orthographic = target.orthographic;
+    clip.par_iter()
+        .with_min_len(4096)
+        .map(|&c| {
+            let code = outcode(c, guard, depth);
+            let r = to_raster(c, width, height, orthographic);
+            Projected {
+                x: snap(r.x),
+                y: snap(r.y),
+                z: r.z,
+                code,
+            }
+        })
+        .collect()
+}
+
+/// x and y in pixels; for depth, −1/w instead of the projection's z/w:
+/// linear in screen space like z/w (so the plane interpolation in `fill` is
+/// exact) but with f32's relative precision at every distance, however small
+/// the near plane. z/w crowds every depth against 1 as near → 0 (near = 1e-7
+/// gave z-fighting over a sixth of an image); the clip planes still use z.
+/// (An orthographic camera has w = 1: its z is linear in depth already.)
+#[inline]
+fn to_raster(c: Vec4, width: f32, height: f32, orthographic: bool) -> Vec3 {
+    let r = clip_to_raster(c, width, height);
+    if orthographic {
+        r
+    } else {
+        Vec3::new(r.x, r.y, -1.0 / c.w)
+    }
+}
+
+/// Round half away from zero by truncation: `f32::round` is a libm call on
+/// the baseline x86-64 target and showed up at 4 % of a dragon frame. Exact
+/// here because |v · 256| < 2²³ inside the guard band.
+#[inline]
+fn snap(v: f32) -> i32 {
+    let t = v * ONE as f32;
+    (t + 0.5f32.copysign(t)) as i32
+}
+
+/// Sets up triangles `ids` (global ids `first_id..`) of a mesh whose vertices
+/// are already in clip space (`clip`) and projected (`projected`, from
+/// [`project`]), and bins them.
+pub fn setup_chunk(
+    clip: &[Vec4],
+    projected: &[Projected],
+    triangles: &[[u32; 3]],
+    first_id: u32,
+    target: &Target,
+) -> Bins {
+    let guard = target.guard();
+    let depth = target.depth_planes();
     let tiles_x = target.tiles_x() as usize;
     let n_tiles = tiles_x * target.tiles_y() as usize;
     let mut tris = Vec::with_capacity(triangles.len() / 2);
@@ -216,40 +290,25 @@ pub fn setup_chunk(clip: &[Vec4], triangles: &[[u32; 3]], first_id: u32, target:
         ..Default::default()
     };
     let (width, height) = (target.width as f32, target.height as f32);
-    // x and y in pixels; for depth, −1/w instead of the projection's z/w:
-    // linear in screen space like z/w (so the plane interpolation in `fill` is
-    // exact) but with f32's relative precision at every distance, however small
-    // the near plane. z/w crowds every depth against 1 as near → 0 (near = 1e-7
-    // gave z-fighting over a sixth of an image); the clip planes still use z.
-    // (An orthographic camera has w = 1: its z is linear in depth already.)
     let orthographic = target.orthographic;
-    let to_raster = |c: Vec4| {
-        let r = clip_to_raster(c, width, height);
-        if orthographic {
-            r
-        } else {
-            Vec3::new(r.x, r.y, -1.0 / c.w)
-        }
-    };
+    let to_raster = |c: Vec4| to_raster(c, width, height, orthographic);
     for (k, t) in triangles.iter().enumerate() {
         let id = first_id + k as u32;
-        let v = [
-            clip[t[0] as usize],
-            clip[t[1] as usize],
-            clip[t[2] as usize],
+        let p = [
+            projected[t[0] as usize],
+            projected[t[1] as usize],
+            projected[t[2] as usize],
         ];
-        let codes = [
-            outcode(v[0], guard, depth),
-            outcode(v[1], guard, depth),
-            outcode(v[2], guard, depth),
-        ];
+        let codes = [p[0].code, p[1].code, p[2].code];
         if codes[0] & codes[1] & codes[2] & OUT_VIEW != 0 {
             stats.outside += 1;
             continue;
         }
         if (codes[0] | codes[1] | codes[2]) & (OUT_NEAR | OUT_FAR | OUT_GUARD) == 0 {
-            emit(
-                [to_raster(v[0]), to_raster(v[1]), to_raster(v[2])],
+            emit_snapped(
+                [p[0].x, p[1].x, p[2].x],
+                [p[0].y, p[1].y, p[2].y],
+                [p[0].z, p[1].z, p[2].z],
                 id,
                 target,
                 &mut tris,
@@ -257,6 +316,11 @@ pub fn setup_chunk(clip: &[Vec4], triangles: &[[u32; 3]], first_id: u32, target:
             );
             continue;
         }
+        let v = [
+            clip[t[0] as usize],
+            clip[t[1] as usize],
+            clip[t[2] as usize],
+        ];
         stats.clipped += 1;
         let mut poly = ClipPolygon::new(v);
         poly.clip(|c| depth.near(c));
@@ -323,16 +387,28 @@ pub fn setup_chunk(clip: &[Vec4], triangles: &[[u32; 3]], first_id: u32, target:
 /// Snaps, culls and bounds one raster-space triangle.
 #[inline]
 fn emit(p: [Vec3; 3], id: u32, target: &Target, out: &mut Vec<RasterTri>, stats: &mut SetupStats) {
-    // Round half away from zero by truncation: `f32::round` is a libm call on
-    // the baseline x86-64 target and showed up at 4 % of a dragon frame. Exact
-    // here because |v · 256| < 2²³ inside the guard band.
-    let snap = |v: f32| {
-        let t = v * ONE as f32;
-        (t + 0.5f32.copysign(t)) as i32
-    };
-    let mut x = [snap(p[0].x), snap(p[1].x), snap(p[2].x)];
-    let mut y = [snap(p[0].y), snap(p[1].y), snap(p[2].y)];
-    let mut z = [p[0].z, p[1].z, p[2].z];
+    emit_snapped(
+        [snap(p[0].x), snap(p[1].x), snap(p[2].x)],
+        [snap(p[0].y), snap(p[1].y), snap(p[2].y)],
+        [p[0].z, p[1].z, p[2].z],
+        id,
+        target,
+        out,
+        stats,
+    );
+}
+
+/// Culls and bounds one snapped triangle.
+#[inline]
+fn emit_snapped(
+    mut x: [i32; 3],
+    mut y: [i32; 3],
+    mut z: [f32; 3],
+    id: u32,
+    target: &Target,
+    out: &mut Vec<RasterTri>,
+    stats: &mut SetupStats,
+) {
     let area = (x[1] as i64 - x[0] as i64) * (y[2] as i64 - y[0] as i64)
         - (y[1] as i64 - y[0] as i64) * (x[2] as i64 - x[0] as i64);
     if area == 0 {

@@ -1,0 +1,33 @@
+//! The portable path of [`super::scan_columns`], lane by lane.
+
+use super::{ColumnScan, LANES};
+
+/// See [`super::scan_columns`].
+pub fn scan_columns(
+    scan: &ColumnScan,
+    columns: usize,
+    stride: usize,
+    depth: &mut [f32],
+    ids: &mut [u32],
+) {
+    let mut e = scan.edges;
+    let mut z = scan.depth;
+    for c in 0..columns {
+        let base = c * stride;
+        for i in 0..LANES {
+            let inside = (e[0][i] | e[1][i] | e[2][i]) >= 0 && scan.lanes & (1 << i) != 0;
+            if inside && z[i] < depth[base + i] {
+                depth[base + i] = z[i];
+                ids[base + i] = scan.id;
+            }
+        }
+        for (edge, step) in e.iter_mut().zip(scan.edge_step) {
+            for v in edge.iter_mut() {
+                *v = v.wrapping_add(step);
+            }
+        }
+        for v in z.iter_mut() {
+            *v += scan.depth_step;
+        }
+    }
+}

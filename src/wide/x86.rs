@@ -1,0 +1,65 @@
+//! The AVX2 path of [`super::scan_columns`].
+
+use super::{ColumnScan, LANES};
+use std::arch::x86_64::*;
+
+/// See [`super::scan_columns`].
+///
+/// # Safety
+/// The CPU must support AVX2, and `depth` and `ids` must hold
+/// `(columns − 1) · stride + 8` elements.
+#[target_feature(enable = "avx2")]
+pub unsafe fn scan_columns_avx2(
+    scan: &ColumnScan,
+    columns: usize,
+    stride: usize,
+    depth: &mut [f32],
+    ids: &mut [u32],
+) {
+    // SAFETY (whole body): the loads and stores touch lanes
+    // `c · stride .. c · stride + 8` for `c < columns`, inside the slices by
+    // the caller's contract; unaligned accesses are used throughout.
+    unsafe {
+        let load_i = |a: &[i32; LANES]| _mm256_loadu_si256(a.as_ptr() as *const __m256i);
+        let mut e0 = load_i(&scan.edges[0]);
+        let mut e1 = load_i(&scan.edges[1]);
+        let mut e2 = load_i(&scan.edges[2]);
+        let s0 = _mm256_set1_epi32(scan.edge_step[0]);
+        let s1 = _mm256_set1_epi32(scan.edge_step[1]);
+        let s2 = _mm256_set1_epi32(scan.edge_step[2]);
+        let mut z = _mm256_loadu_ps(scan.depth.as_ptr());
+        let dz = _mm256_set1_ps(scan.depth_step);
+        let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        let lanes = _mm256_cmpeq_epi32(
+            _mm256_and_si256(_mm256_set1_epi32(scan.lanes as i32), bits),
+            bits,
+        );
+        let id = _mm256_set1_epi32(scan.id as i32);
+        let minus_one = _mm256_set1_epi32(-1);
+        let dp = depth.as_mut_ptr();
+        let ip = ids.as_mut_ptr() as *mut __m256i;
+        for c in 0..columns {
+            let base = c * stride;
+            let any = _mm256_or_si256(_mm256_or_si256(e0, e1), e2);
+            let inside = _mm256_and_si256(_mm256_cmpgt_epi32(any, minus_one), lanes);
+            if _mm256_movemask_ps(_mm256_castsi256_ps(inside)) != 0 {
+                let d = _mm256_loadu_ps(dp.add(base));
+                // `_CMP_LT_OQ` is Rust's `<`: false when either side is NaN.
+                let nearer = _mm256_cmp_ps::<_CMP_LT_OQ>(z, d);
+                let write = _mm256_and_ps(nearer, _mm256_castsi256_ps(inside));
+                _mm256_storeu_ps(dp.add(base), _mm256_blendv_ps(d, z, write));
+                let old = _mm256_loadu_si256(ip.byte_add(base * 4));
+                let new = _mm256_castps_si256(_mm256_blendv_ps(
+                    _mm256_castsi256_ps(old),
+                    _mm256_castsi256_ps(id),
+                    write,
+                ));
+                _mm256_storeu_si256(ip.byte_add(base * 4), new);
+            }
+            e0 = _mm256_add_epi32(e0, s0);
+            e1 = _mm256_add_epi32(e1, s1);
+            e2 = _mm256_add_epi32(e2, s2);
+            z = _mm256_add_ps(z, dz);
+        }
+    }
+}
