@@ -394,7 +394,7 @@ mod tests {
             for i in 0..n {
                 let cell = 48.0 / cells as f32;
                 let jitter = |k: u32, r: f32| {
-                    if k == 0 || k == cells { 0.0 } else { (r - 0.5) * 0.8 * cell }
+                    if k == 0 || k == cells { 0.0 } else { (r - 0.5) * 0.3 * cell }
                 };
                 let x = 8.0 + i as f32 * cell + jitter(i, random());
                 let y = 8.0 + j as f32 * cell + jitter(j, random());

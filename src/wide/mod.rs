@@ -90,7 +90,7 @@ mod tests {
             edge_step: [-1, 0, 0],
             depth: [0.5; 8],
             depth_step: 0.0,
-            lanes: 0b1111_1101,
+            lanes: 0b1111_1011,
             id: 7,
         };
         let mut depth = vec![1.0f32; 64 + 8];
