@@ -117,7 +117,7 @@ impl TileBuffer {
         let dzdy = ((dz2 * ex.0 - dz1 * ey.0) * inv_area) as f32;
         // The 32-bit scan: every edge value it reaches lies within the bounds
         // widened by a pixel and an 8-row group, |E| < 2·2¹⁴·(2¹⁴ + 10·2⁸) < 2³¹.
-        let extent = |v: [i32; 3]| v.iter().max().unwrap() - v.iter().min().unwrap();
+        let extent = |v: [i32; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
         let small = wide && extent(t.x) < 1 << 14 && extent(t.y) < 1 << 14;
         let columns = (x_hi - x_lo + 1) as usize;
         for (s, &(ox, oy)) in pattern.offsets.iter().enumerate() {
@@ -126,29 +126,21 @@ impl TileBuffer {
             if small {
                 let first = (y_lo - self.y0) as usize / LANES * LANES;
                 for group in (first..=(y_hi - self.y0) as usize).step_by(LANES) {
-                    let sy0 = (self.y0 as i64 + group as i64) * ONE + oy;
-                    let mut scan = ColumnScan {
-                        edges: [[0; LANES]; 3],
-                        edge_step: [0; 3],
-                        depth: [0.0; LANES],
+                    let row0 = self.y0 + group as u32;
+                    let sy0 = row0 as i64 * ONE + oy;
+                    let (lo, hi) = (y_lo.saturating_sub(row0), (y_hi - row0).min(7));
+                    let scan = ColumnScan {
+                        edge: [0, 1, 2].map(|k| (a[k] * sx0 + b[k] * sy0 + c[k]) as i32),
+                        edge_down: [0, 1, 2].map(|k| (b[k] * ONE) as i32),
+                        edge_step: [0, 1, 2].map(|k| (a[k] * ONE) as i32),
+                        depth: zx,
+                        depth_down: dzdy,
+                        dy: (sy0 - ys[0]) as i32,
+                        dy_down: ONE as i32,
                         depth_step: dzdx * ONE as f32,
-                        lanes: 0,
+                        lanes: ((0xffu32 << lo) & (0xffu32 >> (7 - hi))) as u8,
                         id: t.id,
                     };
-                    for k in 0..3 {
-                        let e = (a[k] * sx0 + b[k] * sy0 + c[k]) as i32;
-                        let down = (b[k] * ONE) as i32;
-                        for (i, v) in scan.edges[k].iter_mut().enumerate() {
-                            *v = e + down * i as i32;
-                        }
-                        scan.edge_step[k] = (a[k] * ONE) as i32;
-                    }
-                    for i in 0..LANES {
-                        let row = self.y0 + (group + i) as u32;
-                        scan.lanes |= ((y_lo..=y_hi).contains(&row) as u8) << i;
-                        let dy = (sy0 + i as i64 * ONE - ys[0]) as f32;
-                        scan.depth[i] = zx + dzdy * dy;
-                    }
                     let start = index(x_lo - self.x0, group as u32, s);
                     scan_columns(
                         &scan,

@@ -19,17 +19,29 @@ pub const LANES: usize = 8;
 /// One triangle's edge functions and depth over 8 sample rows (the lanes),
 /// starting at one column and stepping right.
 ///
+/// In lane `i` at the first column, edge `k` is `edge[k] + i · edge_down[k]`
+/// and the depth is `depth + depth_down · (dy + i · dy_down) as f32` (one
+/// product, one sum, as the scalar scan computes it).
+///
 /// # Guarantees
 /// The caller has checked that every edge value the scan reaches (the columns
 /// scanned and one step beyond) fits in an `i32`, so the 32-bit sums are exact.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ColumnScan {
-    /// Edge function values of the three edges at the first column, per lane.
-    pub edges: [[i32; LANES]; 3],
+    /// Edge function values of the three edges in lane 0 at the first column.
+    pub edge: [i32; 3],
+    /// What each edge function gains per lane (row).
+    pub edge_down: [i32; 3],
     /// What each edge function gains per column.
     pub edge_step: [i32; 3],
-    /// Depth at the first column, per lane.
-    pub depth: [f32; LANES],
+    /// The depth where `dy` is 0, at the first column.
+    pub depth: f32,
+    /// What the depth gains per unit of `dy`.
+    pub depth_down: f32,
+    /// Lane 0's vertical offset from the depth's origin, in fixed point.
+    pub dy: i32,
+    /// What `dy` gains per lane.
+    pub dy_down: i32,
     /// What the depth gains per column (added, never multiplied, so that each
     /// lane's depth is the same running sum as a scalar scan along its row).
     pub depth_step: f32,
@@ -86,9 +98,13 @@ mod tests {
     #[test]
     fn scalar_path_writes_where_covered_nearer_and_in_lane() {
         let scan = ColumnScan {
-            edges: [[0, -1, 5, 5, 5, 5, 5, 5], [1; 8], [1; 8]],
+            edge: [0, 1, 1],
+            edge_down: [-1, 0, 0],
             edge_step: [-1, 0, 0],
-            depth: [0.5; 8],
+            depth: 0.5,
+            depth_down: 0.0,
+            dy: 0,
+            dy_down: 256,
             depth_step: 0.0,
             lanes: 0b1111_1011,
             id: 7,
@@ -97,11 +113,21 @@ mod tests {
         depth[3] = 0.25;
         let mut ids = vec![EMPTY_ID; 64 + 8];
         scalar::scan_columns(&scan, 2, 64, &mut depth, &mut ids);
-        // Column 0: lane 0 (edge 0), lane 1 is outside, lane 2 out of `lanes`,
-        // lane 3 is farther than what is stored.
-        assert_eq!(&ids[..8], &[7, EMPTY_ID, EMPTY_ID, EMPTY_ID, 7, 7, 7, 7]);
+        // Column 0: lane 0 on edge 0 (in), lanes 1 to 7 outside it.
+        assert_eq!(&ids[..8], &[7, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID]);
         // Column 1: edge 0 has stepped to −1 in lane 0.
-        assert_eq!(&ids[64..72], &[EMPTY_ID, EMPTY_ID, EMPTY_ID, 7, 7, 7, 7, 7]);
+        assert_eq!(&ids[64..72], &[EMPTY_ID; 8]);
+        let scan = ColumnScan {
+            edge: [5, 1, 1],
+            edge_down: [0; 3],
+            ..scan
+        };
+        let mut depth = vec![1.0f32; 8];
+        depth[3] = 0.25;
+        let mut ids = vec![EMPTY_ID; 8];
+        scalar::scan_columns(&scan, 1, 64, &mut depth, &mut ids);
+        // Lane 2 is not in `lanes`; lane 3 is farther than what is stored.
+        assert_eq!(&ids[..], &[7, 7, EMPTY_ID, EMPTY_ID, 7, 7, 7, 7]);
     }
 
     const EMPTY_ID: u32 = u32::MAX;
@@ -110,15 +136,21 @@ mod tests {
         /// The dispatched path (AVX2 where present) equals the scalar path bit for bit.
         #[test]
         fn simd_equals_scalar(
-            edges in proptest::array::uniform3(proptest::array::uniform8(-1000i32..1000)),
+            edge in proptest::array::uniform3(-1000i32..1000),
+            edge_down in proptest::array::uniform3(-300i32..300),
             edge_step in proptest::array::uniform3(-300i32..300),
-            z in proptest::array::uniform8(-1.0f32..1.0),
+            depth in -1.0f32..1.0,
+            depth_down in -0.01f32..0.01,
+            dy in -5000i32..5000,
             depth_step in -0.1f32..0.1,
             lanes in any::<u8>(),
             columns in 0usize..=57,
             stored in proptest::collection::vec(-1.0f32..1.0, 64 * 64),
         ) {
-            let scan = ColumnScan { edges, edge_step, depth: z, depth_step, lanes, id: 42 };
+            let scan = ColumnScan {
+                edge, edge_down, edge_step, depth, depth_down, dy, dy_down: 256,
+                depth_step, lanes, id: 42,
+            };
             let [a, b] = run_both(&scan, columns, &stored);
             prop_assert_eq!(a.1, b.1);
             let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -128,10 +160,14 @@ mod tests {
 
     #[test]
     fn simd_equals_scalar_on_ties_nan_and_infinity() {
-        let scan = ColumnScan {
-            edges: [[0, 1, 2, 3, 4, 5, 6, 7], [0; 8], [i32::MAX - 100; 8]],
+        let mut scan = ColumnScan {
+            edge: [0, 0, i32::MAX - 100],
+            edge_down: [1, 0, 0],
             edge_step: [-1, 1, 1],
-            depth: [0.5, f32::NAN, -0.0, 0.0, f32::INFINITY, 1e-30, 0.5, 0.25],
+            depth: 0.5,
+            depth_down: 1e-3,
+            dy: -2,
+            dy_down: 1,
             depth_step: 1e-8,
             lanes: 0xff,
             id: 3,
@@ -141,9 +177,16 @@ mod tests {
         stored[3] = -0.0;
         stored[4] = f32::INFINITY;
         stored[5] = f32::NAN;
-        let [a, b] = run_both(&scan, 8, &stored);
-        assert_eq!(a.1, b.1);
         let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&a.0), bits(&b.0));
+        for (depth, depth_down) in [(0.5, 1e-3), (f32::NAN, 0.0), (-0.0, 0.0), (0.0, -0.0)]
+            .into_iter()
+            .chain([(f32::INFINITY, 1.0), (1.0, f32::INFINITY), (1e-30, 1e-38)])
+        {
+            scan.depth = depth;
+            scan.depth_down = depth_down;
+            let [a, b] = run_both(&scan, 8, &stored);
+            assert_eq!(a.1, b.1);
+            assert_eq!(bits(&a.0), bits(&b.0));
+        }
     }
 }

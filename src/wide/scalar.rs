@@ -10,8 +10,15 @@ pub fn scan_columns(
     depth: &mut [f32],
     ids: &mut [u32],
 ) {
-    let mut e = scan.edges;
-    let mut z = scan.depth;
+    let mut e = [[0i32; LANES]; 3];
+    let mut z = [0f32; LANES];
+    for i in 0..LANES {
+        for k in 0..3 {
+            e[k][i] = scan.edge[k].wrapping_add(scan.edge_down[k].wrapping_mul(i as i32));
+        }
+        let dy = scan.dy.wrapping_add(scan.dy_down.wrapping_mul(i as i32));
+        z[i] = scan.depth + scan.depth_down * dy as f32;
+    }
     for c in 0..columns {
         let base = c * stride;
         for i in 0..LANES {

@@ -1,6 +1,6 @@
 //! The AVX2 path of [`super::scan_columns`].
 
-use super::{ColumnScan, LANES};
+use super::ColumnScan;
 use std::arch::x86_64::*;
 
 /// See [`super::scan_columns`].
@@ -20,14 +20,24 @@ pub unsafe fn scan_columns_avx2(
     // `c · stride .. c · stride + 8` for `c < columns`, inside the slices by
     // the caller's contract; unaligned accesses are used throughout.
     unsafe {
-        let load_i = |a: &[i32; LANES]| _mm256_loadu_si256(a.as_ptr() as *const __m256i);
-        let mut e0 = load_i(&scan.edges[0]);
-        let mut e1 = load_i(&scan.edges[1]);
-        let mut e2 = load_i(&scan.edges[2]);
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let per_lane = |start: i32, down: i32| {
+            _mm256_add_epi32(
+                _mm256_set1_epi32(start),
+                _mm256_mullo_epi32(_mm256_set1_epi32(down), lane),
+            )
+        };
+        let mut e0 = per_lane(scan.edge[0], scan.edge_down[0]);
+        let mut e1 = per_lane(scan.edge[1], scan.edge_down[1]);
+        let mut e2 = per_lane(scan.edge[2], scan.edge_down[2]);
         let s0 = _mm256_set1_epi32(scan.edge_step[0]);
         let s1 = _mm256_set1_epi32(scan.edge_step[1]);
         let s2 = _mm256_set1_epi32(scan.edge_step[2]);
-        let mut z = _mm256_loadu_ps(scan.depth.as_ptr());
+        let dy = _mm256_cvtepi32_ps(per_lane(scan.dy, scan.dy_down));
+        let mut z = _mm256_add_ps(
+            _mm256_set1_ps(scan.depth),
+            _mm256_mul_ps(_mm256_set1_ps(scan.depth_down), dy),
+        );
         let dz = _mm256_set1_ps(scan.depth_step);
         let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
         let lanes = _mm256_cmpeq_epi32(
