@@ -5,13 +5,14 @@
 //! once. The depth test is `Less` and triangles arrive in submission order,
 //! so the result does not depend on the thread count.
 //!
-//! The buffers are sample-major and column-major (`(s · TILE + column) · TILE
-//! + row`), so that 8 rows of one column are adjacent: triangles whose bounds
-//! span less than 64 pixels (nearly all of a large mesh) are scanned 8 rows at
-//! a time with 32-bit edge values by [`crate::wide`]; larger ones keep the
-//! 64-bit scalar loop. Both compute each sample's depth as the same running
-//! f32 sum along its row, from the triangle's first column in the tile, so
-//! the depth test, and so the image, is the same either way.
+//! The buffers are sample-major and column-major (sample `s` of the pixel at
+//! `(column, row)` at `(s · TILE + column) · TILE + row`), so that 8 rows of
+//! one column are adjacent: triangles whose bounds span less than 64 pixels
+//! (nearly all of a large mesh) are scanned 8 rows at a time with 32-bit edge
+//! values by [`crate::wide`]; larger ones keep the 64-bit scalar loop. Both
+//! compute each sample's depth as the same running f32 sum along its row,
+//! from the triangle's first column in the tile, so the depth test, and so
+//! the image, is the same either way.
 
 use super::setup::{ONE, RasterTri, SamplePattern, TILE};
 use crate::wide::{ColumnScan, LANES, scan_columns};
@@ -118,8 +119,12 @@ impl TileBuffer {
         // The 32-bit scan: every edge value it reaches lies within the bounds
         // widened by a pixel and an 8-row group, |E| < 2·2¹⁴·(2¹⁴ + 10·2⁸) < 2³¹.
         let extent = |v: [i32; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
-        let small = wide && extent(t.x) < 1 << 14 && extent(t.y) < 1 << 14;
         let columns = (x_hi - x_lo + 1) as usize;
+        // A triangle over at most 2 × 2 pixels (most of a large mesh's at
+        // 1080p) costs fewer instructions in the scalar loop than in setting up
+        // even one vector scan.
+        let tiny = columns * (y_hi - y_lo + 1) as usize <= 4;
+        let small = wide && !tiny && extent(t.x) < 1 << 14 && extent(t.y) < 1 << 14;
         for (s, &(ox, oy)) in pattern.offsets.iter().enumerate() {
             let sx0 = x_lo as i64 * ONE + ox;
             let zx = t.z[0] + dzdx * (sx0 - xs[0]) as f32;
@@ -218,7 +223,9 @@ mod tests {
         for t in &bins.tris {
             tile.fill(t, &pattern);
         }
-        let id = (0..64 * 64).map(|i| tile.id_at(i % 64, i / 64, 0)).collect();
+        let id = (0..64 * 64)
+            .map(|i| tile.id_at(i % 64, i / 64, 0))
+            .collect();
         (Coverage { id }, bins)
     }
 
@@ -386,7 +393,11 @@ mod tests {
             for i in 0..n {
                 let cell = 48.0 / cells as f32;
                 let jitter = |k: u32, r: f32| {
-                    if k == 0 || k == cells { 0.0 } else { (r - 0.5) * 0.3 * cell }
+                    if k == 0 || k == cells {
+                        0.0
+                    } else {
+                        (r - 0.5) * 0.3 * cell
+                    }
                 };
                 let x = 8.0 + i as f32 * cell + jitter(i, random());
                 let y = 8.0 + j as f32 * cell + jitter(j, random());
@@ -449,9 +460,15 @@ mod tests {
                             let outside = |v: i64| !(8 * ONE..=56 * ONE).contains(&v);
                             let count = counts[index(px, py, s)];
                             if inside(sx) && inside(sy) {
-                                assert_eq!(count, 1, "sample {s} of pixel {px},{py}, {samples} spp");
+                                assert_eq!(
+                                    count, 1,
+                                    "sample {s} of pixel {px},{py}, {samples} spp"
+                                );
                             } else if outside(sx) || outside(sy) {
-                                assert_eq!(count, 0, "sample {s} of pixel {px},{py}, {samples} spp");
+                                assert_eq!(
+                                    count, 0,
+                                    "sample {s} of pixel {px},{py}, {samples} spp"
+                                );
                             }
                         }
                     }

@@ -114,7 +114,12 @@ mod tests {
         let mut ids = vec![EMPTY_ID; 64 + 8];
         scalar::scan_columns(&scan, 2, 64, &mut depth, &mut ids);
         // Column 0: lane 0 on edge 0 (in), lanes 1 to 7 outside it.
-        assert_eq!(&ids[..8], &[7, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID]);
+        assert_eq!(
+            &ids[..8],
+            &[
+                7, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID, EMPTY_ID
+            ]
+        );
         // Column 1: edge 0 has stepped to −1 in lane 0.
         assert_eq!(&ids[64..72], &[EMPTY_ID; 8]);
         let scan = ColumnScan {

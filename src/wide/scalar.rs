@@ -13,8 +13,8 @@ pub fn scan_columns(
     let mut e = [[0i32; LANES]; 3];
     let mut z = [0f32; LANES];
     for i in 0..LANES {
-        for k in 0..3 {
-            e[k][i] = scan.edge[k].wrapping_add(scan.edge_down[k].wrapping_mul(i as i32));
+        for ((edge, start), down) in e.iter_mut().zip(scan.edge).zip(scan.edge_down) {
+            edge[i] = start.wrapping_add(down.wrapping_mul(i as i32));
         }
         let dy = scan.dy.wrapping_add(scan.dy_down.wrapping_mul(i as i32));
         z[i] = scan.depth + scan.depth_down * dy as f32;
