@@ -6,6 +6,7 @@
 #
 #   bench/peers.sh                       # the Stanford dragon (871k triangles), 1920x1080
 #   MESH=path/to/model.ply FRAMES=9 bench/peers.sh
+#   ILLUME=/tmp/illume-old SHADING=phong bench/peers.sh   # another build; Phong for illume
 #
 # Needs ../shared (the peers and models) and Debian packages (the Mesa INSTALL.sh installs
 # them with apt-get). Work files go to target/peers/.
@@ -15,6 +16,8 @@ ROOT=$(pwd)
 SHARED=${SHARED:-$ROOT/../shared}
 MESH=${MESH:-$SHARED/data/models/stanford-dragon/dragon_vrip.ply}
 FRAMES=${FRAMES:-15}
+ILLUME=${ILLUME:-./target/release/illume}
+SHADING=${SHADING:-gouraud}
 WORK=$ROOT/target/peers
 [ -d "$SHARED/peers" ] || { echo "bench/peers.sh: $SHARED/peers is missing" >&2; exit 1; }
 
@@ -72,7 +75,7 @@ near = 0.5
 far = 20.0
 [render]
 backend = "raster"
-shading = "gouraud"
+shading = "$SHADING"
 specular = "blinn"
 cull_backfaces = true
 [ambient]
@@ -102,7 +105,7 @@ run_pair() { # label rayon_threads lp_threads
   local label=$1 rt=$2 lp=$3
   local gl il
   gl=$(cd "$WORK/mesa" && env ${lp:+LP_NUM_THREADS=$lp} MESA_SHADER_CACHE_DISABLE=true ./glref "$WORK/$name.glref.txt" frames="$FRAMES" output="$WORK/$name.glref.png" 2>/dev/null)
-  il=$(env ${rt:+RAYON_NUM_THREADS=$rt} ./target/release/illume render "$WORK/$name.toml" -q --stats --repeat "$FRAMES" -o "$WORK/$name.illume.png")
+  il=$(env ${rt:+RAYON_NUM_THREADS=$rt} "$ILLUME" render "$WORK/$name.toml" -q --stats --repeat "$FRAMES" -o "$WORK/$name.illume.png")
   local gl_ms gl_rss il_ms il_rss
   gl_ms=$(echo "$gl" | field ms_per_frame)
   gl_rss=$(echo "$gl" | field peak_rss_mb)
@@ -113,7 +116,7 @@ run_pair() { # label rayon_threads lp_threads
     "$label" "$gl_ms" "$il_ms" "$(echo "$il_ms / $gl_ms" | bc -l)" "$gl_rss" "$il_rss"
 }
 
-echo "mesh: $MESH ($(grep -c '^f ' "$OBJ") triangles), 1920x1080, Gouraud, 2 attenuated lights, median of $FRAMES frames"
+echo "mesh: $MESH ($(grep -c '^f ' "$OBJ") triangles), 1920x1080, llvmpipe Gouraud, illume $SHADING ($ILLUME), 2 attenuated lights, median of $FRAMES frames"
 run_pair "all cores" "" ""
 run_pair "one core (LP_NUM_THREADS=0)" 1 0
 python3 "$WORK/mesa/imgdiff.py" "$WORK/$name.illume.png" "$WORK/$name.glref.png" --tol 1 | sed 's/^/image diff illume vs llvmpipe: /'

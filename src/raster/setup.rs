@@ -213,8 +213,9 @@ fn outcode(c: Vec4, guard: f32, depth: DepthPlanes) -> u32 {
 /// and goes back to the clip-space positions).
 ///
 /// Projecting once per vertex rather than once per triangle corner (a closed
-/// mesh has about six corners per vertex) took set-up of the 871k-triangle
-/// dragon at 1920×1080 from 386 M to 150 M instructions (callgrind, one thread).
+/// mesh has about six corners per vertex; the outcode, the division by w and
+/// the snapping were about half of set-up's instructions on the 871k-triangle
+/// dragon at 1920×1080, callgrind, one thread).
 #[derive(Clone, Copy, Debug)]
 pub struct Projected {
     x: i32,

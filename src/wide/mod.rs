@@ -7,7 +7,10 @@
 //! reassociation), so they write the same bits; the tests below check that.
 //!
 //! Measured (callgrind, one thread, the 871k-triangle dragon at 1920×1080,
-//! Gouraud): scan conversion went from 75 M to TODO M instructions per frame.
+//! Gouraud): most of its triangles cover at most 2 × 2 pixels, and sending
+//! those through this scan too cost 48 M instructions a frame more than the
+//! scalar loop (791 M against 743 M), so `raster::fill` keeps them scalar; the
+//! scan is for the larger triangles, where one vector step tests 8 samples.
 
 mod scalar;
 #[cfg(target_arch = "x86_64")]
