@@ -147,6 +147,43 @@ fn bvh(c: &mut Criterion) {
             hits
         })
     });
+    // Coherent primary-like rays into the 200k soup: the 4-wide traversal's
+    // common case (one origin, neighbouring directions).
+    let big = Bvh::build(&bounds);
+    let edges: Vec<(Vec3, Vec3, Vec3)> = big
+        .order()
+        .iter()
+        .map(|&i| {
+            let c = &tris[i as usize];
+            (c[0], c[1] - c[0], c[2] - c[0])
+        })
+        .collect();
+    let fan: Vec<Ray> = (0..64 * 64)
+        .map(|i| {
+            let (x, y) = ((i % 64) as f32 / 64.0 - 0.5, (i / 64) as f32 / 64.0 - 0.5);
+            Ray::new(
+                Vec3::new(0.5, 0.5, -2.0),
+                Vec3::new(x * 0.5, y * 0.5, 1.0).normalize(),
+            )
+        })
+        .collect();
+    group.bench_function("closest_hit_200k_coherent_4096_rays", |b| {
+        b.iter(|| {
+            let mut hits = 0;
+            for r in &fan {
+                let mut t_max = f32::INFINITY;
+                big.traverse_positions(r, 0.0, &mut t_max, |k, t_max| {
+                    let (p0, e1, e2) = edges[k as usize];
+                    if let Some((t, _, _)) = r.intersect_triangle(p0, e1, e2, 0.0, *t_max) {
+                        *t_max = t;
+                    }
+                    false
+                });
+                hits += t_max.is_finite() as u32;
+            }
+            hits
+        })
+    });
     group.finish();
 }
 

@@ -1,11 +1,24 @@
-//! A bounding volume hierarchy over boxes, built with the binned surface area
-//! heuristic, stored flat in 32-byte nodes whose two children are adjacent.
+//! A bounding volume hierarchy over boxes: built binary with the binned
+//! surface area heuristic, then collapsed into 4-wide nodes whose four child
+//! boxes are tested at once ([`simd4`](super::simd4)).
 //!
 //! The hierarchy knows only boxes; what the primitives are is the caller's
 //! business, through the closure passed to [`Bvh::traverse`]. Primitives are
 //! referred to through [`Bvh::order`], so callers reorder their own data to
 //! match and leaves touch contiguous memory.
+//!
+//! Why this shape (callgrind, 1M-triangle torus, primary rays): the binary
+//! hierarchy's 32-byte nodes had their child pairs straddle cache lines, and
+//! every box test was its own scalar slab test. A 4-wide node is 128 bytes,
+//! aligned to a cache-line pair, with its children's boxes stored as
+//! structure of arrays, so one node visit is one 4-lane test and about half
+//! the levels of the binary tree disappear.
+//!
+//! The build gives each parallel half its own node vector and links them
+//! through [`Built`] instead of copying every subtree into its parent's
+//! vector (which made the build copy each node once per level).
 
+use super::simd4::{Boxes4, RayBoxes, Stack};
 use crate::math::{Aabb, Ray};
 use glam::Vec3;
 
@@ -17,29 +30,69 @@ const PARALLEL_THRESHOLD: usize = 8 * 1024;
 const MAX_LEAF: usize = 8;
 /// Ranges this small always become leaves.
 const MIN_LEAF: usize = 4;
+/// Traversal stack entries: up to three pushes per 4-wide level.
+const STACK: usize = 256;
 
-/// One node: its box and either two children or a run of primitives.
-#[doc(hidden)]
+/// One 4-wide node: four child boxes and what each child is.
 ///
-/// An interior node's children are `index` and `index + 1`.
-/// A leaf (`count > 0`) holds `order[index .. index + count]`.
+/// Lane `i` is an interior child (`count[i] == 0`, node `child[i]`), a leaf
+/// (`order[child[i] .. child[i] + count[i]]`), or empty (an inverted box no ray
+/// enters, `count[i] == 0`).
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C)]
+#[repr(C, align(64))]
 pub(crate) struct Node {
-    /// Lower corner.
-    pub min: [f32; 3],
-    /// Second child (interior) or first primitive (leaf).
-    pub index: u32,
-    /// Upper corner.
-    pub max: [f32; 3],
-    /// Primitive count; 0 for an interior node.
-    pub count: u32,
+    /// Child boxes, structure of arrays.
+    pub bounds: Boxes4,
+    /// Node index (interior) or first primitive position (leaf).
+    pub child: [u32; 4],
+    /// Primitive count; 0 for an interior or empty lane.
+    pub count: [u32; 4],
+}
+
+impl Node {
+    const EMPTY: Node = Node {
+        bounds: [
+            [f32::INFINITY; 4],
+            [f32::INFINITY; 4],
+            [f32::INFINITY; 4],
+            [f32::NEG_INFINITY; 4],
+            [f32::NEG_INFINITY; 4],
+            [f32::NEG_INFINITY; 4],
+        ],
+        child: [0; 4],
+        count: [0; 4],
+    };
+
+    fn set_box(&mut self, lane: usize, b: Aabb) {
+        for axis in 0..3 {
+            self.bounds[axis][lane] = b.min[axis];
+            self.bounds[axis + 3][lane] = b.max[axis];
+        }
+    }
+
+    fn lane_box(&self, lane: usize) -> Aabb {
+        let row = |r: usize| {
+            Vec3::new(
+                self.bounds[r][lane],
+                self.bounds[r + 1][lane],
+                self.bounds[r + 2][lane],
+            )
+        };
+        Aabb {
+            min: row(0),
+            max: row(3),
+        }
+    }
+
+    fn is_used(&self, lane: usize) -> bool {
+        !self.lane_box(lane).is_empty()
+    }
 }
 
 /// The hierarchy.
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
-    /// Nodes, the root first.
+    /// 4-wide nodes, the root first (always interior when there are primitives).
     pub(crate) nodes: Vec<Node>,
     /// Primitive indices in leaf order.
     pub(crate) order: Vec<u32>,
@@ -53,7 +106,19 @@ impl Bvh {
         }
         let centroids: Vec<Vec3> = bounds.iter().map(|b| b.center()).collect();
         let mut order: Vec<u32> = (0..bounds.len() as u32).collect();
-        let nodes = build_range(&mut order, 0, bounds, &centroids);
+        let built = build_range(&mut order, 0, bounds, &centroids);
+        let mut nodes = Vec::with_capacity(built.count_nodes() / 2 + 1);
+        let root = BinRef::root(&built);
+        if root.is_leaf() {
+            let mut node = Node::EMPTY;
+            node.set_box(0, root.aabb());
+            let (first, count) = root.leaf();
+            node.child[0] = first;
+            node.count[0] = count;
+            nodes.push(node);
+        } else {
+            collapse(root, &mut nodes);
+        }
         Bvh { nodes, order }
     }
 
@@ -74,7 +139,7 @@ impl Bvh {
         });
     }
 
-    /// The number of nodes.
+    /// The number of 4-wide nodes.
     pub fn node_count(&self) -> usize {
         self.nodes.len()
     }
@@ -87,6 +152,10 @@ impl Bvh {
 
     /// Like [`Bvh::traverse`], but hands out positions in [`Bvh::order`]
     /// (for callers that store their primitives in leaf order).
+    ///
+    /// Children are visited in order of their entry distance; a subtree
+    /// popped from the stack is skipped when it starts beyond the current
+    /// `t_max`.
     #[inline]
     pub fn traverse_positions(
         &self,
@@ -98,59 +167,61 @@ impl Bvh {
         if self.nodes.is_empty() {
             return;
         }
-        let inv = ray.direction.recip();
-        let origin = ray.origin;
-        let enter = |n: &Node, t_max: f32| -> f32 {
-            let t0 = (Vec3::from(n.min) - origin) * inv;
-            let t1 = (Vec3::from(n.max) - origin) * inv;
-            let near = t0.min(t1).max_element().max(t_min);
-            let far = t0.max(t1).min_element().min(t_max);
-            if near <= far { near } else { f32::INFINITY }
-        };
-        if enter(&self.nodes[0], *t_max) == f32::INFINITY {
-            return;
-        }
-        let mut stack = [0u32; 64];
-        let mut top = 0usize;
-        let mut current = 0u32;
+        let boxes = RayBoxes::new(ray.origin, ray.direction);
+        // (node or first primitive, primitive count or 0, entry distance)
+        let mut stack: Stack<(u32, u32, f32), STACK> = Stack::new();
+        let (mut child, mut count) = (0u32, 0u32);
         loop {
-            let node = &self.nodes[current as usize];
-            if node.count > 0 {
-                for k in node.index..node.index + node.count {
+            if count > 0 {
+                for k in child..child + count {
                     if hit(k, t_max) {
                         return;
                     }
                 }
             } else {
-                let (a, b) = (node.index, node.index + 1);
-                let ta = enter(&self.nodes[a as usize], *t_max);
-                let tb = enter(&self.nodes[b as usize], *t_max);
-                let (near, far, tn, tf) = if ta <= tb {
-                    (a, b, ta, tb)
-                } else {
-                    (b, a, tb, ta)
-                };
-                if tn != f32::INFINITY {
-                    if tf != f32::INFINITY {
-                        stack[top] = far;
-                        top += 1;
+                let node = &self.nodes[child as usize];
+                let (mask, near) = boxes.intersect4(&node.bounds, t_min, *t_max);
+                if mask != 0 {
+                    // Entered lanes, sorted by entry distance (at most four).
+                    let mut lanes = [0usize; 4];
+                    let mut n = 0;
+                    let mut m = mask;
+                    while m != 0 {
+                        let lane = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let mut j = n;
+                        while j > 0 && near[lanes[j - 1]] > near[lane] {
+                            lanes[j] = lanes[j - 1];
+                            j -= 1;
+                        }
+                        lanes[j] = lane;
+                        n += 1;
                     }
-                    current = near;
+                    // Farthest deepest in the stack.
+                    for &lane in lanes[1..n].iter().rev() {
+                        stack.push((node.child[lane], node.count[lane], near[lane]));
+                    }
+                    child = node.child[lanes[0]];
+                    count = node.count[lanes[0]];
                     continue;
                 }
             }
-            // Pop the next subtree (its entry distance may now exceed t_max; the
-            // box test on its children rejects it cheaply).
-            if top == 0 {
-                return;
+            loop {
+                let Some((c, k, near)) = stack.pop() else {
+                    return;
+                };
+                if near <= *t_max {
+                    child = c;
+                    count = k;
+                    break;
+                }
             }
-            top -= 1;
-            current = stack[top];
         }
     }
 
-    /// Checks the invariants: every primitive in exactly one leaf, and every
-    /// box holding its children's boxes and its primitives' boxes.
+    /// Checks the invariants: every primitive in exactly one leaf, every
+    /// lane's box holding its child's boxes or its primitives' boxes, every
+    /// interior child after its parent.
     pub fn check_consistent(&self, bounds: &[Aabb]) -> Result<(), String> {
         let mut seen = vec![false; bounds.len()];
         for &p in &self.order {
@@ -161,37 +232,220 @@ impl Bvh {
         if seen.iter().any(|s| !s) {
             return Err("a primitive is missing".into());
         }
-        let contains = |outer: &Node, inner: Aabb| {
-            Vec3::from(outer.min).cmple(inner.min + 1e-5).all()
-                && Vec3::from(outer.max).cmpge(inner.max - 1e-5).all()
+        let contains = |outer: Aabb, inner: Aabb| {
+            outer.min.cmple(inner.min + 1e-5).all() && outer.max.cmpge(inner.max - 1e-5).all()
         };
-        let as_box = |n: &Node| Aabb {
-            min: n.min.into(),
-            max: n.max.into(),
-        };
+        let mut covered = vec![false; self.order.len()];
         for (i, n) in self.nodes.iter().enumerate() {
-            if n.count > 0 {
-                for &p in &self.order[n.index as usize..(n.index + n.count) as usize] {
-                    if !contains(n, bounds[p as usize]) {
-                        return Err(format!("leaf {i} does not hold primitive {p}"));
-                    }
+            for lane in 0..4 {
+                if !n.is_used(lane) {
+                    continue;
                 }
-            } else {
-                for c in [n.index as usize, n.index as usize + 1] {
-                    if c >= self.nodes.len() || c <= i || !contains(n, as_box(&self.nodes[c])) {
-                        return Err(format!("node {i} does not hold child {c}"));
+                let b = n.lane_box(lane);
+                let (c, k) = (n.child[lane] as usize, n.count[lane] as usize);
+                if k > 0 {
+                    for (pos, &p) in self.order[c..c + k].iter().enumerate() {
+                        covered[c + pos] = true;
+                        if !contains(b, bounds[p as usize]) {
+                            return Err(format!("leaf {i}.{lane} does not hold primitive {p}"));
+                        }
+                    }
+                } else {
+                    if c >= self.nodes.len() || c <= i {
+                        return Err(format!("node {i}.{lane} points to {c}"));
+                    }
+                    let child = &self.nodes[c];
+                    for l in (0..4).filter(|&l| child.is_used(l)) {
+                        if !contains(b, child.lane_box(l)) {
+                            return Err(format!("node {i}.{lane} does not hold child {c}.{l}"));
+                        }
                     }
                 }
             }
+        }
+        if covered.iter().any(|c| !c) {
+            return Err("a position is in no leaf".into());
         }
         Ok(())
     }
 }
 
+/// A binary node of the build: its box and either its right child (the left
+/// one follows it) or a run of primitives.
+#[derive(Clone, Copy, Debug)]
+struct BinNode {
+    bounds: Aabb,
+    /// Right child (interior) or first primitive (leaf).
+    index: u32,
+    /// Primitive count; 0 for an interior node.
+    count: u32,
+}
+
+/// A built binary subtree: sequential subtrees are one vector in depth-first
+/// order; parallel splits link their two halves' results without copying.
+enum Built {
+    Nodes(Vec<BinNode>),
+    Split {
+        bounds: Aabb,
+        halves: Box<(Built, Built)>,
+    },
+}
+
+impl Built {
+    fn count_nodes(&self) -> usize {
+        match self {
+            Built::Nodes(v) => v.len(),
+            Built::Split { halves, .. } => 1 + halves.0.count_nodes() + halves.1.count_nodes(),
+        }
+    }
+}
+
+/// A binary node, wherever it is stored.
+#[derive(Clone, Copy)]
+enum BinRef<'a> {
+    InVec(&'a [BinNode], u32),
+    Split(&'a Built),
+}
+
+impl<'a> BinRef<'a> {
+    fn root(b: &'a Built) -> Self {
+        match b {
+            Built::Nodes(v) => BinRef::InVec(v, 0),
+            Built::Split { .. } => BinRef::Split(b),
+        }
+    }
+
+    fn aabb(self) -> Aabb {
+        match self {
+            BinRef::InVec(v, i) => v[i as usize].bounds,
+            BinRef::Split(Built::Split { bounds, .. }) => *bounds,
+            BinRef::Split(Built::Nodes(v)) => v[0].bounds,
+        }
+    }
+
+    fn is_leaf(self) -> bool {
+        matches!(self, BinRef::InVec(v, i) if v[i as usize].count > 0)
+    }
+
+    fn leaf(self) -> (u32, u32) {
+        match self {
+            BinRef::InVec(v, i) => (v[i as usize].index, v[i as usize].count),
+            BinRef::Split(_) => unreachable!("a split is never a leaf"),
+        }
+    }
+
+    fn children(self) -> (BinRef<'a>, BinRef<'a>) {
+        match self {
+            BinRef::InVec(v, i) => (
+                BinRef::InVec(v, i + 1),
+                BinRef::InVec(v, v[i as usize].index),
+            ),
+            BinRef::Split(Built::Split { halves, .. }) => {
+                (BinRef::root(&halves.0), BinRef::root(&halves.1))
+            }
+            BinRef::Split(Built::Nodes(v)) => BinRef::InVec(v, 0).children(),
+        }
+    }
+}
+
+/// Writes the 4-wide node for interior binary node `root` and, after it,
+/// its subtrees (depth first); returns its index.
+///
+/// The four lanes come from opening, among the collected children, the
+/// interior one with the largest surface area until there are four.
+fn collapse(root: BinRef<'_>, nodes: &mut Vec<Node>) -> u32 {
+    let (a, b) = root.children();
+    let mut lanes = [a, b, a, a];
+    let mut n = 2;
+    while n < 4 {
+        let best = lanes[..n]
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| !l.is_leaf())
+            .max_by(|x, y| x.1.aabb().half_area().total_cmp(&y.1.aabb().half_area()))
+            .map(|(i, _)| i);
+        let Some(i) = best else { break };
+        let (l, r) = lanes[i].children();
+        lanes.copy_within(i + 1..n, i + 2);
+        lanes[i] = l;
+        lanes[i + 1] = r;
+        n += 1;
+    }
+    let lanes = &lanes[..n];
+    let index = nodes.len();
+    nodes.push(Node::EMPTY);
+    let mut node = Node::EMPTY;
+    for (lane, l) in lanes.iter().enumerate() {
+        node.set_box(lane, l.aabb());
+        if l.is_leaf() {
+            let (first, count) = l.leaf();
+            node.child[lane] = first;
+            node.count[lane] = count;
+        } else {
+            node.child[lane] = collapse(*l, nodes);
+        }
+    }
+    nodes[index] = node;
+    index as u32
+}
+
 /// Builds the subtree over `order` (which starts at `offset` in the full
-/// order array) and returns its nodes, root first, with indices relative to
-/// the returned vector.
-fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[Vec3]) -> Vec<Node> {
+/// order array).
+fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[Vec3]) -> Built {
+    if order.len() > PARALLEL_THRESHOLD {
+        let (node_box, split) = choose_split(order, bounds, centroids);
+        let Some(split) = split else {
+            unreachable!("ranges above MAX_LEAF always split")
+        };
+        let (left_order, right_order) = order.split_at_mut(split);
+        let halves = rayon::join(
+            || build_range(left_order, offset, bounds, centroids),
+            || build_range(right_order, offset + split, bounds, centroids),
+        );
+        Built::Split {
+            bounds: node_box,
+            halves: Box::new(halves),
+        }
+    } else {
+        let mut nodes = Vec::with_capacity(order.len() / 2 + 1);
+        build_sequential(order, offset, bounds, centroids, &mut nodes);
+        Built::Nodes(nodes)
+    }
+}
+
+/// Appends the subtree over `order` to `nodes` depth first (left child right
+/// after its parent).
+fn build_sequential(
+    order: &mut [u32],
+    offset: usize,
+    bounds: &[Aabb],
+    centroids: &[Vec3],
+    nodes: &mut Vec<BinNode>,
+) {
+    let (node_box, split) = choose_split(order, bounds, centroids);
+    let Some(split) = split else {
+        nodes.push(BinNode {
+            bounds: node_box,
+            index: offset as u32,
+            count: order.len() as u32,
+        });
+        return;
+    };
+    let me = nodes.len();
+    nodes.push(BinNode {
+        bounds: node_box,
+        index: 0,
+        count: 0,
+    });
+    let (left_order, right_order) = order.split_at_mut(split);
+    build_sequential(left_order, offset, bounds, centroids, nodes);
+    nodes[me].index = nodes.len() as u32;
+    build_sequential(right_order, offset + split, bounds, centroids, nodes);
+}
+
+/// The box of the range and where to split it (after partitioning `order`),
+/// or `None` for a leaf.
+fn choose_split(order: &mut [u32], bounds: &[Aabb], centroids: &[Vec3]) -> (Aabb, Option<usize>) {
     let n = order.len();
     let mut node_box = Aabb::EMPTY;
     let mut centre_box = Aabb::EMPTY;
@@ -199,16 +453,8 @@ fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[V
         node_box = node_box.union(bounds[p as usize]);
         centre_box = centre_box.grow(centroids[p as usize]);
     }
-    let leaf = |node_box: Aabb| {
-        vec![Node {
-            min: node_box.min.into(),
-            index: offset as u32,
-            max: node_box.max.into(),
-            count: n as u32,
-        }]
-    };
     if n <= MIN_LEAF {
-        return leaf(node_box);
+        return (node_box, None);
     }
     let extent = centre_box.extent();
     let axis = if extent.x >= extent.y && extent.x >= extent.z {
@@ -221,7 +467,7 @@ fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[V
     let split = if extent[axis] <= 0.0 {
         // All centroids coincide: no SAH split exists.
         if n <= MAX_LEAF {
-            return leaf(node_box);
+            return (node_box, None);
         }
         n / 2
     } else {
@@ -263,7 +509,7 @@ fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[V
         if best.0 == f32::INFINITY || (n <= MAX_LEAF && best.0 + node_box.half_area() >= leaf_cost)
         {
             if n <= MAX_LEAF {
-                return leaf(node_box);
+                return (node_box, None);
             }
             n / 2
         } else {
@@ -286,40 +532,7 @@ fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[V
             centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
         });
     }
-    let (left_order, right_order) = order.split_at_mut(split);
-    let (left, right) = if n > PARALLEL_THRESHOLD {
-        rayon::join(
-            || build_range(left_order, offset, bounds, centroids),
-            || build_range(right_order, offset + split, bounds, centroids),
-        )
-    } else {
-        (
-            build_range(left_order, offset, bounds, centroids),
-            build_range(right_order, offset + split, bounds, centroids),
-        )
-    };
-    // Layout [root, left root, right root, rest of left, rest of right]: the two
-    // children of every node are adjacent, so one fetch brings both boxes.
-    let mut nodes = Vec::with_capacity(1 + left.len() + right.len());
-    nodes.push(Node {
-        min: node_box.min.into(),
-        index: 1,
-        max: node_box.max.into(),
-        count: 0,
-    });
-    let shift = |mut node: Node, by: u32| {
-        if node.count == 0 {
-            node.index += by;
-        }
-        node
-    };
-    // Subtree-local index k ≥ 1 moves to k + 2 (left) or k + |left| + 1 (right).
-    let (left_shift, right_shift) = (2, left.len() as u32 + 1);
-    nodes.push(shift(left[0], left_shift));
-    nodes.push(shift(right[0], right_shift));
-    nodes.extend(left[1..].iter().map(|&nd| shift(nd, left_shift)));
-    nodes.extend(right[1..].iter().map(|&nd| shift(nd, right_shift)));
-    nodes
+    (node_box, Some(split))
 }
 
 #[cfg(test)]

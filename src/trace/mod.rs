@@ -15,6 +15,7 @@
 //! Pixels are independent, so the image is the same for any thread count.
 
 pub(crate) mod bvh;
+mod simd4;
 
 use crate::Progress;
 use crate::film::{Film, sample_offsets};
@@ -30,7 +31,7 @@ use crate::scene::{
 use bvh::Bvh;
 use glam::Vec3;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 
 /// Tile edge in pixels for parallel work.
 const TILE: u32 = 16;
@@ -395,7 +396,15 @@ impl Tracer<'_> {
 struct ShadowRays<'a> {
     tracer: &'a Tracer<'a>,
     geometric: Vec3,
-    counter: &'a AtomicU64,
+    counter: &'a Cell<u64>,
+}
+
+/// Secondary rays cast, counted per tile (one shared atomic made the two
+/// cores fight over one cache line for every shadow ray).
+#[derive(Default)]
+struct RayCounts {
+    shadow: Cell<u64>,
+    mirror: Cell<u64>,
 }
 
 /// The offset of a secondary ray's origin from the surface, scaled with the
@@ -416,7 +425,7 @@ fn offset_origin(p: Vec3, geometric: Vec3, towards: Vec3) -> Vec3 {
 
 impl Visibility for ShadowRays<'_> {
     fn is_unoccluded(&self, point: Vec3, light: &LightSample) -> bool {
-        self.counter.fetch_add(1, Ordering::Relaxed);
+        self.counter.set(self.counter.get() + 1);
         let origin = offset_origin(point, self.geometric, light.to_light);
         let ray = Ray::new(origin, light.to_light);
         let t_max = if light.distance.is_finite() {
@@ -428,8 +437,9 @@ impl Visibility for ShadowRays<'_> {
     }
 }
 
-/// A tile's corner, its pixels, and its pixels of each term image.
-type TracedTile = (u32, u32, Vec<Rgb>, Vec<Vec<Rgb>>);
+/// A tile's corner, its pixels, its pixels of each term image, and its
+/// shadow and mirror ray counts.
+type TracedTile = (u32, u32, Vec<Rgb>, Vec<Vec<Rgb>>, [u64; 2]);
 
 /// Renders the scene with the ray tracer: the image, then one film per term
 /// image the settings ask for.
@@ -442,13 +452,11 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
     let offsets = sample_offsets(image.samples);
     let tiles_x = image.width.div_ceil(TILE);
     let tiles_y = image.height.div_ceil(TILE);
-    let counters = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
     progress.start((tiles_x * tiles_y) as u64);
     let ctx = Context {
         tracer: &tracer,
         view: &view,
         lighting: &lighting,
-        counters: &counters,
     };
     let aovs = &scene.render.aovs;
     let tiles: Vec<TracedTile> = (0..tiles_x * tiles_y)
@@ -460,12 +468,13 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
             let mut out = Vec::with_capacity(n);
             let mut terms: Vec<Vec<Rgb>> = aovs.iter().map(|_| Vec::with_capacity(n)).collect();
             let mut samples = vec![TermSample::default(); offsets.len()];
+            let counts = RayCounts::default();
             for y in y0..y1 {
                 for x in x0..x1 {
                     let mut sum = Rgb::ZERO;
                     for (o, t) in offsets.iter().zip(&mut samples) {
                         let t = (!aovs.is_empty()).then_some(t);
-                        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, None, t);
+                        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, &counts, None, t);
                     }
                     out.push(sum / offsets.len() as f32);
                     for (image, &aov) in terms.iter_mut().zip(aovs) {
@@ -474,7 +483,13 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
                 }
             }
             progress.advance(1);
-            (x0, y0, out, terms)
+            (
+                x0,
+                y0,
+                out,
+                terms,
+                [counts.shadow.get(), counts.mirror.get()],
+            )
         })
         .collect();
     let mut film = Film::new(image.width, image.height, image.background);
@@ -482,7 +497,10 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
         .iter()
         .map(|_| Film::new(image.width, image.height, Rgb::ZERO))
         .collect();
-    for (x0, y0, pixels, terms) in tiles {
+    let mut rays = [0u64; 2];
+    for (x0, y0, pixels, terms, counts) in tiles {
+        rays[0] += counts[0];
+        rays[1] += counts[1];
         let w = TILE.min(image.width - x0);
         film.write_rect(x0, y0, w, &pixels);
         for (f, tile) in aov_films.iter_mut().zip(&terms) {
@@ -491,8 +509,8 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
     }
     let mut stats = tracer.stats;
     stats.primary_rays = (image.width as u64) * (image.height as u64) * offsets.len() as u64;
-    stats.shadow_rays = counters[0].load(Ordering::Relaxed);
-    stats.mirror_rays = counters[1].load(Ordering::Relaxed);
+    stats.shadow_rays = rays[0];
+    stats.mirror_rays = rays[1];
     stats.trace_seconds = clock.elapsed().as_secs_f64();
     (film, aov_films, stats)
 }
@@ -501,7 +519,6 @@ struct Context<'a> {
     tracer: &'a Tracer<'a>,
     view: &'a View,
     lighting: &'a Lighting<'a>,
-    counters: &'a [AtomicU64; 3],
 }
 
 impl Context<'_> {
@@ -510,6 +527,7 @@ impl Context<'_> {
         &self,
         x: f32,
         y: f32,
+        counts: &RayCounts,
         mut record: Option<&mut SampleRecord>,
         term: Option<&mut TermSample>,
     ) -> Rgb {
@@ -517,8 +535,15 @@ impl Context<'_> {
         // Clip to the view volume between the near and far planes, as the rasterizer does.
         let t_min = self.view.near / depth_per_t;
         let t_max = self.view.far / depth_per_t;
-        let value = match self.radiance(&ray, t_min, t_max, 0, Some((x, y)), record.as_deref_mut())
-        {
+        let value = match self.radiance(
+            &ray,
+            t_min,
+            t_max,
+            0,
+            Some((x, y)),
+            counts,
+            record.as_deref_mut(),
+        ) {
             Some(seen) => {
                 let depth = self.view.depth(seen.position);
                 if let Some(r) = record.as_deref_mut() {
@@ -564,6 +589,7 @@ impl Context<'_> {
         t_max: f32,
         depth: u32,
         pixel: Option<(f32, f32)>,
+        counts: &RayCounts,
         mut record: Option<&mut SampleRecord>,
     ) -> Option<Seen> {
         let scene = self.tracer.scene;
@@ -600,7 +626,7 @@ impl Context<'_> {
                 let shadows = ShadowRays {
                     tracer: self.tracer,
                     geometric: s.geometric,
-                    counter: &self.counters[0],
+                    counter: &counts.shadow,
                 };
                 if primary {
                     shade_terms_observed(&sample, self.lighting, &shadows, &mut lights)
@@ -619,7 +645,7 @@ impl Context<'_> {
         if settings.terms.mirror && kr != Rgb::ZERO && !s.material.unlit {
             let direction = reflect(-ray.direction, s.normal).normalize();
             let (seen, seen_hit) = if depth < settings.max_depth {
-                self.counters[1].fetch_add(1, Ordering::Relaxed);
+                counts.mirror.set(counts.mirror.get() + 1);
                 let reflected =
                     Ray::new(offset_origin(s.position, s.geometric, direction), direction);
                 match self.radiance(
@@ -628,6 +654,7 @@ impl Context<'_> {
                     f32::INFINITY,
                     depth + 1,
                     None,
+                    counts,
                     record.as_deref_mut(),
                 ) {
                     Some(seen) => (seen.intensity, Some((seen.object, seen.position))),
@@ -702,13 +729,12 @@ pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
     let tracer = Tracer::new(scene);
     let view = scene.camera.view(image.width, image.height);
     let lighting = Lighting::from_scene(scene);
-    let counters = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
     let ctx = Context {
         tracer: &tracer,
         view: &view,
         lighting: &lighting,
-        counters: &counters,
     };
+    let counts = RayCounts::default();
     let offsets = sample_offsets(image.samples);
     let mut records = Vec::with_capacity(offsets.len());
     let mut sum = Rgb::ZERO;
@@ -717,7 +743,7 @@ pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
             offset: *o,
             ..Default::default()
         };
-        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, Some(&mut r), None);
+        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, &counts, Some(&mut r), None);
         records.push(r);
     }
     (sum / offsets.len() as f32, records)
