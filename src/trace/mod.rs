@@ -453,11 +453,6 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
     let tiles_x = image.width.div_ceil(TILE);
     let tiles_y = image.height.div_ceil(TILE);
     progress.start((tiles_x * tiles_y) as u64);
-    let ctx = Context {
-        tracer: &tracer,
-        view: &view,
-        lighting: &lighting,
-    };
     let aovs = &scene.render.aovs;
     let tiles: Vec<TracedTile> = (0..tiles_x * tiles_y)
         .into_par_iter()
@@ -469,12 +464,18 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
             let mut terms: Vec<Vec<Rgb>> = aovs.iter().map(|_| Vec::with_capacity(n)).collect();
             let mut samples = vec![TermSample::default(); offsets.len()];
             let counts = RayCounts::default();
+            let ctx = Context {
+                tracer: &tracer,
+                view: &view,
+                lighting: &lighting,
+                counts: &counts,
+            };
             for y in y0..y1 {
                 for x in x0..x1 {
                     let mut sum = Rgb::ZERO;
                     for (o, t) in offsets.iter().zip(&mut samples) {
                         let t = (!aovs.is_empty()).then_some(t);
-                        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, &counts, None, t);
+                        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, None, t);
                     }
                     out.push(sum / offsets.len() as f32);
                     for (image, &aov) in terms.iter_mut().zip(aovs) {
@@ -519,6 +520,8 @@ struct Context<'a> {
     tracer: &'a Tracer<'a>,
     view: &'a View,
     lighting: &'a Lighting<'a>,
+    /// This tile's (or probe's) ray counts.
+    counts: &'a RayCounts,
 }
 
 impl Context<'_> {
@@ -527,7 +530,6 @@ impl Context<'_> {
         &self,
         x: f32,
         y: f32,
-        counts: &RayCounts,
         mut record: Option<&mut SampleRecord>,
         term: Option<&mut TermSample>,
     ) -> Rgb {
@@ -535,15 +537,8 @@ impl Context<'_> {
         // Clip to the view volume between the near and far planes, as the rasterizer does.
         let t_min = self.view.near / depth_per_t;
         let t_max = self.view.far / depth_per_t;
-        let value = match self.radiance(
-            &ray,
-            t_min,
-            t_max,
-            0,
-            Some((x, y)),
-            counts,
-            record.as_deref_mut(),
-        ) {
+        let value = match self.radiance(&ray, t_min, t_max, 0, Some((x, y)), record.as_deref_mut())
+        {
             Some(seen) => {
                 let depth = self.view.depth(seen.position);
                 if let Some(r) = record.as_deref_mut() {
@@ -589,7 +584,6 @@ impl Context<'_> {
         t_max: f32,
         depth: u32,
         pixel: Option<(f32, f32)>,
-        counts: &RayCounts,
         mut record: Option<&mut SampleRecord>,
     ) -> Option<Seen> {
         let scene = self.tracer.scene;
@@ -626,7 +620,7 @@ impl Context<'_> {
                 let shadows = ShadowRays {
                     tracer: self.tracer,
                     geometric: s.geometric,
-                    counter: &counts.shadow,
+                    counter: &self.counts.shadow,
                 };
                 if primary {
                     shade_terms_observed(&sample, self.lighting, &shadows, &mut lights)
@@ -645,7 +639,7 @@ impl Context<'_> {
         if settings.terms.mirror && kr != Rgb::ZERO && !s.material.unlit {
             let direction = reflect(-ray.direction, s.normal).normalize();
             let (seen, seen_hit) = if depth < settings.max_depth {
-                counts.mirror.set(counts.mirror.get() + 1);
+                self.counts.mirror.set(self.counts.mirror.get() + 1);
                 let reflected =
                     Ray::new(offset_origin(s.position, s.geometric, direction), direction);
                 match self.radiance(
@@ -654,7 +648,6 @@ impl Context<'_> {
                     f32::INFINITY,
                     depth + 1,
                     None,
-                    counts,
                     record.as_deref_mut(),
                 ) {
                     Some(seen) => (seen.intensity, Some((seen.object, seen.position))),
@@ -729,12 +722,13 @@ pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
     let tracer = Tracer::new(scene);
     let view = scene.camera.view(image.width, image.height);
     let lighting = Lighting::from_scene(scene);
+    let counts = RayCounts::default();
     let ctx = Context {
         tracer: &tracer,
         view: &view,
         lighting: &lighting,
+        counts: &counts,
     };
-    let counts = RayCounts::default();
     let offsets = sample_offsets(image.samples);
     let mut records = Vec::with_capacity(offsets.len());
     let mut sum = Rgb::ZERO;
@@ -743,7 +737,7 @@ pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
             offset: *o,
             ..Default::default()
         };
-        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, &counts, Some(&mut r), None);
+        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, Some(&mut r), None);
         records.push(r);
     }
     (sum / offsets.len() as f32, records)
