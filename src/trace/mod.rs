@@ -15,6 +15,7 @@
 //! Pixels are independent, so the image is the same for any thread count.
 
 pub(crate) mod bvh;
+mod simd4;
 
 use crate::Progress;
 use crate::film::{Film, sample_offsets};
@@ -30,7 +31,7 @@ use crate::scene::{
 use bvh::Bvh;
 use glam::Vec3;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 
 /// Tile edge in pixels for parallel work.
 const TILE: u32 = 16;
@@ -395,7 +396,15 @@ impl Tracer<'_> {
 struct ShadowRays<'a> {
     tracer: &'a Tracer<'a>,
     geometric: Vec3,
-    counter: &'a AtomicU64,
+    counter: &'a Cell<u64>,
+}
+
+/// Secondary rays cast, counted per tile (one shared atomic made the two
+/// cores fight over one cache line for every shadow ray).
+#[derive(Default)]
+struct RayCounts {
+    shadow: Cell<u64>,
+    mirror: Cell<u64>,
 }
 
 /// The offset of a secondary ray's origin from the surface, scaled with the
@@ -416,7 +425,7 @@ fn offset_origin(p: Vec3, geometric: Vec3, towards: Vec3) -> Vec3 {
 
 impl Visibility for ShadowRays<'_> {
     fn is_unoccluded(&self, point: Vec3, light: &LightSample) -> bool {
-        self.counter.fetch_add(1, Ordering::Relaxed);
+        self.counter.set(self.counter.get() + 1);
         let origin = offset_origin(point, self.geometric, light.to_light);
         let ray = Ray::new(origin, light.to_light);
         let t_max = if light.distance.is_finite() {
@@ -428,8 +437,9 @@ impl Visibility for ShadowRays<'_> {
     }
 }
 
-/// A tile's corner, its pixels, and its pixels of each term image.
-type TracedTile = (u32, u32, Vec<Rgb>, Vec<Vec<Rgb>>);
+/// A tile's corner, its pixels, its pixels of each term image, and its
+/// shadow and mirror ray counts.
+type TracedTile = (u32, u32, Vec<Rgb>, Vec<Vec<Rgb>>, [u64; 2]);
 
 /// Renders the scene with the ray tracer: the image, then one film per term
 /// image the settings ask for.
@@ -442,14 +452,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
     let offsets = sample_offsets(image.samples);
     let tiles_x = image.width.div_ceil(TILE);
     let tiles_y = image.height.div_ceil(TILE);
-    let counters = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
     progress.start((tiles_x * tiles_y) as u64);
-    let ctx = Context {
-        tracer: &tracer,
-        view: &view,
-        lighting: &lighting,
-        counters: &counters,
-    };
     let aovs = &scene.render.aovs;
     let tiles: Vec<TracedTile> = (0..tiles_x * tiles_y)
         .into_par_iter()
@@ -460,6 +463,13 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
             let mut out = Vec::with_capacity(n);
             let mut terms: Vec<Vec<Rgb>> = aovs.iter().map(|_| Vec::with_capacity(n)).collect();
             let mut samples = vec![TermSample::default(); offsets.len()];
+            let counts = RayCounts::default();
+            let ctx = Context {
+                tracer: &tracer,
+                view: &view,
+                lighting: &lighting,
+                counts: &counts,
+            };
             for y in y0..y1 {
                 for x in x0..x1 {
                     let mut sum = Rgb::ZERO;
@@ -474,7 +484,13 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
                 }
             }
             progress.advance(1);
-            (x0, y0, out, terms)
+            (
+                x0,
+                y0,
+                out,
+                terms,
+                [counts.shadow.get(), counts.mirror.get()],
+            )
         })
         .collect();
     let mut film = Film::new(image.width, image.height, image.background);
@@ -482,7 +498,10 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
         .iter()
         .map(|_| Film::new(image.width, image.height, Rgb::ZERO))
         .collect();
-    for (x0, y0, pixels, terms) in tiles {
+    let mut rays = [0u64; 2];
+    for (x0, y0, pixels, terms, counts) in tiles {
+        rays[0] += counts[0];
+        rays[1] += counts[1];
         let w = TILE.min(image.width - x0);
         film.write_rect(x0, y0, w, &pixels);
         for (f, tile) in aov_films.iter_mut().zip(&terms) {
@@ -491,8 +510,8 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
     }
     let mut stats = tracer.stats;
     stats.primary_rays = (image.width as u64) * (image.height as u64) * offsets.len() as u64;
-    stats.shadow_rays = counters[0].load(Ordering::Relaxed);
-    stats.mirror_rays = counters[1].load(Ordering::Relaxed);
+    stats.shadow_rays = rays[0];
+    stats.mirror_rays = rays[1];
     stats.trace_seconds = clock.elapsed().as_secs_f64();
     (film, aov_films, stats)
 }
@@ -501,7 +520,8 @@ struct Context<'a> {
     tracer: &'a Tracer<'a>,
     view: &'a View,
     lighting: &'a Lighting<'a>,
-    counters: &'a [AtomicU64; 3],
+    /// This tile's (or probe's) ray counts.
+    counts: &'a RayCounts,
 }
 
 impl Context<'_> {
@@ -600,7 +620,7 @@ impl Context<'_> {
                 let shadows = ShadowRays {
                     tracer: self.tracer,
                     geometric: s.geometric,
-                    counter: &self.counters[0],
+                    counter: &self.counts.shadow,
                 };
                 if primary {
                     shade_terms_observed(&sample, self.lighting, &shadows, &mut lights)
@@ -619,7 +639,7 @@ impl Context<'_> {
         if settings.terms.mirror && kr != Rgb::ZERO && !s.material.unlit {
             let direction = reflect(-ray.direction, s.normal).normalize();
             let (seen, seen_hit) = if depth < settings.max_depth {
-                self.counters[1].fetch_add(1, Ordering::Relaxed);
+                self.counts.mirror.set(self.counts.mirror.get() + 1);
                 let reflected =
                     Ray::new(offset_origin(s.position, s.geometric, direction), direction);
                 match self.radiance(
@@ -702,12 +722,12 @@ pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
     let tracer = Tracer::new(scene);
     let view = scene.camera.view(image.width, image.height);
     let lighting = Lighting::from_scene(scene);
-    let counters = [AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0)];
+    let counts = RayCounts::default();
     let ctx = Context {
         tracer: &tracer,
         view: &view,
         lighting: &lighting,
-        counters: &counters,
+        counts: &counts,
     };
     let offsets = sample_offsets(image.samples);
     let mut records = Vec::with_capacity(offsets.len());
