@@ -201,6 +201,36 @@ fn word<'a>(line: &'a [u8], at: &mut usize) -> Option<&'a [u8]> {
     Some(&line[s..i])
 }
 
+/// Fills `out` with the next numbers of `line` (at least `required` of them;
+/// the rest keep their values if the line ends), or says what is wrong.
+fn floats(
+    line: &[u8],
+    at: &mut usize,
+    out: &mut [f32],
+    required: usize,
+    what: &str,
+    fix: &'static str,
+) -> Result<(), (String, &'static str)> {
+    for k in 0..out.len() {
+        let Some(w) = word(line, at) else {
+            if k < required {
+                return Err((
+                    format!("'{what}' needs {} numbers, found {k}", out.len()),
+                    fix,
+                ));
+            }
+            return Ok(());
+        };
+        out[k] = number(w).ok_or_else(|| {
+            (
+                format!("'{}' is not a finite number", text(w)),
+                "write a decimal number such as 0.5",
+            )
+        })?;
+    }
+    Ok(())
+}
+
 /// A decimal integer with an optional sign, if `w` is one (and fits).
 #[inline]
 fn integer(w: &[u8]) -> Option<i64> {
@@ -270,29 +300,9 @@ fn parse_piece(bytes: &[u8]) -> Piece {
             b"v" | b"vn" => {
                 let mut xyz = [0.0f32; 3];
                 let what = if keyword == b"v" { "v" } else { "vn" };
-                let mut bad = false;
-                for (k, c) in xyz.iter_mut().enumerate() {
-                    let Some(w) = word(line, &mut at) else {
-                        fail(
-                            format!("'{what}' needs 3 numbers, found {k}"),
-                            "write x y z",
-                        );
-                        bad = true;
-                        break;
-                    };
-                    match number(w) {
-                        Some(v) => *c = v,
-                        None => {
-                            fail(
-                                format!("'{}' is not a finite number", text(w)),
-                                "write a decimal number such as 0.5",
-                            );
-                            bad = true;
-                            break;
-                        }
-                    }
-                }
-                if bad {
+                if let Err((message, fix)) = floats(line, &mut at, &mut xyz, 3, what, "write x y z")
+                {
+                    fail(message, fix);
                     break;
                 }
                 if keyword == b"vn" {
@@ -310,6 +320,7 @@ fn parse_piece(bytes: &[u8]) -> Piece {
                     }
                     found += 1;
                 }
+                let mut bad = false;
                 if found == 3 {
                     let mut rgb = [0.0f32; 3];
                     for (c, w) in rgb.iter_mut().zip(&rest) {
@@ -340,29 +351,11 @@ fn parse_piece(bytes: &[u8]) -> Piece {
                 }
             }
             b"vt" => {
+                // 'vt u' alone: v = 0.
                 let mut uv = [0.0f32; 2];
-                let mut bad = false;
-                for (k, c) in uv.iter_mut().enumerate() {
-                    let Some(w) = word(line, &mut at) else {
-                        if k == 0 {
-                            fail("'vt' needs 2 numbers, found 0".into(), "write vt u v");
-                            bad = true;
-                        }
-                        break; // 'vt u' alone: v = 0
-                    };
-                    match number(w) {
-                        Some(v) => *c = v,
-                        None => {
-                            fail(
-                                format!("'{}' is not a finite number", text(w)),
-                                "write a decimal number such as 0.5",
-                            );
-                            bad = true;
-                            break;
-                        }
-                    }
-                }
-                if bad {
+                if let Err((message, fix)) = floats(line, &mut at, &mut uv, 1, "vt", "write vt u v")
+                {
+                    fail(message, fix);
                     break;
                 }
                 // OBJ counts v up from the bottom of the image; textures count rows down.
