@@ -88,6 +88,21 @@ enum Format {
 /// Parses a PLY file's bytes into a mesh, computing normals with the crease
 /// angle (degrees) when the file has none.
 pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<Mesh, FileError> {
+    load_ply_with(bytes, path, crease_angle_degrees, Some(ASCII_PIECE))
+}
+
+/// The size (bytes, rounded up to a line end) of the pieces of an ASCII
+/// file that are parsed in parallel.
+const ASCII_PIECE: usize = 1 << 20;
+
+/// [`load_ply`], with the ASCII piece size given: `None` reads ASCII files
+/// with the record reader only (the tests compare the two).
+fn load_ply_with(
+    bytes: &[u8],
+    path: &Path,
+    crease_angle_degrees: f32,
+    ascii_piece: Option<usize>,
+) -> Result<Mesh, FileError> {
     // A UTF-8 byte-order mark before `ply` is accepted (SPEC §6).
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let err =
@@ -297,6 +312,30 @@ pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<
             uv_props,
         )
     {
+        return Ok(builder.build(crease_angle_degrees).0);
+    }
+    // ASCII files in the same layout (elements other than vertex and face
+    // only if they have no records) are cut into pieces at line ends and
+    // parsed in parallel; again anything wrong or unusual goes to the record
+    // reader, for its message.
+    if format == Format::Ascii
+        && let Some(piece) = ascii_piece
+        && vertex + 1 == face
+        && elements[..vertex].iter().all(|e| e.count == 0)
+        && elements[face + 1..].iter().all(|e| e.count == 0)
+        && let Some(builder) = bulk_ascii(
+            &bytes[pos..],
+            piece,
+            &elements[vertex],
+            &elements[face],
+            [px, py, pz],
+            normal_props,
+            colour_props,
+            uv_props,
+        )
+    {
+        #[cfg(test)]
+        BULK_ASCII_READS.with(|n| n.set(n.get() + 1));
         return Ok(builder.build(crease_angle_degrees).0);
     }
     let mut builder = MeshBuilder::new();
@@ -581,6 +620,247 @@ fn bulk_binary(
     (b.polygon_count() > 0).then_some(b)
 }
 
+#[cfg(test)]
+thread_local! {
+    /// How many files this thread read with [`bulk_ascii`] (for the tests).
+    static BULK_ASCII_READS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// What one piece of an ASCII file holds, parsed.
+#[derive(Default)]
+struct AsciiPiece {
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    colors: Vec<Rgb>,
+    uvs: Vec<Vec2>,
+    /// Per face, its corner count and then its vertex indices.
+    faces: Vec<u32>,
+}
+
+/// The lines of `text` (without their `\n`; a last line may lack one).
+fn ascii_lines(text: &[u8]) -> impl Iterator<Item = &[u8]> {
+    let mut rest = text;
+    std::iter::from_fn(move || {
+        if rest.is_empty() {
+            return None;
+        }
+        let end = memchr::memchr(b'\n', rest).unwrap_or(rest.len());
+        let line = &rest[..end];
+        rest = rest.get(end + 1..).unwrap_or(&[]);
+        Some(line)
+    })
+}
+
+/// A line the record reader skips (all whitespace).
+#[inline]
+fn is_blank(line: &[u8]) -> bool {
+    line.iter().all(|b| b.is_ascii_whitespace())
+}
+
+/// The values of one ASCII line, separated as the record reader separates
+/// them (spaces, tabs, carriage returns), parsed as it parses them, into
+/// `out`; `None` unless there are exactly `out.len()` finite numbers (or
+/// the line has other whitespace, such as a form feed).
+#[inline]
+fn ascii_values(line: &[u8], out: &mut [f64]) -> Option<()> {
+    let (mut i, mut k) = (0, 0);
+    let n = line.len();
+    loop {
+        while i < n && matches!(line[i], b' ' | b'\t' | b'\r') {
+            i += 1;
+        }
+        if i == n {
+            break;
+        }
+        let start = i;
+        while i < n && !line[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if start == i {
+            return None;
+        }
+        let v: f64 = fast_float2::parse(&line[start..i]).ok()?;
+        if !v.is_finite() {
+            return None;
+        }
+        *out.get_mut(k)? = v;
+        k += 1;
+    }
+    (k == out.len()).then_some(())
+}
+
+/// One face line: its corner count (at least 3) and then as many vertex
+/// indices, all plain decimal integers, the indices below `n_vertices`,
+/// appended to `out`; `None` for anything else (`out` then is garbage).
+#[inline]
+fn ascii_face(line: &[u8], n_vertices: usize, out: &mut Vec<u32>) -> Option<()> {
+    let (mut i, n) = (0, line.len());
+    let mut next = || -> Option<u64> {
+        while i < n && matches!(line[i], b' ' | b'\t' | b'\r') {
+            i += 1;
+        }
+        let start = i;
+        let mut v: u64 = 0;
+        while i < n && line[i].is_ascii_digit() {
+            v = v * 10 + (line[i] - b'0') as u64;
+            i += 1;
+            if i - start > 10 {
+                return None;
+            }
+        }
+        if start == i || (i < n && !matches!(line[i], b' ' | b'\t' | b'\r')) {
+            return None;
+        }
+        Some(v)
+    };
+    let k = next()?;
+    if k < 3 || k > n as u64 {
+        return None;
+    }
+    out.push(k as u32);
+    for _ in 0..k {
+        let v = next()?;
+        if v >= n_vertices as u64 || v > u32::MAX as u64 {
+            return None;
+        }
+        out.push(v as u32);
+    }
+    // Nothing but whitespace may follow.
+    line[i..]
+        .iter()
+        .all(|&b| matches!(b, b' ' | b'\t' | b'\r'))
+        .then_some(())
+}
+
+/// The vertex and face elements of an ASCII file (`data` starts after the
+/// header), read in parallel: cut into pieces of about `piece` bytes at
+/// line ends, the records (non-blank lines) of each piece counted, then
+/// each piece parsed knowing which records it holds. `None` when the face
+/// element has more than its index list, or anything is unusual or wrong
+/// (a bad number, a wrong count of values, an index out of range, the
+/// file too short, no faces): the record reader then reads the file and
+/// reports the problem. The values equal the record reader's, bit for bit.
+#[allow(clippy::too_many_arguments)]
+fn bulk_ascii(
+    data: &[u8],
+    piece: usize,
+    vertex: &Element,
+    face: &Element,
+    [px, py, pz]: [usize; 3],
+    normal_props: Option<[usize; 3]>,
+    colour_props: Option<[(usize, f64); 3]>,
+    uv_props: Option<[usize; 2]>,
+) -> Option<MeshBuilder> {
+    use rayon::prelude::*;
+    if vertex.properties.iter().any(|p| p.list.is_some())
+        || face.properties.len() != 1
+        || face.properties[0].list.is_none()
+        || face.count == 0
+    {
+        return None;
+    }
+    let (n_vertices, n_records) = (vertex.count, vertex.count.checked_add(face.count)?);
+    let mut pieces: Vec<&[u8]> = Vec::new();
+    let mut start = 0;
+    while start < data.len() {
+        let at = (start + piece.max(1)).min(data.len());
+        let end = match memchr::memchr(b'\n', &data[at - 1..]) {
+            Some(i) => at + i,
+            None => data.len(),
+        };
+        pieces.push(&data[start..end]);
+        start = end;
+    }
+    // The first record of each piece.
+    let counts: Vec<usize> = pieces
+        .par_iter()
+        .map(|p| ascii_lines(p).filter(|l| !is_blank(l)).count())
+        .collect();
+    let mut first = Vec::with_capacity(pieces.len());
+    let mut total = 0usize;
+    for c in &counts {
+        first.push(total);
+        total += c;
+    }
+    if total < n_records {
+        return None;
+    }
+    let n_props = vertex.properties.len();
+    let parsed: Vec<Option<AsciiPiece>> = pieces
+        .par_iter()
+        .zip(first)
+        .map(|(text, mut record)| {
+            let mut out = AsciiPiece::default();
+            if record >= n_records {
+                return Some(out);
+            }
+            let mut values = vec![0.0f64; n_props];
+            for line in ascii_lines(text) {
+                if record >= n_records {
+                    break;
+                }
+                if is_blank(line) {
+                    continue;
+                }
+                if record < n_vertices {
+                    ascii_values(line, &mut values)?;
+                    let p = Vec3::new(values[px] as f32, values[py] as f32, values[pz] as f32);
+                    if !p.is_finite() {
+                        return None;
+                    }
+                    out.positions.push(p);
+                    if let Some(k) = colour_props {
+                        let c = Rgb::from(k.map(|(i, scale)| (values[i] * scale) as f32));
+                        if !(c.is_finite() && c.min_element() >= 0.0) {
+                            return None;
+                        }
+                        out.colors.push(c);
+                    }
+                    if let Some([u, v]) = uv_props {
+                        let uv = Vec2::new(values[u] as f32, 1.0 - values[v] as f32);
+                        out.uvs.push(if uv.is_finite() { uv } else { Vec2::ZERO });
+                    }
+                    if let Some([a, b, c]) = normal_props {
+                        out.normals.push(Vec3::new(
+                            values[a] as f32,
+                            values[b] as f32,
+                            values[c] as f32,
+                        ));
+                    }
+                } else {
+                    ascii_face(line, n_vertices, &mut out.faces)?;
+                }
+                record += 1;
+            }
+            Some(out)
+        })
+        .collect();
+    let parsed: Vec<AsciiPiece> = parsed.into_iter().collect::<Option<_>>()?;
+    let mut b = MeshBuilder::new();
+    b.positions.reserve(n_vertices);
+    for p in &parsed {
+        b.positions.extend_from_slice(&p.positions);
+        b.normals.extend_from_slice(&p.normals);
+        b.colors.extend_from_slice(&p.colors);
+        b.uvs.extend_from_slice(&p.uvs);
+    }
+    let (with_normals, with_uvs) = (normal_props.is_some(), uv_props.is_some());
+    for p in &parsed {
+        let mut faces = &p.faces[..];
+        while let [k, rest @ ..] = faces {
+            let (corners, rest) = rest.split_at(*k as usize);
+            b.add_textured_polygon(
+                corners
+                    .iter()
+                    .map(|&i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
+                0,
+            );
+            faces = rest;
+        }
+    }
+    (b.positions.len() == n_vertices && b.polygon_count() == face.count).then_some(b)
+}
+
 fn push_property(elements: &mut [Element], p: Property) -> Option<()> {
     elements.last_mut()?.properties.push(p);
     Some(())
@@ -781,6 +1061,188 @@ mod tests {
         // A cut-short file is still reported at the header's count.
         let e = load_ply(&bulk[..bulk.len() - 3], Path::new("a.ply"), 60.0).unwrap_err();
         assert!(e.message.contains("ends"), "{e}");
+    }
+
+    /// Reads `text` in parallel pieces of `piece` bytes and with the record
+    /// reader; checks that the pieces were used and the meshes are equal.
+    fn both_readers_agree(text: &str, piece: usize) -> Mesh {
+        let before = BULK_ASCII_READS.with(|n| n.get());
+        let a = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, Some(piece)).unwrap();
+        assert_eq!(
+            BULK_ASCII_READS.with(|n| n.get()),
+            before + 1,
+            "not read in pieces"
+        );
+        let b = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, None).unwrap();
+        let bits = |m: &Mesh| {
+            let f = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            (
+                f(&m.positions
+                    .iter()
+                    .flat_map(|p| p.to_array())
+                    .collect::<Vec<_>>()),
+                f(&m.normals
+                    .iter()
+                    .flat_map(|p| p.to_array())
+                    .collect::<Vec<_>>()),
+                f(&m.uvs.iter().flat_map(|p| p.to_array()).collect::<Vec<_>>()),
+                f(&m.colors
+                    .iter()
+                    .flat_map(|c| [c.x, c.y, c.z])
+                    .collect::<Vec<_>>()),
+                m.triangles.clone(),
+                m.polygons.clone(),
+            )
+        };
+        assert_eq!(bits(&a), bits(&b));
+        a
+    }
+
+    /// An ASCII file of `n` × `n` vertices on a grid (normals, uchar colours,
+    /// texture coordinates, a confidence), cut into quads and triangles, with
+    /// blank lines, CRLF line ends and odd spacing here and there.
+    fn grid(n: usize) -> String {
+        let mut body = String::new();
+        for j in 0..n {
+            for i in 0..n {
+                let (x, y) = (i as f64 / 7.0, j as f64 * 0.1 - 3.3e-3);
+                let sep = if (i + j) % 5 == 0 { " \t " } else { " " };
+                let end = if (i * j) % 7 == 3 { " \r\n" } else { "\n" };
+                body += &format!(
+                    "{x}{sep}{y} {} 0 0.6 0.8 {} {} {} {x} {} 0.5{end}",
+                    (x * y).sin(),
+                    (i * 37) % 256,
+                    (j * 11) % 256,
+                    (i + j) % 256,
+                    y * 0.5,
+                );
+                if (i + j) % 13 == 0 {
+                    body += if i % 2 == 0 { "\n" } else { "  \r\n" };
+                }
+            }
+        }
+        let mut faces = 0;
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let a = j * n + i;
+                let (b, c, d) = (a + 1, a + n + 1, a + n);
+                if (i + j) % 3 == 0 {
+                    body += &format!("3 {a} {b} {c}\n3 {a} {c} {d}\n");
+                    faces += 2;
+                } else {
+                    body += &format!("  4 {a}  {b} {c} {d}\t\n");
+                    faces += 1;
+                }
+                if i % 17 == 0 {
+                    body += "\n";
+                }
+            }
+        }
+        format!(
+            "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\n\
+             property float nx\nproperty float ny\nproperty float nz\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n\
+             property float u\nproperty float v\nproperty float confidence\nelement face {faces}\n\
+             property list uchar int vertex_indices\nend_header\n{body}",
+            n * n
+        )
+    }
+
+    #[test]
+    fn ascii_pieces_equal_the_record_reader() {
+        let text = grid(30);
+        for piece in [1, 7, 100, 4096, 1 << 20] {
+            let m = both_readers_agree(&text, piece);
+            assert_eq!(m.positions.len(), 900);
+            assert!(!m.colors.is_empty() && !m.uvs.is_empty() && !m.polygons.is_empty());
+        }
+        // No trailing line end, and an empty element before the vertices.
+        let text = text.trim_end().replace(
+            "element vertex",
+            "element junk 0\nproperty int w\nelement vertex",
+        );
+        both_readers_agree(&text, 64);
+        // Plain positions (the dragon's layout).
+        let plain = format!("{HEADER}0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n3 0 1 2\n3 0 2 3\n");
+        both_readers_agree(&plain, 3);
+    }
+
+    #[test]
+    fn errors_deep_in_a_large_ascii_file_name_their_line() {
+        let text = grid(40);
+        let lines: Vec<&str> = text.split('\n').collect();
+        let header = lines.iter().position(|l| *l == "end_header").unwrap() + 1;
+        // A bad number among the vertices, a wrong count of values, an index
+        // out of range, a face of two corners, a bad colour, a cut-short file.
+        let vertex = header + 1000;
+        let face = lines.len() - 50;
+        let last_face = (0..lines.len())
+            .rev()
+            .find(|&i| !lines[i].trim().is_empty())
+            .unwrap();
+        assert!(
+            lines[vertex].split_whitespace().count() == 12,
+            "{}",
+            lines[vertex]
+        );
+        assert!(lines[face].starts_with('3') || lines[face].trim_start().starts_with('4'));
+        let edit = |at: usize, f: &dyn Fn(&str) -> String| {
+            let mut l: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+            l[at] = f(&l[at]);
+            l.join("\n")
+        };
+        let cases = [
+            (
+                edit(vertex, &|l| {
+                    l.replacen(' ', " 1.2.3 ", 1).replacen(' ', "", 1)
+                }),
+                vertex,
+                "is not a number",
+            ),
+            (edit(vertex, &|l| format!("{l} 7")), vertex, "more values"),
+            (
+                edit(vertex, &|l| l.rsplit_once(' ').unwrap().0.to_string()),
+                vertex,
+                "fewer values",
+            ),
+            (
+                edit(vertex + 3, &|l| l.replacen(" 0.6 0.8 ", " 0.6 0.8 -", 1)),
+                vertex + 3,
+                "colour",
+            ),
+            (
+                edit(face, &|_| "3 0 1 1600".to_string()),
+                face,
+                "out of range",
+            ),
+            (
+                edit(face, &|_| "2 0 1".to_string()),
+                face,
+                "at least 3 vertices",
+            ),
+            (
+                edit(face, &|_| "3 0 1 2.5".to_string()),
+                face,
+                "out of range",
+            ),
+        ];
+        for (text, at, message) in &cases {
+            let e =
+                load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, Some(512)).unwrap_err();
+            let r = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, None).unwrap_err();
+            assert_eq!(e.line, Some(at + 1), "{e}");
+            assert!(e.message.contains(message), "{e}");
+            assert_eq!((e.line, &e.message), (r.line, &r.message));
+        }
+        // The last face missing: the header's count is blamed.
+        let short = lines[..last_face].join("\n");
+        let e = load_ply_with(short.as_bytes(), Path::new("a.ply"), 60.0, Some(512)).unwrap_err();
+        let count_line = lines
+            .iter()
+            .position(|l| l.starts_with("element face"))
+            .unwrap()
+            + 1;
+        assert_eq!(e.line, Some(count_line), "{e}");
+        assert!(e.message.contains("ends after"), "{e}");
     }
 
     #[test]
