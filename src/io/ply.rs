@@ -637,18 +637,15 @@ struct AsciiPiece {
     faces: Vec<u32>,
 }
 
-/// The lines of `text` (without their `\n`; a last line may lack one).
-fn ascii_lines(text: &[u8]) -> impl Iterator<Item = &[u8]> {
-    let mut rest = text;
-    std::iter::from_fn(move || {
-        if rest.is_empty() {
-            return None;
-        }
-        let end = memchr::memchr(b'\n', rest).unwrap_or(rest.len());
-        let line = &rest[..end];
-        rest = rest.get(end + 1..).unwrap_or(&[]);
-        Some(line)
-    })
+/// The number of records (lines not all whitespace) in `text`.
+fn ascii_records(text: &[u8]) -> usize {
+    let mut start = 0;
+    let mut n = 0;
+    for end in memchr::memchr_iter(b'\n', text) {
+        n += !is_blank(&text[start..end]) as usize;
+        start = end + 1;
+    }
+    n + (start < text.len() && !is_blank(&text[start..])) as usize
 }
 
 /// A line the record reader skips (all whitespace).
@@ -657,79 +654,98 @@ fn is_blank(line: &[u8]) -> bool {
     line.iter().all(|b| b.is_ascii_whitespace())
 }
 
-/// The values of one ASCII line, separated as the record reader separates
-/// them (spaces, tabs, carriage returns), parsed as it parses them, into
-/// `out`; `None` unless there are exactly `out.len()` finite numbers (or
-/// the line has other whitespace, such as a form feed).
+/// Whether `b` separates values on a line, for the record reader.
+#[inline(always)]
+fn is_separator(b: u8) -> bool {
+    matches!(b, b' ' | b'\t' | b'\r')
+}
+
+/// The values of the ASCII record at `text[*at..]` (which starts with a
+/// value), separated as the record reader separates them (spaces, tabs,
+/// carriage returns) and parsed as it parses them, into `out`; `*at` is
+/// moved past the line. `None` unless the line holds exactly `out.len()`
+/// finite numbers (or if it has other whitespace, such as a form feed).
 #[inline]
-fn ascii_values(line: &[u8], out: &mut [f64]) -> Option<()> {
-    let (mut i, mut k) = (0, 0);
-    let n = line.len();
+fn ascii_values(text: &[u8], at: &mut usize, out: &mut [f64]) -> Option<()> {
+    let (mut i, mut k, n) = (*at, 0, text.len());
     loop {
-        while i < n && matches!(line[i], b' ' | b'\t' | b'\r') {
+        while i < n && is_separator(text[i]) {
             i += 1;
         }
-        if i == n {
+        if i == n || text[i] == b'\n' {
             break;
         }
         let start = i;
-        while i < n && !line[i].is_ascii_whitespace() {
+        while i < n && !text[i].is_ascii_whitespace() {
             i += 1;
         }
         if start == i {
             return None;
         }
-        let v: f64 = fast_float2::parse(&line[start..i]).ok()?;
+        let v: f64 = fast_float2::parse(&text[start..i]).ok()?;
         if !v.is_finite() {
             return None;
         }
         *out.get_mut(k)? = v;
         k += 1;
     }
+    *at = i + 1;
     (k == out.len()).then_some(())
 }
 
-/// One face line: its corner count (at least 3) and then as many vertex
-/// indices, all plain decimal integers, the indices below `n_vertices`,
-/// appended to `out`; `None` for anything else (`out` then is garbage).
+/// A plain decimal integer of at most 10 digits at `text[*at..]`, after
+/// separators, and followed by a separator or the line's end.
+#[inline(always)]
+fn ascii_uint(text: &[u8], at: &mut usize) -> Option<u64> {
+    let (mut i, n) = (*at, text.len());
+    while i < n && is_separator(text[i]) {
+        i += 1;
+    }
+    let start = i;
+    let mut v: u64 = 0;
+    while i < n {
+        let d = text[i].wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        v = v.wrapping_mul(10).wrapping_add(d as u64);
+        i += 1;
+    }
+    if i == start || i - start > 10 || (i < n && !is_separator(text[i]) && text[i] != b'\n') {
+        return None;
+    }
+    *at = i;
+    Some(v)
+}
+
+/// The face record at `text[*at..]`: its corner count (at least 3) and
+/// then as many vertex indices, all plain decimal integers, the indices
+/// below `n_vertices`, appended to `out`; `*at` is moved past the line.
+/// `None` for anything else (`out` then holds garbage).
 #[inline]
-fn ascii_face(line: &[u8], n_vertices: usize, out: &mut Vec<u32>) -> Option<()> {
-    let (mut i, n) = (0, line.len());
-    let mut next = || -> Option<u64> {
-        while i < n && matches!(line[i], b' ' | b'\t' | b'\r') {
-            i += 1;
-        }
-        let start = i;
-        let mut v: u64 = 0;
-        while i < n && line[i].is_ascii_digit() {
-            v = v * 10 + (line[i] - b'0') as u64;
-            i += 1;
-            if i - start > 10 {
-                return None;
-            }
-        }
-        if start == i || (i < n && !matches!(line[i], b' ' | b'\t' | b'\r')) {
-            return None;
-        }
-        Some(v)
-    };
-    let k = next()?;
-    if k < 3 || k > n as u64 {
+fn ascii_face(text: &[u8], at: &mut usize, n_vertices: usize, out: &mut Vec<u32>) -> Option<()> {
+    let mut i = *at;
+    let k = ascii_uint(text, &mut i)?;
+    if k < 3 || k as usize > text.len() - i {
         return None;
     }
     out.push(k as u32);
     for _ in 0..k {
-        let v = next()?;
+        let v = ascii_uint(text, &mut i)?;
         if v >= n_vertices as u64 || v > u32::MAX as u64 {
             return None;
         }
         out.push(v as u32);
     }
-    // Nothing but whitespace may follow.
-    line[i..]
-        .iter()
-        .all(|&b| matches!(b, b' ' | b'\t' | b'\r'))
-        .then_some(())
+    // Nothing but separators may follow.
+    while i < text.len() && is_separator(text[i]) {
+        i += 1;
+    }
+    if i < text.len() && text[i] != b'\n' {
+        return None;
+    }
+    *at = i + 1;
+    Some(())
 }
 
 /// The vertex and face elements of an ASCII file (`data` starts after the
@@ -772,10 +788,7 @@ fn bulk_ascii(
         start = end;
     }
     // The first record of each piece.
-    let counts: Vec<usize> = pieces
-        .par_iter()
-        .map(|p| ascii_lines(p).filter(|l| !is_blank(l)).count())
-        .collect();
+    let counts: Vec<usize> = pieces.par_iter().map(|p| ascii_records(p)).collect();
     let mut first = Vec::with_capacity(pieces.len());
     let mut total = 0usize;
     for c in &counts {
@@ -795,15 +808,17 @@ fn bulk_ascii(
                 return Some(out);
             }
             let mut values = vec![0.0f64; n_props];
-            for line in ascii_lines(text) {
-                if record >= n_records {
+            let mut at = 0;
+            while record < n_records {
+                // Blank lines and leading whitespace, skipped as the record reader does.
+                while at < text.len() && text[at].is_ascii_whitespace() {
+                    at += 1;
+                }
+                if at == text.len() {
                     break;
                 }
-                if is_blank(line) {
-                    continue;
-                }
                 if record < n_vertices {
-                    ascii_values(line, &mut values)?;
+                    ascii_values(text, &mut at, &mut values)?;
                     let p = Vec3::new(values[px] as f32, values[py] as f32, values[pz] as f32);
                     if !p.is_finite() {
                         return None;
@@ -828,7 +843,7 @@ fn bulk_ascii(
                         ));
                     }
                 } else {
-                    ascii_face(line, n_vertices, &mut out.faces)?;
+                    ascii_face(text, &mut at, n_vertices, &mut out.faces)?;
                 }
                 record += 1;
             }
