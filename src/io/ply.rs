@@ -986,22 +986,7 @@ impl Reader<'_> {
                     return Err("the file ends before this record".into());
                 };
                 self.pos += n;
-                let little = self.format == Format::BinaryLittle;
-                let mut a = [0u8; 8];
-                a[..n].copy_from_slice(b);
-                if !little {
-                    a[..n].reverse();
-                }
-                Ok(match t {
-                    Scalar::I8 => a[0] as i8 as f64,
-                    Scalar::U8 => a[0] as f64,
-                    Scalar::I16 => i16::from_le_bytes([a[0], a[1]]) as f64,
-                    Scalar::U16 => u16::from_le_bytes([a[0], a[1]]) as f64,
-                    Scalar::I32 => i32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
-                    Scalar::U32 => u32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
-                    Scalar::F32 => f32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
-                    Scalar::F64 => f64::from_le_bytes(a),
-                })
+                Ok(binary_scalar(b, t, self.format == Format::BinaryLittle))
             }
         }
     }
