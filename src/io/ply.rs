@@ -295,6 +295,12 @@ fn load_ply_with(
         ));
     };
 
+    let layout = VertexLayout {
+        position: [px, py, pz],
+        normal: normal_props,
+        colour: colour_props,
+        uv: uv_props,
+    };
     // Binary files in the usual layout (vertices, then faces of one index
     // list) are read in bulk; anything unusual, or wrong, goes through the
     // record reader below, which says exactly where.
@@ -306,10 +312,7 @@ fn load_ply_with(
             format == Format::BinaryLittle,
             &elements[vertex],
             &elements[face],
-            [px, py, pz],
-            normal_props,
-            colour_props,
-            uv_props,
+            layout,
         )
     {
         return Ok(builder.build(crease_angle_degrees).0);
@@ -328,10 +331,7 @@ fn load_ply_with(
             piece,
             &elements[vertex],
             &elements[face],
-            [px, py, pz],
-            normal_props,
-            colour_props,
-            uv_props,
+            layout,
         )
     {
         #[cfg(test)]
@@ -495,6 +495,24 @@ fn load_ply_with(
     Ok(builder.build(crease_angle_degrees).0)
 }
 
+/// Which vertex properties hold what the mesh needs (indices into the
+/// vertex element's properties; colours with their type's scale).
+#[derive(Clone, Copy)]
+struct VertexLayout {
+    position: [usize; 3],
+    normal: Option<[usize; 3]>,
+    colour: Option<[(usize, f64); 3]>,
+    uv: Option<[usize; 2]>,
+}
+
+/// The layout the bulk readers take: vertices of scalars only, faces of
+/// one index list and nothing else.
+fn usual_layout(vertex: &Element, face: &Element) -> bool {
+    vertex.properties.iter().all(|p| p.list.is_none())
+        && face.properties.len() == 1
+        && face.properties[0].list.is_some()
+}
+
 /// One binary scalar at the start of `b` (which holds at least its size).
 #[inline]
 fn binary_scalar(b: &[u8], t: Scalar, little: bool) -> f64 {
@@ -521,22 +539,21 @@ fn binary_scalar(b: &[u8], t: Scalar, little: bool) -> f64 {
 /// is not the usual one (a face element with more than its index list) or
 /// anything is wrong (the file too short, a non-finite value, a bad index):
 /// the record reader then reads the file and reports the problem.
-#[allow(clippy::too_many_arguments)]
 fn bulk_binary(
     data: &[u8],
     little: bool,
     vertex: &Element,
     face: &Element,
-    [px, py, pz]: [usize; 3],
-    normal_props: Option<[usize; 3]>,
-    colour_props: Option<[(usize, f64); 3]>,
-    uv_props: Option<[usize; 2]>,
+    layout: VertexLayout,
 ) -> Option<MeshBuilder> {
     use rayon::prelude::*;
-    if vertex.properties.iter().any(|p| p.list.is_some())
-        || face.properties.len() != 1
-        || face.properties[0].list.is_none()
-    {
+    let VertexLayout {
+        position: [px, py, pz],
+        normal: normal_props,
+        colour: colour_props,
+        uv: uv_props,
+    } = layout;
+    if !usual_layout(vertex, face) {
         return None;
     }
     let mut offset = Vec::with_capacity(vertex.properties.len());
@@ -756,23 +773,21 @@ fn ascii_face(text: &[u8], at: &mut usize, n_vertices: usize, out: &mut Vec<u32>
 /// (a bad number, a wrong count of values, an index out of range, the
 /// file too short, no faces): the record reader then reads the file and
 /// reports the problem. The values equal the record reader's, bit for bit.
-#[allow(clippy::too_many_arguments)]
 fn bulk_ascii(
     data: &[u8],
     piece: usize,
     vertex: &Element,
     face: &Element,
-    [px, py, pz]: [usize; 3],
-    normal_props: Option<[usize; 3]>,
-    colour_props: Option<[(usize, f64); 3]>,
-    uv_props: Option<[usize; 2]>,
+    layout: VertexLayout,
 ) -> Option<MeshBuilder> {
     use rayon::prelude::*;
-    if vertex.properties.iter().any(|p| p.list.is_some())
-        || face.properties.len() != 1
-        || face.properties[0].list.is_none()
-        || face.count == 0
-    {
+    let VertexLayout {
+        position: [px, py, pz],
+        normal: normal_props,
+        colour: colour_props,
+        uv: uv_props,
+    } = layout;
+    if !usual_layout(vertex, face) || face.count == 0 {
         return None;
     }
     let (n_vertices, n_records) = (vertex.count, vertex.count.checked_add(face.count)?);
