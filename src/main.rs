@@ -377,6 +377,7 @@ struct SettingArgs {
 }
 
 fn main() {
+    return_freed_memory();
     handle_signals();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
@@ -494,6 +495,19 @@ fn report(e: &anyhow::Error) {
 
 /// SIGINT and SIGTERM: remove every partial output file, then exit with
 /// 128 + the signal's number (130, 143), from a thread of its own.
+/// Buffers over 1 MiB get mappings of their own, so what loading frees (the
+/// parsed pieces of a large mesh file, the builder's arrays) goes back to the
+/// system instead of staying in glibc's arenas while the frame renders: the
+/// 10M-triangle torus peaks at 566 MiB instead of 626 (bench/RESULTS.md).
+fn return_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes a threshold of the allocator; it is called
+    // before any other thread exists.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+    }
+}
+
 fn handle_signals() {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
