@@ -3,6 +3,7 @@
 //! naming the file, the line where the format has lines, and the fix.
 
 mod ambient_samples;
+mod decimal;
 mod exr;
 mod gltf;
 mod image_out;

@@ -68,8 +68,10 @@ fn load_obj_blocks(
     let mut buffer: Vec<u8> = Vec::new();
     let mut first = true;
     // Block k is stitched (in order, on this thread) while block k + 1 is
-    // parsed on the others.
+    // parsed on the others. The pieces of block k then hold block k + 2: their
+    // buffers are reused, not given back and mapped afresh (page faults).
     let mut pending: Vec<Piece> = Vec::new();
+    let mut spare: Vec<Piece> = Vec::new();
     loop {
         // Keep the unfinished last line of the previous block, then fill up.
         let kept = buffer.len();
@@ -92,26 +94,39 @@ fn load_obj_blocks(
             &buffer[..cut]
         };
         first = false;
+        let reuse = std::mem::take(&mut spare);
         let (stitched, parsed) = std::thread::scope(|scope| {
-            let parsing = scope.spawn(|| parse_block(block));
-            let stitched = stitcher.pieces(std::mem::take(&mut pending));
+            let parsing = scope.spawn(|| parse_block(block, reuse));
+            let stitched = stitcher.pieces(&pending);
             (stitched, parsing.join())
         });
         stitched?;
-        pending = parsed.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        spare = std::mem::replace(
+            &mut pending,
+            parsed.unwrap_or_else(|panic| std::panic::resume_unwind(panic)),
+        );
         if at_end {
             break;
         }
         buffer.drain(..cut);
     }
     drop(buffer);
-    stitcher.pieces(pending)?;
+    drop(spare);
+    stitcher.pieces(&pending)?;
+    drop(pending);
     stitcher.finish(crease_angle_degrees)
 }
 
-/// Parses a block (whole lines) in pieces, in parallel.
-fn parse_block(block: &[u8]) -> Vec<Piece> {
-    pieces(block).into_par_iter().map(parse_piece).collect()
+/// Parses a block (whole lines) in pieces, in parallel, into `reuse` (as many
+/// of them as there are pieces, and more if needed).
+fn parse_block(block: &[u8], mut reuse: Vec<Piece>) -> Vec<Piece> {
+    let bytes = pieces(block);
+    reuse.resize_with(bytes.len(), Piece::default);
+    reuse
+        .par_iter_mut()
+        .zip(bytes)
+        .for_each(|(piece, bytes)| parse_piece(bytes, piece));
+    reuse
 }
 
 fn strip_bom(bytes: &[u8]) -> &[u8] {
@@ -157,6 +172,21 @@ struct Piece {
     events: Vec<(u32, u32, Event)>,
     /// The first error: its line in the piece, message, fix.
     error: Option<(u32, String, String)>,
+}
+
+impl Piece {
+    /// Empty, keeping the buffers.
+    fn clear(&mut self) {
+        self.lines = 0;
+        self.positions.clear();
+        self.colors.clear();
+        self.normals.clear();
+        self.texcoords.clear();
+        self.corners.clear();
+        self.faces.clear();
+        self.events.clear();
+        self.error = None;
+    }
 }
 
 /// Splits `block` at line ends into pieces for the threads.
@@ -212,6 +242,10 @@ fn floats(
     fix: &'static str,
 ) -> Result<(), (String, &'static str)> {
     for k in 0..out.len() {
+        if let Some(v) = super::decimal::plain_f32(line, at) {
+            out[k] = v;
+            continue;
+        }
         let Some(w) = word(line, at) else {
             if k < required {
                 return Err((
@@ -229,6 +263,61 @@ fn floats(
         })?;
     }
     Ok(())
+}
+
+/// The face corner (`v`, `v/vt`, `v//vn` or `v/vt/vn`, indices of at most 9
+/// digits, not 0) that starts `line` at `*at` after spaces and ends at a space
+/// or the end of the line, as [`parse_piece`] records it; `*at` moves past it.
+/// `None`, with `*at` as it was, for the end of the line and anything else,
+/// which the general path reads (and reports).
+#[inline]
+fn plain_corner(line: &[u8], at: &mut usize) -> Option<[i64; 3]> {
+    let mut i = *at;
+    while i < line.len() && line[i].is_ascii_whitespace() {
+        i += 1;
+    }
+    let mut c = [0i64; 3];
+    for (k, slot) in c.iter_mut().enumerate() {
+        if k > 0 {
+            match line.get(i) {
+                Some(b'/') => i += 1,
+                Some(d) if !d.is_ascii_whitespace() => return None,
+                _ => break,
+            }
+        }
+        let negative = line.get(i) == Some(&b'-');
+        i += negative as usize;
+        let start = i;
+        let mut v: i64 = 0;
+        while let Some(&d) = line.get(i) {
+            if !d.is_ascii_digit() {
+                break;
+            }
+            v = v * 10 + (d - b'0') as i64;
+            i += 1;
+            if i - start > 9 {
+                return None;
+            }
+        }
+        let n = i - start;
+        if n == 0 {
+            if k == 1 && !negative && line.get(i) == Some(&b'/') {
+                continue; // v//vn: no texture coordinate
+            }
+            return None;
+        }
+        if v == 0 {
+            return None;
+        }
+        *slot = if negative { -v } else { v };
+    }
+    if let Some(&end) = line.get(i)
+        && !end.is_ascii_whitespace()
+    {
+        return None;
+    }
+    *at = i;
+    Some(c)
 }
 
 /// A decimal integer with an optional sign, if `w` is one (and fits).
@@ -266,8 +355,8 @@ fn text(w: &[u8]) -> String {
 }
 
 /// Parses one piece: vertex data, faces (raw) and state changes.
-fn parse_piece(bytes: &[u8]) -> Piece {
-    let mut p = Piece::default();
+fn parse_piece(bytes: &[u8], p: &mut Piece) {
+    p.clear();
     let mut line_no = 0u32;
     // Each line without its comment: one search for the first '\n' or '#'.
     let mut rest = bytes;
@@ -364,7 +453,12 @@ fn parse_piece(bytes: &[u8]) -> Piece {
             b"f" => {
                 let first = p.corners.len();
                 let mut bad = false;
-                while let Some(w) = word(line, &mut at) {
+                loop {
+                    if let Some(c) = plain_corner(line, &mut at) {
+                        p.corners.push(c);
+                        continue;
+                    }
+                    let Some(w) = word(line, &mut at) else { break };
                     let mut fields = w.split(|&b| b == b'/');
                     let mut c = [0i64; 3];
                     for (k, slot) in c.iter_mut().enumerate() {
@@ -457,19 +551,53 @@ fn parse_piece(bytes: &[u8]) -> Piece {
         // Stopped early; only the error's line matters now.
         p.lines = 0;
     }
-    p
 }
 
 /// A part's triangles, as they are stitched.
 #[derive(Default)]
 struct PartTriangles {
     triangles: Vec<[u32; 3]>,
-    /// Per triangle, the polygon it was cut from (numbered within the part).
+    /// Per triangle, the polygon it was cut from (numbered within the part);
+    /// empty while every polygon is a triangle (triangle k is polygon k).
     polygon: Vec<u32>,
-    /// Per triangle, its smoothing group.
+    /// Per triangle, its smoothing group; empty while all are 0.
     smoothing: Vec<u32>,
     polygons: u32,
     any_polygon: bool,
+}
+
+impl PartTriangles {
+    fn push(&mut self, t: [u32; 3], polygon: u32, smoothing: u32) {
+        let k = self.triangles.len();
+        self.triangles.push(t);
+        if self.any_polygon {
+            self.polygon.push(polygon);
+        }
+        if smoothing != 0 || !self.smoothing.is_empty() {
+            self.smoothing.resize(k, 0); // the zeros not stored so far
+            self.smoothing.push(smoothing);
+        }
+    }
+
+    /// The first polygon that is not a triangle: from now on polygons are numbered.
+    fn start_polygons(&mut self) {
+        if !self.any_polygon {
+            self.any_polygon = true;
+            self.polygon = (0..self.triangles.len() as u32).collect();
+        }
+    }
+
+    fn polygon(&self, k: usize) -> u32 {
+        if self.any_polygon {
+            self.polygon[k]
+        } else {
+            k as u32
+        }
+    }
+
+    fn smoothing(&self, k: usize) -> u32 {
+        self.smoothing.get(k).copied().unwrap_or(0)
+    }
 }
 
 /// The state carried from piece to piece.
@@ -539,18 +667,18 @@ impl<'a> Stitcher<'a> {
 
     /// Parses a block (whole lines) in parallel and stitches its pieces in order.
     fn block(&mut self, block: &[u8]) -> Result<(), FileError> {
-        self.pieces(parse_block(block))
+        self.pieces(&parse_block(block, Vec::new()))
     }
 
     /// Stitches parsed pieces, in order.
-    fn pieces(&mut self, parsed: Vec<Piece>) -> Result<(), FileError> {
+    fn pieces(&mut self, parsed: &[Piece]) -> Result<(), FileError> {
         for piece in parsed {
             self.piece(piece)?;
         }
         Ok(())
     }
 
-    fn piece(&mut self, p: Piece) -> Result<(), FileError> {
+    fn piece(&mut self, p: &Piece) -> Result<(), FileError> {
         let (v0, vt0, vn0) = (
             self.positions.len(),
             self.texcoords.len(),
@@ -602,8 +730,8 @@ impl<'a> Stitcher<'a> {
             }
             self.event(self.line_base + *line as usize + 1, e)?;
         }
-        if let Some((line, message, fix)) = p.error {
-            return Err(self.err(self.line_base + line as usize + 1, message, &fix));
+        if let Some((line, message, fix)) = &p.error {
+            return Err(self.err(self.line_base + *line as usize + 1, message.clone(), fix));
         }
         self.line_base += p.lines as usize;
         Ok(())
@@ -716,12 +844,14 @@ impl<'a> Stitcher<'a> {
         let polygon = part.polygons;
         part.polygons += 1;
         if self.ids.len() == 3 {
-            part.triangles.push([self.ids[0], self.ids[1], self.ids[2]]);
-            part.polygon.push(polygon);
-            part.smoothing.push(self.smoothing);
+            part.push(
+                [self.ids[0], self.ids[1], self.ids[2]],
+                polygon,
+                self.smoothing,
+            );
             return Ok(());
         }
-        part.any_polygon = true;
+        part.start_polygons();
         self.points.clear();
         for &v in &self.ids {
             self.points
@@ -730,9 +860,7 @@ impl<'a> Stitcher<'a> {
         self.local.clear();
         triangulate_polygon(&self.points, &mut self.scratch, &mut self.local);
         for t in &self.local {
-            part.triangles.push(t.map(|k| self.ids[k as usize]));
-            part.polygon.push(polygon);
-            part.smoothing.push(self.smoothing);
+            part.push(t.map(|k| self.ids[k as usize]), polygon, self.smoothing);
         }
         Ok(())
     }
@@ -869,7 +997,7 @@ impl<'a> Stitcher<'a> {
                 let n = vertex(used[i as usize])[1];
                 (i, (n != NONE).then_some(n), with_uvs.then_some(i))
             };
-            b.add_triangle_of_polygon(t.map(corner), part.smoothing[k], part.polygon[k]);
+            b.add_triangle_of_polygon(t.map(corner), part.smoothing(k), part.polygon(k));
         }
         b.polygons_are_triangles(!part.any_polygon);
         b.build(crease).0
@@ -1175,6 +1303,66 @@ fn texture_statement(rest: &str, mtl: &Path) -> Result<TextureMap, (String, Stri
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// What the general path of [`parse_piece`] records for one corner.
+    fn general_corner(w: &[u8]) -> Option<[i64; 3]> {
+        let mut c = [0i64; 3];
+        let mut fields = w.split(|&b| b == b'/');
+        for (k, slot) in c.iter_mut().enumerate() {
+            let Some(f) = fields.next() else { break };
+            if f.is_empty() {
+                if k == 0 {
+                    return None;
+                }
+                continue;
+            }
+            *slot = match integer(f)? {
+                0 => i64::MIN,
+                i => i,
+            };
+        }
+        Some(c)
+    }
+
+    #[test]
+    fn the_corner_fast_path_records_what_the_general_path_does() {
+        let parts: [&[u8]; 9] = [
+            b"1",
+            b"23",
+            b"-4",
+            b"0",
+            b"",
+            b"+5",
+            b"x",
+            b"1234567890",
+            b"-",
+        ];
+        let mut checked = 0;
+        for a in parts {
+            for sep1 in [&b""[..], b"/"] {
+                for b in parts {
+                    for sep2 in [&b""[..], b"/", b"//"] {
+                        for c in parts {
+                            let w = [a, sep1, b, sep2, c].concat();
+                            if w.is_empty() {
+                                continue;
+                            }
+                            let line = [b"  ", &w[..], b" 7"].concat();
+                            let mut at = 0;
+                            if let Some(fast) = plain_corner(&line, &mut at) {
+                                assert_eq!(Some(fast), general_corner(&w), "{:?}", text(&w));
+                                assert_eq!(at, 2 + w.len());
+                                checked += 1;
+                            } else {
+                                assert_eq!(at, 0);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > 100, "{checked}");
+    }
 
     #[test]
     fn errors_deep_in_a_large_file_name_their_line() {
