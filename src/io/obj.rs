@@ -795,23 +795,30 @@ impl<'a> Stitcher<'a> {
     }
 
     /// Resolves one index written `raw` (0 = absent) against `len` earlier items.
+    #[inline(always)]
     fn resolve(&self, raw: i64, len: usize, what: &str, line: usize) -> Result<u32, FileError> {
         if raw == 0 {
             return Ok(NONE);
         }
         let resolved = if raw > 0 { raw - 1 } else { len as i64 + raw };
         if raw == i64::MIN || resolved < 0 || resolved >= len as i64 {
-            let shown = if raw == i64::MIN { 0 } else { raw };
-            return Err(self.err(
-                line,
-                format!(
-                    "{what} index {shown} is out of range: {len} {} defined before this line",
-                    plural(len, what)
-                ),
-                "refer only to earlier vertices (1-based, or negative counting back)",
-            ));
+            return Err(self.out_of_range(raw, len, what, line));
         }
         Ok(resolved as u32)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn out_of_range(&self, raw: i64, len: usize, what: &str, line: usize) -> FileError {
+        let shown = if raw == i64::MIN { 0 } else { raw };
+        self.err(
+            line,
+            format!(
+                "{what} index {shown} is out of range: {len} {} defined before this line",
+                plural(len, what)
+            ),
+            "refer only to earlier vertices (1-based, or negative counting back)",
+        )
     }
 
     /// One face: its corners become vertices, the polygon triangles.
