@@ -887,12 +887,18 @@ impl<'a> Stitcher<'a> {
         let mut out = Vec::new();
         let mut remap = vec![NONE; self.vertex.len()];
         let parts = std::mem::take(&mut self.parts);
+        let one_part = parts.iter().filter(|p| !p.triangles.is_empty()).count() == 1;
         for (pid, part) in parts.into_iter().enumerate() {
             if part.triangles.is_empty() {
                 continue;
             }
+            let mesh = match one_part {
+                true => self.mesh_as_read(part),
+                false => Err(part),
+            };
+            let mesh =
+                mesh.unwrap_or_else(|part| self.part_mesh(part, &mut remap, crease_angle_degrees));
             let name = &self.part_names[pid];
-            let mesh = self.part_mesh(part, &mut remap, crease_angle_degrees);
             out.push(MeshPart {
                 name: if name.is_empty() {
                     "default".into()
@@ -904,6 +910,46 @@ impl<'a> Stitcher<'a> {
             });
         }
         Ok(out)
+    }
+
+    /// The mesh of a file of one part whose vertex k is position k with
+    /// normal k (`f 1//1 2//2 3//3 …`, as many exporters write): the arrays as
+    /// read are the mesh's, moved rather than gathered — the mesh of
+    /// [`Self::part_mesh`] with its vertices in the file's order instead of
+    /// the order of first use (so vertex k is the file's `v` number k + 1).
+    /// The part back if the file is not so.
+    fn mesh_as_read(&mut self, mut part: PartTriangles) -> Result<Mesh, PartTriangles> {
+        let n = self.positions.len();
+        if self.vertex.len() != n || self.normals.len() != n {
+            return Err(part);
+        }
+        // As many vertices as positions, each a position with the normal of
+        // its number: every position is one vertex.
+        let as_read = self.vertex.par_iter().all(|v| {
+            let normal = self.normals[v[0] as usize];
+            v[1] == v[0] && v[2] == NONE && normal.is_finite() && normal.length_squared() > 0.0
+        });
+        if !as_read {
+            return Err(part);
+        }
+        let vertex = &self.vertex;
+        part.triangles
+            .par_iter_mut()
+            .for_each(|t| *t = t.map(|v| vertex[v as usize][0]));
+        let mut normals = std::mem::take(&mut self.normals);
+        normals.par_iter_mut().for_each(|n| *n = n.normalize());
+        Ok(Mesh {
+            positions: std::mem::take(&mut self.positions),
+            normals,
+            triangles: part.triangles,
+            polygons: if part.any_polygon {
+                part.polygon
+            } else {
+                Vec::new()
+            },
+            uvs: Vec::new(),
+            colors: std::mem::take(&mut self.colors),
+        })
     }
 
     fn part_mesh(&self, mut part: PartTriangles, remap: &mut [u32], crease: f32) -> Mesh {
@@ -1329,6 +1375,46 @@ mod tests {
             };
         }
         Some(c)
+    }
+
+    #[test]
+    fn a_mesh_used_as_read_is_the_general_paths_mesh() {
+        let path = Path::new("m.obj");
+        let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvn 0 0 2\nvn 0 0 1\nvn 0 1 1\nvn 1 0 1\n";
+        let stitched = |faces: &str| {
+            let mut s = Stitcher::new(path, None);
+            s.block(format!("{text}{faces}").as_bytes()).unwrap();
+            let part = std::mem::take(&mut s.parts[0]);
+            (s, part)
+        };
+        for (faces, as_read) in [
+            ("f 1//1 2//2 3//3\nf 2//2 4//4 3//3\n", true),
+            ("f 1//1 2//2 3//3 4//4\n", true),
+            ("f 2//2 1//1 3//3\nf 2//2 4//4 3//3\n", true),
+            // A normal shared, or a position unused: the general path.
+            ("f 1//1 2//1 3//3\nf 2//2 4//4 3//3\n", false),
+            ("f 1//1 2//2 3//3\n", false),
+        ] {
+            let (mut s, part) = stitched(faces);
+            let fast = s.mesh_as_read(part);
+            assert_eq!(fast.is_ok(), as_read, "{faces}");
+            let Ok(fast) = fast else { continue };
+            let (general_s, part) = stitched(faces);
+            let mut remap = vec![NONE; general_s.vertex.len()];
+            let general = general_s.part_mesh(part, &mut remap, 60.0);
+            // The same triangles, corner for corner; vertex k is the file's k.
+            assert_eq!(fast.positions.len(), general.positions.len());
+            for (a, b) in fast.triangles.iter().zip(&general.triangles) {
+                for (&i, &j) in a.iter().zip(b) {
+                    assert_eq!(fast.positions[i as usize], general.positions[j as usize]);
+                    assert_eq!(fast.normals[i as usize], general.normals[j as usize]);
+                }
+            }
+            assert_eq!(fast.triangles.len(), general.triangles.len());
+            assert_eq!(fast.positions[1], Vec3::X);
+            assert_eq!(fast.polygons, general.polygons, "{faces}");
+            assert!(fast.uvs.is_empty() && general.uvs.is_empty());
+        }
     }
 
     #[test]
