@@ -30,7 +30,7 @@ use std::path::Path;
 pub type MtlReader<'a> = dyn Fn(&Path) -> Result<String, FileError> + 'a;
 
 /// The size of the blocks a file is read in.
-const BLOCK: usize = 32 << 20;
+const BLOCK: usize = 8 << 20;
 /// Pieces of a block below this size are not split further.
 const MIN_PIECE: usize = 1 << 20;
 
