@@ -67,7 +67,28 @@ fn leading_digits(line: &[u8], i: usize) -> (u64, usize) {
 /// (or is one of the rare midpoint cases): the caller's general path reads it.
 #[inline]
 pub(crate) fn plain_f32(line: &[u8], at: &mut usize) -> Option<f32> {
-    let mut i = *at;
+    let (negative, value, end) = plain(line, *at)?;
+    if value.to_bits() & 0x1FFF_FFFF == 0x1000_0000 {
+        return None; // on an f32 midpoint: let the general parser decide
+    }
+    let v = value as f32;
+    *at = end;
+    Some(if negative { -v } else { v })
+}
+
+/// [`plain_f32`] as the nearest f64 (no case is left out).
+#[inline]
+pub(crate) fn plain_f64(line: &[u8], at: &mut usize) -> Option<f64> {
+    let (negative, value, end) = plain(line, *at)?;
+    *at = end;
+    Some(if negative { -value } else { value })
+}
+
+/// The sign, the magnitude correctly rounded to f64, and the end of the
+/// plain decimal number at `line[at..]` (after spaces).
+#[inline(always)]
+fn plain(line: &[u8], at: usize) -> Option<(bool, f64, usize)> {
+    let mut i = at;
     while i < line.len() && line[i].is_ascii_whitespace() {
         i += 1;
     }
@@ -119,13 +140,7 @@ pub(crate) fn plain_f32(line: &[u8], at: &mut usize) -> Option<f32> {
     {
         return None;
     }
-    let value = m as f64 / POW10[fraction];
-    if value.to_bits() & 0x1FFF_FFFF == 0x1000_0000 {
-        return None; // on an f32 midpoint: let the general parser decide
-    }
-    let v = value as f32;
-    *at = i;
-    Some(if negative { -v } else { v })
+    Some((negative, m as f64 / POW10[fraction], i))
 }
 
 #[cfg(test)]
@@ -231,6 +246,25 @@ mod tests {
         assert!(refused < 200_000, "{refused}");
     }
 
+    #[test]
+    fn f64_agrees_with_fast_float() {
+        for w in [
+            "0.032027",
+            "-0.0503644",
+            "1",
+            "-0",
+            "123456789012345",
+            ".5",
+            "7.",
+            "0.1",
+        ] {
+            let mut at = 0;
+            let v = plain_f64(w.as_bytes(), &mut at).unwrap();
+            let r: f64 = fast_float2::parse(w).unwrap();
+            assert_eq!(v.to_bits(), r.to_bits(), "{w}");
+        }
+    }
+
     proptest! {
         #[test]
         fn agrees_with_fast_float_bit_for_bit(
@@ -265,6 +299,10 @@ mod tests {
             if let Some(v) = plain_f32(w.as_bytes(), &mut at) {
                 prop_assert_eq!(v.to_bits(), reference(&w).to_bits(), "{}", w);
             }
+            let mut at = 0;
+            let v = plain_f64(w.as_bytes(), &mut at).unwrap();
+            let r: f64 = fast_float2::parse(&w).unwrap();
+            prop_assert_eq!(v.to_bits(), r.to_bits(), "{}", w);
         }
     }
 }

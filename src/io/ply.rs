@@ -692,6 +692,11 @@ fn ascii_values(text: &[u8], at: &mut usize, out: &mut [f64]) -> Option<()> {
         if i == n || text[i] == b'\n' {
             break;
         }
+        if let Some(v) = super::decimal::plain_f64(text, &mut i) {
+            *out.get_mut(k)? = v;
+            k += 1;
+            continue;
+        }
         let start = i;
         while i < n && !text[i].is_ascii_whitespace() {
             i += 1;

@@ -320,8 +320,21 @@ fn computed_corner_normals(
     tris: &[[u32; 3]],
     smoothing: Smoothing,
 ) -> Vec<Vec3> {
+    corner_normals_of_fans(positions, corner_position, tris, smoothing, true)
+}
+
+/// [`computed_corner_normals`]; `smooth_vertices` off tests every pair of
+/// faces at every vertex (the reference the shortcut is tested against).
+fn corner_normals_of_fans(
+    positions: &[Vec3],
+    corner_position: &[u32],
+    tris: &[[u32; 3]],
+    smoothing: Smoothing,
+    smooth_vertices: bool,
+) -> Vec<Vec3> {
     // Weld bit-identical positions so that duplicated seam vertices still share normals.
-    let mut weld_of: HashMap<[u32; 3], u32> = HashMap::with_capacity(positions.len());
+    let mut weld_of: HashMap<[u32; 3], u32, foldhash::fast::FixedState> =
+        HashMap::with_capacity_and_hasher(positions.len(), Default::default());
     let welded: Vec<u32> = positions
         .iter()
         .map(|p| {
@@ -356,6 +369,38 @@ fn computed_corner_normals(
         }
     }
 
+    // A vertex whose faces all lie within half the crease angle (less a
+    // margin for rounding) of their mean direction is smooth: every pair of
+    // its faces joins, so each of its corners gets the sum of all its faces,
+    // added in the same order as below — computed once per vertex, not once
+    // per corner with a test per pair.
+    let smooth_fan: Vec<Option<Vec3>> = match smoothing {
+        Smoothing::Crease(cos_max) if smooth_vertices && (-0.9998..0.99985).contains(&cos_max) => {
+            let half = (cos_max as f64).acos() / 2.0 - 1e-3;
+            let threshold = half.cos() as f32;
+            (0..n_weld)
+                .into_par_iter()
+                .map(|w| {
+                    let fan = &adjacent[start[w] as usize..start[w + 1] as usize];
+                    let mean = fan
+                        .iter()
+                        .map(|&g| unit[g as usize])
+                        .sum::<Vec3>()
+                        .normalize_or_zero();
+                    let smooth = fan.iter().all(|&g| unit[g as usize].dot(mean) >= threshold);
+                    smooth.then(|| {
+                        let mut sum = Vec3::ZERO;
+                        for &g in fan {
+                            sum += cross[g as usize];
+                        }
+                        sum
+                    })
+                })
+                .collect()
+        }
+        _ => Vec::new(),
+    };
+
     let mut out = vec![Vec3::ZERO; corner_position.len()];
     let per_tri: Vec<[Vec3; 3]> = (0..tris.len())
         .into_par_iter()
@@ -365,17 +410,27 @@ fn computed_corner_normals(
             for k in 0..3 {
                 let w = welded[corner_position[t[k] as usize] as usize] as usize;
                 let neighbours = &adjacent[start[w] as usize..start[w + 1] as usize];
-                let mut sum = Vec3::ZERO;
-                for &g in neighbours {
-                    let joins = g as usize == ti
-                        || match smoothing {
-                            Smoothing::Groups(sg) => sg[ti] != 0 && sg[g as usize] == sg[ti],
-                            Smoothing::Crease(cos_max) => unit[ti].dot(unit[g as usize]) >= cos_max,
-                        };
-                    if joins {
-                        sum += cross[g as usize];
+                let sum = match smooth_fan.get(w) {
+                    Some(&Some(sum)) => sum,
+                    _ => {
+                        let mut sum = Vec3::ZERO;
+                        for &g in neighbours {
+                            let joins = g as usize == ti
+                                || match smoothing {
+                                    Smoothing::Groups(sg) => {
+                                        sg[ti] != 0 && sg[g as usize] == sg[ti]
+                                    }
+                                    Smoothing::Crease(cos_max) => {
+                                        unit[ti].dot(unit[g as usize]) >= cos_max
+                                    }
+                                };
+                            if joins {
+                                sum += cross[g as usize];
+                            }
+                        }
+                        sum
                     }
-                }
+                };
                 normals[k] = sum
                     .try_normalize()
                     .or_else(|| {
@@ -540,6 +595,54 @@ impl Mesh {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn smooth_vertices_get_the_normals_of_the_pairwise_test_bit_for_bit() {
+        // A bumpy sphere (smooth vertices and creased ones) at several crease angles.
+        let mut sphere = Mesh::uv_sphere(glam::Vec3::ZERO, 1.0, 48);
+        let mut state = 12345u32;
+        for p in &mut sphere.positions {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            *p *= 1.0 + (state >> 8) as f32 / (1 << 24) as f32 * 0.3;
+        }
+        let corners: Vec<u32> = sphere.triangles.iter().flatten().copied().collect();
+        let tris: Vec<[u32; 3]> = (0..sphere.triangles.len() as u32)
+            .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+            .collect();
+        let mut shortcuts = 0;
+        for degrees in [5.0f32, 20.0, 45.0, 60.0, 89.0, 120.0, 170.0] {
+            let cos = degrees.to_radians().cos();
+            let fast = corner_normals_of_fans(
+                &sphere.positions,
+                &corners,
+                &tris,
+                Smoothing::Crease(cos),
+                true,
+            );
+            let exact = corner_normals_of_fans(
+                &sphere.positions,
+                &corners,
+                &tris,
+                Smoothing::Crease(cos),
+                false,
+            );
+            let bits = |v: &[Vec3]| {
+                v.iter()
+                    .map(|n| n.to_array().map(f32::to_bits))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&fast), bits(&exact), "{degrees}°");
+            // Some vertices are creased at the small angles, all smooth at the large.
+            let distinct = |v: &[Vec3]| {
+                v.iter()
+                    .map(|n| n.to_array().map(f32::to_bits))
+                    .collect::<std::collections::HashSet<_>>()
+                    .len()
+            };
+            shortcuts += (distinct(&fast) < corners.len()) as u32;
+        }
+        assert!(shortcuts >= 5);
+    }
+
     use super::*;
 
     /// A unit cube of six quads, no normals.
