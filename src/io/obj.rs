@@ -12,8 +12,16 @@
 //! corner into a vertex (one per distinct position/normal/texture-coordinate
 //! triple) and each polygon into triangles at once, so no list of corners is
 //! ever held. A part per material; a mesh whose corners all have file normals
-//! is assembled directly, one without goes through [`MeshBuilder`] for its
-//! computed normals.
+//! is assembled directly (a one-part file whose every position is one vertex
+//! with its own normal keeps its arrays as read: [`Stitcher::mesh_as_read`]),
+//! one without goes through [`MeshBuilder`] for its computed normals.
+//!
+//! Speed: the numbers and corners as exporters write them (`-0.004877`,
+//! `12//12`) are read in one pass ([`super::decimal`], [`plain_corner`]);
+//! anything else takes the general path, which also words the errors. The
+//! pieces' buffers are reused from block to block (fresh mappings would be
+//! page faults). The blocks are 8 MB: small enough that two blocks of parsed
+//! pieces in flight cost little memory, large enough for both cores.
 
 use super::{ErrorKind, FileError, MeshPart};
 use crate::math::Rgb;
