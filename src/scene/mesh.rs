@@ -156,7 +156,7 @@ impl MeshBuilder {
     /// Cuts the polygons into triangles (a fan if convex, else ear clipping:
     /// `scene::triangulate`) and computes missing normals with the given
     /// crease angle (degrees) unless the file has smoothing groups.
-    pub fn build(self, crease_angle_degrees: f32) -> (Mesh, NormalSource) {
+    pub fn build(mut self, crease_angle_degrees: f32) -> (Mesh, NormalSource) {
         let n_poly = self.polygon_start.len();
         let corner_end = |i: usize| {
             if i + 1 < n_poly {
@@ -197,6 +197,14 @@ impl MeshBuilder {
         }
         let all_have_normals =
             self.corner_normal.iter().all(|&n| n != NO_NORMAL) && !self.corner_normal.is_empty();
+        // What is not needed any more goes now: at 10M triangles each of
+        // these is 40 to 120 MB.
+        let keep_polygons = any_polygon || (!self.face_polygon.is_empty() && !self.all_triangles);
+        drop(std::mem::take(&mut self.polygon_start));
+        drop(std::mem::take(&mut self.face_polygon));
+        if !all_have_normals {
+            drop(std::mem::take(&mut self.corner_normal));
+        }
 
         let (corner_normal_vec, source): (Vec<Vec3>, NormalSource) = if all_have_normals {
             let fallback = face_normals(&self.positions, &self.corner_position, &tri_corners);
@@ -287,7 +295,7 @@ impl MeshBuilder {
             positions,
             normals,
             triangles,
-            polygons: if any_polygon || (!self.face_polygon.is_empty() && !self.all_triangles) {
+            polygons: if keep_polygons {
                 tri_polygon
             } else {
                 Vec::new()
@@ -401,50 +409,60 @@ fn corner_normals_of_fans(
         _ => Vec::new(),
     };
 
-    let mut out = vec![Vec3::ZERO; corner_position.len()];
-    let per_tri: Vec<[Vec3; 3]> = (0..tris.len())
-        .into_par_iter()
-        .map(|ti| {
-            let t = &tris[ti];
-            let mut normals = [Vec3::ZERO; 3];
-            for k in 0..3 {
-                let w = welded[corner_position[t[k] as usize] as usize] as usize;
-                let neighbours = &adjacent[start[w] as usize..start[w + 1] as usize];
-                let sum = match smooth_fan.get(w) {
-                    Some(&Some(sum)) => sum,
-                    _ => {
-                        let mut sum = Vec3::ZERO;
-                        for &g in neighbours {
-                            let joins = g as usize == ti
-                                || match smoothing {
-                                    Smoothing::Groups(sg) => {
-                                        sg[ti] != 0 && sg[g as usize] == sg[ti]
-                                    }
-                                    Smoothing::Crease(cos_max) => {
-                                        unit[ti].dot(unit[g as usize]) >= cos_max
-                                    }
-                                };
-                            if joins {
-                                sum += cross[g as usize];
-                            }
+    let normals_of = |ti: usize| {
+        let t = &tris[ti];
+        let mut normals = [Vec3::ZERO; 3];
+        for k in 0..3 {
+            let w = welded[corner_position[t[k] as usize] as usize] as usize;
+            let neighbours = &adjacent[start[w] as usize..start[w + 1] as usize];
+            let sum = match smooth_fan.get(w) {
+                Some(&Some(sum)) => sum,
+                _ => {
+                    let mut sum = Vec3::ZERO;
+                    for &g in neighbours {
+                        let joins = g as usize == ti
+                            || match smoothing {
+                                Smoothing::Groups(sg) => sg[ti] != 0 && sg[g as usize] == sg[ti],
+                                Smoothing::Crease(cos_max) => {
+                                    unit[ti].dot(unit[g as usize]) >= cos_max
+                                }
+                            };
+                        if joins {
+                            sum += cross[g as usize];
                         }
-                        sum
                     }
-                };
-                normals[k] = sum
-                    .try_normalize()
-                    .or_else(|| {
-                        neighbours
-                            .iter()
-                            .map(|&g| cross[g as usize])
-                            .sum::<Vec3>()
-                            .try_normalize()
-                    })
-                    .unwrap_or(Vec3::Y);
-            }
-            normals
-        })
-        .collect();
+                    sum
+                }
+            };
+            normals[k] = sum
+                .try_normalize()
+                .or_else(|| {
+                    neighbours
+                        .iter()
+                        .map(|&g| cross[g as usize])
+                        .sum::<Vec3>()
+                        .try_normalize()
+                })
+                .unwrap_or(Vec3::Y);
+        }
+        normals
+    };
+    let mut out = vec![Vec3::ZERO; corner_position.len()];
+    // Triangle t made of corners 3t, 3t + 1, 3t + 2 (no polygon was cut):
+    // its normals go straight to their place.
+    let in_order = 3 * tris.len() == out.len()
+        && tris.par_iter().enumerate().all(|(t, c)| {
+            let t = 3 * t as u32;
+            *c == [t, t + 1, t + 2]
+        });
+    if in_order {
+        out.par_chunks_mut(3)
+            .enumerate()
+            .for_each(|(t, o)| o.copy_from_slice(&normals_of(t)));
+        return out;
+    }
+    // Otherwise a corner may be in several triangles of a fan: the last wins.
+    let per_tri: Vec<[Vec3; 3]> = (0..tris.len()).into_par_iter().map(normals_of).collect();
     for (t, n) in tris.iter().zip(per_tri) {
         for k in 0..3 {
             out[t[k] as usize] = n[k];
