@@ -100,12 +100,19 @@ impl Film {
 
     /// 8-bit RGB bytes, row-major, each channel clamped to [0, 1] and encoded.
     pub fn to_rgb8(&self, encoding: Encoding) -> Vec<u8> {
-        let mut out = Vec::with_capacity(self.pixels.len() * 3);
-        for p in &self.pixels {
-            for c in p.to_array() {
-                out.push(encode(c, encoding));
-            }
-        }
+        use rayon::prelude::*;
+        let mut out = vec![0u8; self.pixels.len() * 3];
+        // Rows of 4096 pixels or so per task, on all cores.
+        const CHUNK: usize = 4096;
+        out.par_chunks_mut(3 * CHUNK)
+            .zip(self.pixels.par_chunks(CHUNK))
+            .for_each(|(out, pixels)| {
+                for (o, p) in out.chunks_exact_mut(3).zip(pixels) {
+                    for (o, c) in o.iter_mut().zip(p.to_array()) {
+                        *o = encode(c, encoding);
+                    }
+                }
+            });
         out
     }
 }
