@@ -139,6 +139,21 @@ impl Bvh {
         });
     }
 
+    /// [`Bvh::traverse`] for a ray already prepared for box tests.
+    #[inline]
+    pub(crate) fn traverse_with(
+        &self,
+        boxes: &RayBoxes,
+        t_min: f32,
+        t_max: f32,
+        mut hit: impl FnMut(u32, &mut f32) -> bool,
+    ) {
+        let mut t_max = t_max;
+        traverse_leaves(&self.nodes, boxes, t_min, &mut t_max, |first, count, t| {
+            (first..first + count).any(|k| hit(self.order[k as usize], t))
+        });
+    }
+
     /// The number of 4-wide nodes.
     pub fn node_count(&self) -> usize {
         self.nodes.len()
@@ -168,55 +183,9 @@ impl Bvh {
             return;
         }
         let boxes = RayBoxes::new(ray.origin, ray.direction);
-        // (node or first primitive, primitive count or 0, entry distance)
-        let mut stack: Stack<(u32, u32, f32), STACK> = Stack::new();
-        let (mut child, mut count) = (0u32, 0u32);
-        loop {
-            if count > 0 {
-                for k in child..child + count {
-                    if hit(k, t_max) {
-                        return;
-                    }
-                }
-            } else {
-                let node = &self.nodes[child as usize];
-                let (mask, near) = boxes.intersect4(&node.bounds, t_min, *t_max);
-                if mask != 0 {
-                    // Entered lanes, sorted by entry distance (at most four).
-                    let mut lanes = [0usize; 4];
-                    let mut n = 0;
-                    let mut m = mask;
-                    while m != 0 {
-                        let lane = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        let mut j = n;
-                        while j > 0 && near[lanes[j - 1]] > near[lane] {
-                            lanes[j] = lanes[j - 1];
-                            j -= 1;
-                        }
-                        lanes[j] = lane;
-                        n += 1;
-                    }
-                    // Farthest deepest in the stack.
-                    for &lane in lanes[1..n].iter().rev() {
-                        stack.push((node.child[lane], node.count[lane], near[lane]));
-                    }
-                    child = node.child[lanes[0]];
-                    count = node.count[lanes[0]];
-                    continue;
-                }
-            }
-            loop {
-                let Some((c, k, near)) = stack.pop() else {
-                    return;
-                };
-                if near <= *t_max {
-                    child = c;
-                    count = k;
-                    break;
-                }
-            }
-        }
+        traverse_leaves(&self.nodes, &boxes, t_min, t_max, |first, count, t_max| {
+            (first..first + count).any(|k| hit(k, t_max))
+        });
     }
 
     /// Checks the invariants: every primitive in exactly one leaf, every
@@ -267,6 +236,73 @@ impl Bvh {
             return Err("a position is in no leaf".into());
         }
         Ok(())
+    }
+}
+
+/// Visits, nearest first, every leaf of `nodes` (a hierarchy's 4-wide nodes,
+/// the root first) whose box the ray enters within `(t_min, t_max)`, as
+/// `leaf(child, count, &mut t_max)` with the lane's `child` and `count`; the
+/// leaf may shrink `t_max`, and returning `true` stops the walk (any-hit).
+///
+/// Children are visited in order of their entry distance; a subtree popped
+/// from the stack is skipped when it starts beyond the current `t_max`.
+#[inline]
+pub(crate) fn traverse_leaves(
+    nodes: &[Node],
+    boxes: &RayBoxes,
+    t_min: f32,
+    t_max: &mut f32,
+    mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+) {
+    if nodes.is_empty() {
+        return;
+    }
+    // (node or leaf child, primitive count or 0, entry distance)
+    let mut stack: Stack<(u32, u32, f32), STACK> = Stack::new();
+    let (mut child, mut count) = (0u32, 0u32);
+    loop {
+        if count > 0 {
+            if leaf(child, count, t_max) {
+                return;
+            }
+        } else {
+            let node = &nodes[child as usize];
+            let (mask, near) = boxes.intersect4(&node.bounds, t_min, *t_max);
+            if mask != 0 {
+                // Entered lanes, sorted by entry distance (at most four).
+                let mut lanes = [0usize; 4];
+                let mut n = 0;
+                let mut m = mask;
+                while m != 0 {
+                    let lane = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let mut j = n;
+                    while j > 0 && near[lanes[j - 1]] > near[lane] {
+                        lanes[j] = lanes[j - 1];
+                        j -= 1;
+                    }
+                    lanes[j] = lane;
+                    n += 1;
+                }
+                // Farthest deepest in the stack.
+                for &lane in lanes[1..n].iter().rev() {
+                    stack.push((node.child[lane], node.count[lane], near[lane]));
+                }
+                child = node.child[lanes[0]];
+                count = node.count[lanes[0]];
+                continue;
+            }
+        }
+        loop {
+            let Some((c, k, near)) = stack.pop() else {
+                return;
+            };
+            if near <= *t_max {
+                child = c;
+                count = k;
+                break;
+            }
+        }
     }
 }
 

@@ -16,6 +16,7 @@
 
 pub(crate) mod bvh;
 mod simd4;
+mod tri4;
 
 use crate::Progress;
 use crate::film::{Film, sample_offsets};
@@ -28,7 +29,9 @@ use crate::math::{Aabb, Ray, Rgb};
 use crate::scene::{
     Material, Mesh, Scene, Shading, Shape, ShapeHit, SurfaceGeometry, TriangleRanges, View,
 };
-use bvh::Bvh;
+use bvh::{Bvh, Node, traverse_leaves};
+use simd4::RayBoxes;
+use tri4::Tri4;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::cell::Cell;
@@ -85,14 +88,6 @@ impl std::fmt::Display for TraceStats {
     }
 }
 
-/// A triangle in BVH order: a corner and two edges, ready for Möller–Trumbore.
-#[derive(Clone, Copy, Debug)]
-struct Triangle {
-    p0: Vec3,
-    e1: Vec3,
-    e2: Vec3,
-}
-
 /// What a ray hit.
 #[derive(Clone, Copy, Debug)]
 enum Hit {
@@ -120,10 +115,16 @@ pub struct Tracer<'a> {
     /// Mesh objects (shape, material, object index), numbered by `ranges`.
     meshes: Vec<(&'a Shape, &'a Material, usize)>,
     ranges: TriangleRanges,
-    triangles: Vec<Triangle>,
-    /// Global triangle id per BVH-order triangle.
+    /// The triangle hierarchy's nodes; a leaf lane's `child` is its first
+    /// block in `blocks`, its `count` the number of triangles.
+    triangle_nodes: Vec<Node>,
+    /// The triangles in leaf order, four to a block, each leaf starting a new
+    /// block (its last block's unused lanes hold a zero triangle).
+    blocks: Vec<Tri4>,
+    /// The BVH-order position of each block's lane 0 (lane `l` is `+ l`).
+    block_first: Vec<u32>,
+    /// Global triangle id per BVH-order position.
     triangle_ids: Vec<u32>,
-    triangle_bvh: Bvh,
     spheres: Vec<Analytic<'a>>,
     sphere_bvh: Bvh,
     planes: Vec<Analytic<'a>>,
@@ -172,19 +173,11 @@ impl<'a> Tracer<'a> {
             .par_iter()
             .map(|c| Aabb::EMPTY.grow(c[0]).grow(c[1]).grow(c[2]))
             .collect();
-        let triangle_bvh = Bvh::build(&bounds);
-        let triangles = triangle_bvh
-            .order
-            .par_iter()
-            .map(|&i| {
-                let c = corners[i as usize];
-                Triangle {
-                    p0: c[0],
-                    e1: c[1] - c[0],
-                    e2: c[2] - c[0],
-                }
-            })
-            .collect();
+        let Bvh {
+            nodes: mut triangle_nodes,
+            order: triangle_ids,
+        } = Bvh::build(&bounds);
+        let (blocks, block_first) = leaf_blocks(&mut triangle_nodes, &triangle_ids, &corners);
         let sphere_bounds: Vec<Aabb> = spheres
             .iter()
             .map(|s| Aabb {
@@ -195,7 +188,7 @@ impl<'a> Tracer<'a> {
         let sphere_bvh = Bvh::build(&sphere_bounds);
         let stats = TraceStats {
             triangles: corners.len() as u64,
-            nodes: (triangle_bvh.node_count() + sphere_bvh.node_count()) as u64,
+            nodes: (triangle_nodes.len() + sphere_bvh.node_count()) as u64,
             build_seconds: start.elapsed().as_secs_f64(),
             ..Default::default()
         };
@@ -203,9 +196,10 @@ impl<'a> Tracer<'a> {
             scene,
             meshes,
             ranges,
-            triangle_ids: triangle_bvh.order.clone(),
-            triangles,
-            triangle_bvh,
+            triangle_nodes,
+            blocks,
+            block_first,
+            triangle_ids,
             spheres,
             sphere_bvh,
             planes,
@@ -225,16 +219,18 @@ impl<'a> Tracer<'a> {
         let mut best: Option<(f32, Hit)> = None;
         let mut t_best = t_max;
         let d = ray.direction;
-        // `triangles` is stored in BVH leaf order, so leaves index it directly.
-        self.traverse_triangles(ray, t_min, &mut t_best, |k, t, u, v| {
-            let tri = &self.triangles[k as usize];
-            if cull && tri.e1.cross(tri.e2).dot(d) > 0.0 {
-                return false;
+        let boxes = RayBoxes::new(ray.origin, ray.direction);
+        self.traverse_triangles(ray, &boxes, t_min, &mut t_best, |block, lane, k, t, u, v| {
+            if cull {
+                let (_, e1, e2) = block.get(lane);
+                if e1.cross(e2).dot(d) > 0.0 {
+                    return false;
+                }
             }
             best = Some((t, Hit::Triangle { index: k, u, v }));
             true
         });
-        self.sphere_bvh.traverse(ray, t_min, t_best, |i, t_limit| {
+        self.sphere_bvh.traverse_with(&boxes, t_min, t_best, |i, t_limit| {
             let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
             // Culling keeps only where the ray enters a sphere (its front face),
             // as the rasterizer does with the tessellation's back faces.
@@ -263,45 +259,65 @@ impl<'a> Tracer<'a> {
         best.map(|(t, h)| (t, HitRef(h)))
     }
 
-    /// Tests triangles leaf by leaf; `accept(k, t, u, v)` is called for each
-    /// geometric hit closer than `t_best` and returns whether to keep it.
+    /// Tests triangles leaf by leaf, four at a time, in leaf order;
+    /// `accept(block, lane, k, t, u, v)` is called for each geometric hit
+    /// closer than `t_best` (`k` its BVH-order position) and returns whether
+    /// to keep it. The calls are those of testing the leaf's triangles one by
+    /// one, in order, each against the closest hit kept so far.
     #[inline]
     fn traverse_triangles(
         &self,
         ray: &Ray,
+        boxes: &RayBoxes,
         t_min: f32,
         t_best: &mut f32,
-        mut accept: impl FnMut(u32, f32, f32, f32) -> bool,
+        mut accept: impl FnMut(&Tri4, usize, u32, f32, f32, f32) -> bool,
     ) {
-        let mut limit = *t_best;
-        self.triangle_bvh
-            .traverse_positions(ray, t_min, &mut limit, |k, limit| {
-                let tri = &self.triangles[k as usize];
-                if let Some((t, u, v)) = tri.intersect(ray, t_min, *limit)
-                    && accept(k, t, u, v)
-                {
-                    *limit = t;
+        traverse_leaves(
+            &self.triangle_nodes,
+            boxes,
+            t_min,
+            t_best,
+            |first, count, limit| {
+                for b in first..first + count.div_ceil(4) {
+                    let block = &self.blocks[b as usize];
+                    let h = block.intersect(ray, t_min, *limit);
+                    let mut m = h.mask;
+                    while m != 0 {
+                        let lane = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let t = h.t[lane];
+                        let k = self.block_first[b as usize] + lane as u32;
+                        if t < *limit && accept(block, lane, k, t, h.u[lane], h.v[lane]) {
+                            *limit = t;
+                        }
+                    }
                 }
                 false
-            });
-        *t_best = limit;
+            },
+        );
     }
 
     /// Whether anything blocks the segment from `origin` along `direction` up to `t_max`.
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        let mut blocked = false;
         let mut limit = t_max;
-        self.triangle_bvh
-            .traverse_positions(ray, 0.0, &mut limit, |k, limit| {
-                blocked = self.triangles[k as usize]
-                    .intersect(ray, 0.0, *limit)
-                    .is_some();
+        let boxes = RayBoxes::new(ray.origin, ray.direction);
+        let mut blocked = false;
+        traverse_leaves(
+            &self.triangle_nodes,
+            &boxes,
+            0.0,
+            &mut limit,
+            |first, count, limit| {
+                blocked = (first..first + count.div_ceil(4))
+                    .any(|b| self.blocks[b as usize].intersect(ray, 0.0, *limit).mask != 0);
                 blocked
-            });
+            },
+        );
         if blocked {
             return true;
         }
-        self.sphere_bvh.traverse(ray, 0.0, t_max, |i, limit| {
+        self.sphere_bvh.traverse_with(&boxes, 0.0, t_max, |i, limit| {
             let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
             blocked = ray.intersect_sphere(c, r, 0.0, *limit).is_some();
             blocked
@@ -340,11 +356,47 @@ struct Surface<'a> {
     geometry: SurfaceGeometry,
 }
 
-impl Triangle {
-    #[inline]
-    fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
-        ray.intersect_triangle(self.p0, self.e1, self.e2, t_min, t_max)
+/// Fills the blocks of four triangles, in leaf order, each leaf starting a
+/// new block, and points the leaf lanes of `nodes` at their first block.
+/// Returns the blocks and the BVH-order position of each block's lane 0.
+fn leaf_blocks(nodes: &mut [Node], order: &[u32], corners: &[[Vec3; 3]]) -> (Vec<Tri4>, Vec<u32>) {
+    // (first position, count, node, lane) of every leaf, in position order.
+    let mut leaves: Vec<(u32, u32, u32, u8)> = Vec::new();
+    for (i, n) in nodes.iter().enumerate() {
+        for lane in 0..4 {
+            if n.count[lane] > 0 {
+                leaves.push((n.child[lane], n.count[lane], i as u32, lane as u8));
+            }
+        }
     }
+    leaves.sort_unstable_by_key(|l| l.0);
+    let mut block_first = Vec::new();
+    for &(first, count, node, lane) in &leaves {
+        nodes[node as usize].child[lane as usize] = block_first.len() as u32;
+        block_first.extend((0..count.div_ceil(4)).map(|b| first + 4 * b));
+    }
+    // Each leaf's last block ends at the leaf's end.
+    let mut block_end = vec![0u32; block_first.len()];
+    let mut b = 0;
+    for &(first, count, _, _) in &leaves {
+        for _ in 0..count.div_ceil(4) {
+            block_end[b] = first + count;
+            b += 1;
+        }
+    }
+    let blocks = block_first
+        .par_iter()
+        .zip(&block_end)
+        .map(|(&first, &end)| {
+            let mut block = Tri4::default();
+            for (lane, k) in (first..end.min(first + 4)).enumerate() {
+                let c = corners[order[k as usize] as usize];
+                block.set(lane, c[0], c[1] - c[0], c[2] - c[0]);
+            }
+            block
+        })
+        .collect();
+    (blocks, block_first)
 }
 
 impl Tracer<'_> {
@@ -796,15 +848,28 @@ mod tests {
             let n = coords.len() / 9 * 9;
             let scene = scene_of(vec![soup(&coords[..n]), soup(&coords[..n.min(90)])]);
             let tracer = Tracer::new(&scene);
-            prop_assert_eq!(tracer.triangle_bvh.check_consistent(
-                &tracer.triangles.iter().zip(&tracer.triangle_bvh.order).fold(vec![Aabb::EMPTY; tracer.triangles.len()], |mut b, (t, &i)| {
-                    b[i as usize] = Aabb::EMPTY.grow(t.p0).grow(t.p0 + t.e1).grow(t.p0 + t.e2);
-                    b
-                })), Ok(()));
+            let corners: Vec<[Vec3; 3]> = scene.objects.iter().flat_map(|o| match &o.shape {
+                Shape::Mesh(m) => (0..m.triangles.len()).map(|t| m.triangle_positions(t)).collect(),
+                _ => Vec::new(),
+            }).collect();
+            // Every triangle sits in the lane its position names, and no other lane is used.
+            let mut used = 0;
+            for (b, block) in tracer.blocks.iter().enumerate() {
+                for lane in 0..4 {
+                    let (p0, e1, e2) = block.get(lane);
+                    if (p0, e1, e2) == (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO) {
+                        continue;
+                    }
+                    used += 1;
+                    let c = corners[tracer.triangle_ids[(tracer.block_first[b] + lane as u32) as usize] as usize];
+                    prop_assert_eq!((p0, e1, e2), (c[0], c[1] - c[0], c[2] - c[0]));
+                }
+            }
+            prop_assert_eq!(used, corners.len());
             for (ox, oy, oz, dx, dy, dz) in rays {
                 let Some(dir) = Vec3::new(dx, dy, dz).try_normalize() else { continue };
                 let ray = Ray::new(Vec3::new(ox, oy, oz), dir);
-                let brute = tracer.triangles.iter().filter_map(|t| t.intersect(&ray, 0.0, f32::INFINITY)).map(|h| h.0).fold(f32::INFINITY, f32::min);
+                let brute = corners.iter().filter_map(|c| ray.intersect_triangle(c[0], c[1] - c[0], c[2] - c[0], 0.0, f32::INFINITY)).map(|h| h.0).fold(f32::INFINITY, f32::min);
                 let bvh = tracer.closest_hit(&ray, 0.0, f32::INFINITY, false).map_or(f32::INFINITY, |h| h.0);
                 prop_assert_eq!(bvh, brute);
                 prop_assert_eq!(tracer.occluded(&ray, f32::INFINITY), brute.is_finite());
