@@ -15,6 +15,7 @@
 //! Pixels are independent, so the image is the same for any thread count.
 
 pub(crate) mod bvh;
+mod packet;
 mod simd4;
 mod tri4;
 
@@ -30,7 +31,8 @@ use crate::scene::{
     Material, Mesh, Scene, Shading, Shape, ShapeHit, SurfaceGeometry, TriangleRanges, View,
 };
 use bvh::{Bvh, Node, traverse_leaves};
-use simd4::RayBoxes;
+use packet::{Frustum, PACKET, Rays8};
+use simd4::{RayBoxes, Stack};
 use tri4::Tri4;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -129,6 +131,8 @@ pub struct Tracer<'a> {
     sphere_bvh: Bvh,
     planes: Vec<Analytic<'a>>,
     cull_backfaces: bool,
+    /// Whether the CPU has AVX (packets of primary rays use it).
+    avx: bool,
     stats: TraceStats,
 }
 
@@ -204,6 +208,7 @@ impl<'a> Tracer<'a> {
             sphere_bvh,
             planes,
             cull_backfaces: scene.render.cull_backfaces,
+            avx: cpu_has_avx(),
             stats,
         }
     }
@@ -230,7 +235,23 @@ impl<'a> Tracer<'a> {
             best = Some((t, Hit::Triangle { index: k, u, v }));
             true
         });
-        self.sphere_bvh.traverse_with(&boxes, t_min, t_best, |i, t_limit| {
+        self.analytic_hit(ray, &boxes, t_min, t_best, best, cull)
+    }
+
+    /// The nearest hit of `ray`, given `best`, its nearest triangle hit
+    /// before `t_best`: the spheres and planes are tested after the triangles.
+    #[inline]
+    fn analytic_hit(
+        &self,
+        ray: &Ray,
+        boxes: &RayBoxes,
+        t_min: f32,
+        mut t_best: f32,
+        mut best: Option<(f32, Hit)>,
+        cull: bool,
+    ) -> Option<(f32, HitRef)> {
+        let d = ray.direction;
+        self.sphere_bvh.traverse_with(boxes, t_min, t_best, |i, t_limit| {
             let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
             // Culling keeps only where the ray enters a sphere (its front face),
             // as the rasterizer does with the tessellation's back faces.
@@ -298,6 +319,198 @@ impl<'a> Tracer<'a> {
         );
     }
 
+    /// The nearest hits of up to [`PACKET`] rays from one origin (bounded by
+    /// `frustum`), each in `(t_min[r], t_max[r])`; with `cull`, back faces
+    /// are passed through. Each is the hit [`Tracer::closest_hit`] finds.
+    fn closest_hits_packet(
+        &self,
+        frustum: &Frustum,
+        rays: &[Ray],
+        t_min: &[f32],
+        t_max: &[f32],
+        cull: bool,
+    ) -> [Option<(f32, HitRef)>; PACKET] {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx {
+            // SAFETY: `avx` is set only when the CPU has AVX.
+            return unsafe { self.closest_hits_packet_avx(frustum, rays, t_min, t_max, cull) };
+        }
+        let _ = frustum;
+        let mut out = [None; PACKET];
+        for (r, ray) in rays.iter().enumerate() {
+            out[r] = self.closest_hit(ray, t_min[r], t_max[r], cull);
+        }
+        out
+    }
+
+    /// [`Tracer::closest_hits_packet`] walking the triangle hierarchy with the
+    /// whole packet: nodes are tested once for all rays (see [`packet`]); a
+    /// leaf's box is tested for each ray (eight at once), and its triangles
+    /// for each ray that enters it, eight rays at once or ray by ray, with
+    /// the same per-ray tests and acceptance as [`Tracer::closest_hit`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn closest_hits_packet_avx(
+        &self,
+        frustum: &Frustum,
+        rays: &[Ray],
+        t_min: &[f32],
+        t_max: &[f32],
+        cull: bool,
+    ) -> [Option<(f32, HitRef)>; PACKET] {
+        let n = rays.len();
+        debug_assert!(n <= PACKET && n == t_min.len() && n == t_max.len());
+        let mut limit = [0.0f32; PACKET];
+        limit[..n].copy_from_slice(t_max);
+        let mut best: [Option<(f32, Hit)>; PACKET] = [None; PACKET];
+        let lanes8 = Rays8::new(frustum, rays, t_min);
+        let nodes = &self.triangle_nodes;
+        let t_lo = t_min.iter().copied().fold(f32::INFINITY, f32::min);
+        let mut t_hi = t_max.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        // (node or first block, triangle count or 0, rays, entry bound)
+        let mut stack: Stack<(u32, u32, u32, f32), 256> = Stack::new();
+        let all = (1u32 << n) - 1;
+        let (mut child, mut count, mut lanes) = (0u32, 0u32, all);
+        'walk: loop {
+            if count > 0 {
+                let mut changed = false;
+                let blocks = count.div_ceil(4);
+                if count * 6 < lanes.count_ones() * blocks * 5 {
+                    // Eight rays against one triangle at a time, in leaf order.
+                    for k in 0..count {
+                        let b = (child + k / 4) as usize;
+                        let lane = (k % 4) as usize;
+                        let block = &self.blocks[b];
+                        let (p0, e1, e2) = block.get(lane);
+                        // SAFETY: AVX is enabled in this function.
+                        let (mask, t, u, v) = unsafe { lanes8.triangle_avx(p0, e1, e2, &limit) };
+                        let mut hits = mask & lanes;
+                        if hits == 0 {
+                            continue;
+                        }
+                        let normal = e1.cross(e2);
+                        let index = self.block_first[b] + lane as u32;
+                        while hits != 0 {
+                            let r = hits.trailing_zeros() as usize;
+                            hits &= hits - 1;
+                            if cull && normal.dot(rays[r].direction) > 0.0 {
+                                continue;
+                            }
+                            best[r] = Some((
+                                t[r],
+                                Hit::Triangle {
+                                    index,
+                                    u: u[r],
+                                    v: v[r],
+                                },
+                            ));
+                            limit[r] = t[r];
+                            changed = true;
+                        }
+                    }
+                } else {
+                    let mut m = lanes;
+                    while m != 0 {
+                        let r = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let (ray, d) = (&rays[r], rays[r].direction);
+                        for b in child..child + blocks {
+                            let block = &self.blocks[b as usize];
+                            let h = block.intersect(ray, t_min[r], limit[r]);
+                            let mut hits = h.mask;
+                            while hits != 0 {
+                                let lane = hits.trailing_zeros() as usize;
+                                hits &= hits - 1;
+                                let t = h.t[lane];
+                                if t >= limit[r] {
+                                    continue;
+                                }
+                                if cull {
+                                    let (_, e1, e2) = block.get(lane);
+                                    if e1.cross(e2).dot(d) > 0.0 {
+                                        continue;
+                                    }
+                                }
+                                let k = self.block_first[b as usize] + lane as u32;
+                                best[r] = Some((
+                                    t,
+                                    Hit::Triangle {
+                                        index: k,
+                                        u: h.u[lane],
+                                        v: h.v[lane],
+                                    },
+                                ));
+                                limit[r] = t;
+                                changed = true;
+                            }
+                        }
+                    }
+                }
+                if changed {
+                    t_hi = limit[..n].iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                }
+            } else {
+                let node = &nodes[child as usize];
+                let (mut mask, near) = frustum.intersect4(&node.bounds, t_lo, t_hi);
+                let mut rays_of = [lanes; 4];
+                let mut l = mask;
+                while l != 0 {
+                    let c = l.trailing_zeros() as usize;
+                    l &= l - 1;
+                    if node.count[c] > 0 {
+                        // Which rays enter the leaf: their own box tests.
+                        // SAFETY: AVX is enabled in this function.
+                        rays_of[c] = unsafe { lanes8.enter_avx(&node.bounds, c, &limit) } & lanes;
+                        if rays_of[c] == 0 {
+                            mask &= !(1 << c);
+                        }
+                    }
+                }
+                if mask != 0 {
+                    // Entered lanes, sorted by entry bound (at most four).
+                    let mut order = [0usize; 4];
+                    let mut k = 0;
+                    let mut m = mask;
+                    while m != 0 {
+                        let c = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let mut j = k;
+                        while j > 0 && near[order[j - 1]] > near[c] {
+                            order[j] = order[j - 1];
+                            j -= 1;
+                        }
+                        order[j] = c;
+                        k += 1;
+                    }
+                    for &c in order[1..k].iter().rev() {
+                        stack.push((node.child[c], node.count[c], rays_of[c], near[c]));
+                    }
+                    let c = order[0];
+                    (child, count, lanes) = (node.child[c], node.count[c], rays_of[c]);
+                    continue;
+                }
+            }
+            loop {
+                let Some((c, k, l, near)) = stack.pop() else {
+                    break 'walk;
+                };
+                if near <= t_hi {
+                    (child, count, lanes) = (c, k, l);
+                    break;
+                }
+            }
+        }
+        let mut out = [None; PACKET];
+        for r in 0..n {
+            let boxes = RayBoxes::new(rays[r].origin, rays[r].direction);
+            out[r] = self.analytic_hit(&rays[r], &boxes, t_min[r], limit[r], best[r], cull);
+        }
+        out
+    }
+
     /// Whether anything blocks the segment from `origin` along `direction` up to `t_max`.
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         let mut limit = t_max;
@@ -354,6 +567,18 @@ struct Surface<'a> {
     shape_hit: ShapeHit,
     /// Texture coordinates and vertex colour, as `Shape::surface_at` gives them.
     geometry: SurfaceGeometry,
+}
+
+/// Whether the packet traversal's eight-lane tests can run.
+fn cpu_has_avx() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 /// Fills the blocks of four triangles, in leaf order, each leaf starting a
@@ -522,17 +747,16 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
                 lighting: &lighting,
                 counts: &counts,
             };
-            for y in y0..y1 {
-                for x in x0..x1 {
-                    let mut sum = Rgb::ZERO;
-                    for (o, t) in offsets.iter().zip(&mut samples) {
-                        let t = (!aovs.is_empty()).then_some(t);
-                        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, None, t);
-                    }
-                    out.push(sum / offsets.len() as f32);
-                    for (image, &aov) in terms.iter_mut().zip(aovs) {
-                        image.push(TermSample::reduce(aov, &samples));
-                    }
+            let primaries = ctx.primary_hits(x0, y0, x1, y1, &offsets);
+            for pixel in primaries.chunks_exact(offsets.len()) {
+                let mut sum = Rgb::ZERO;
+                for (p, t) in pixel.iter().zip(&mut samples) {
+                    let t = (!aovs.is_empty()).then_some(t);
+                    sum += ctx.pixel_sample(p, None, t);
+                }
+                out.push(sum / offsets.len() as f32);
+                for (image, &aov) in terms.iter_mut().zip(aovs) {
+                    image.push(TermSample::reduce(aov, &samples));
                 }
             }
             progress.advance(1);
@@ -576,21 +800,127 @@ struct Context<'a> {
     counts: &'a RayCounts,
 }
 
+/// A primary ray through raster point `(x, y)`, its range (the view volume
+/// between the near and far planes) and its nearest hit.
+struct Primary {
+    x: f32,
+    y: f32,
+    ray: Ray,
+    t_min: f32,
+    t_max: f32,
+    hit: Option<(f32, HitRef)>,
+}
+
+/// Pixels per packet block: 4 × 2 pixels, all their samples, [`PACKET`] rays at a time.
+const BLOCK: (u32, u32) = (4, 2);
+
 impl Context<'_> {
-    /// The final intensity of the primary ray through raster point `(x, y)`.
+    /// The primary rays of the pixels `x0..x1` × `y0..y1` (row by row, the
+    /// samples of a pixel together) with their nearest hits: the rays of each
+    /// 4 × 2-pixel block (aligned to multiples of 4 and 2, so a tile's blocks
+    /// are the same whether it is rendered whole or probed) are traced as
+    /// packets of [`PACKET`] when they share an origin.
+    fn primary_hits(
+        &self,
+        x0: u32,
+        y0: u32,
+        x1: u32,
+        y1: u32,
+        offsets: &[glam::Vec2],
+    ) -> Vec<Primary> {
+        let spp = offsets.len();
+        let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize * spp);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                for o in offsets {
+                    let (x, y) = (x as f32 + o.x, y as f32 + o.y);
+                    let (ray, depth_per_t) = self.view.primary_ray(x, y);
+                    // Clip to the view volume between the near and far planes, as the rasterizer does.
+                    out.push(Primary {
+                        x,
+                        y,
+                        ray,
+                        t_min: self.view.near / depth_per_t,
+                        t_max: self.view.far / depth_per_t,
+                        hit: None,
+                    });
+                }
+            }
+        }
+        let w = (x1 - x0) as usize;
+        let mut members = Vec::with_capacity((BLOCK.0 * BLOCK.1) as usize * spp);
+        for by in (y0..y1).step_by(BLOCK.1 as usize) {
+            for bx in (x0..x1).step_by(BLOCK.0 as usize) {
+                members.clear();
+                for y in by..(by + BLOCK.1).min(y1) {
+                    for x in bx..(bx + BLOCK.0).min(x1) {
+                        let first = ((y - y0) as usize * w + (x - x0) as usize) * spp;
+                        members.extend(first..first + spp);
+                    }
+                }
+                for packet in members.chunks(PACKET) {
+                    self.trace_packet(&mut out, packet);
+                }
+            }
+        }
+        out
+    }
+
+    /// Finds the nearest hits of the primary rays `members` of `primaries`
+    /// (at most [`PACKET`]): as one packet when they share an origin and
+    /// their directions' signs, one by one otherwise.
+    fn trace_packet(&self, primaries: &mut [Primary], members: &[usize]) {
+        let tracer = self.tracer;
+        let cull = tracer.cull_backfaces;
+        let origin = primaries[members[0]].ray.origin;
+        let frustum = if tracer.triangle_nodes.is_empty()
+            || members.iter().any(|&i| primaries[i].ray.origin != origin)
+        {
+            None
+        } else {
+            Frustum::new(origin, members.iter().map(|&i| primaries[i].ray.direction))
+        };
+        match frustum {
+            Some(f) => {
+                let n = members.len();
+                let mut rays = [Ray::new(origin, Vec3::X); PACKET];
+                let (mut t_min, mut t_max) = ([0.0; PACKET], [0.0; PACKET]);
+                for (r, &i) in members.iter().enumerate() {
+                    (rays[r], t_min[r], t_max[r]) =
+                        (primaries[i].ray, primaries[i].t_min, primaries[i].t_max);
+                }
+                let hits =
+                    tracer.closest_hits_packet(&f, &rays[..n], &t_min[..n], &t_max[..n], cull);
+                for (&i, hit) in members.iter().zip(hits) {
+                    primaries[i].hit = hit;
+                }
+            }
+            None => {
+                for &i in members {
+                    let p = &mut primaries[i];
+                    p.hit = tracer.closest_hit(&p.ray, p.t_min, p.t_max, cull);
+                }
+            }
+        }
+    }
+
+    /// The final intensity of primary ray `p`.
     fn pixel_sample(
         &self,
-        x: f32,
-        y: f32,
+        p: &Primary,
         mut record: Option<&mut SampleRecord>,
         term: Option<&mut TermSample>,
     ) -> Rgb {
-        let (ray, depth_per_t) = self.view.primary_ray(x, y);
-        // Clip to the view volume between the near and far planes, as the rasterizer does.
-        let t_min = self.view.near / depth_per_t;
-        let t_max = self.view.far / depth_per_t;
-        let value = match self.radiance(&ray, t_min, t_max, 0, Some((x, y)), record.as_deref_mut())
-        {
+        let (ray, x, y) = (p.ray, p.x, p.y);
+        let value = match self.radiance_of(
+            &ray,
+            Some(p.hit),
+            p.t_min,
+            p.t_max,
+            0,
+            Some((x, y)),
+            record.as_deref_mut(),
+        ) {
             Some(seen) => {
                 let depth = self.view.depth(seen.position);
                 if let Some(r) = record.as_deref_mut() {
@@ -636,13 +966,31 @@ impl Context<'_> {
         t_max: f32,
         depth: u32,
         pixel: Option<(f32, f32)>,
+        record: Option<&mut SampleRecord>,
+    ) -> Option<Seen> {
+        self.radiance_of(ray, None, t_min, t_max, depth, pixel, record)
+    }
+
+    /// [`Context::radiance`], given the ray's nearest hit when `known`.
+    #[allow(clippy::too_many_arguments)]
+    fn radiance_of(
+        &self,
+        ray: &Ray,
+        known: Option<Option<(f32, HitRef)>>,
+        t_min: f32,
+        t_max: f32,
+        depth: u32,
+        pixel: Option<(f32, f32)>,
         mut record: Option<&mut SampleRecord>,
     ) -> Option<Seen> {
         let scene = self.tracer.scene;
         let settings = &scene.render;
-        let (t, hit) = self
-            .tracer
-            .closest_hit(ray, t_min, t_max, self.tracer.cull_backfaces)?;
+        let (t, hit) = match known {
+            Some(hit) => hit?,
+            None => self
+                .tracer
+                .closest_hit(ray, t_min, t_max, self.tracer.cull_backfaces)?,
+        };
         let s = self.tracer.surface(ray, t, hit, settings.shading);
         // Textures: a primary ray's footprint is the pixel's (the rays through
         // the next pixels right and below); mirror rays read the full-size level.
@@ -784,12 +1132,20 @@ pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
     let offsets = sample_offsets(image.samples);
     let mut records = Vec::with_capacity(offsets.len());
     let mut sum = Rgb::ZERO;
-    for o in &offsets {
+    // The pixel's packet block, traced as `render` traces it.
+    let (bx, by) = (x / BLOCK.0 * BLOCK.0, y / BLOCK.1 * BLOCK.1);
+    let (bx1, by1) = (
+        (bx + BLOCK.0).min(image.width),
+        (by + BLOCK.1).min(image.height),
+    );
+    let block = ctx.primary_hits(bx, by, bx1, by1, &offsets);
+    let first = ((y - by) * (bx1 - bx) + (x - bx)) as usize * offsets.len();
+    for (o, p) in offsets.iter().zip(&block[first..]) {
         let mut r = SampleRecord {
             offset: *o,
             ..Default::default()
         };
-        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, Some(&mut r), None);
+        sum += ctx.pixel_sample(p, Some(&mut r), None);
         records.push(r);
     }
     (sum / offsets.len() as f32, records)
