@@ -31,12 +31,12 @@ use crate::scene::{
     Material, Mesh, Scene, Shading, Shape, ShapeHit, SurfaceGeometry, TriangleRanges, View,
 };
 use bvh::{Bvh, Node, traverse_leaves};
-use packet::{Frustum, PACKET, Rays8};
-use simd4::{RayBoxes, Stack};
-use tri4::Tri4;
 use glam::Vec3;
+use packet::{Frustum, PACKET, Rays8};
 use rayon::prelude::*;
+use simd4::{RayBoxes, Stack};
 use std::cell::Cell;
+use tri4::Tri4;
 
 /// Tile edge in pixels for parallel work.
 const TILE: u32 = 16;
@@ -88,6 +88,89 @@ impl std::fmt::Display for TraceStats {
         }
         Ok(())
     }
+}
+
+/// The walk of a packet through a hierarchy's `nodes`, nearest first: one
+/// interval test per node for the whole packet, each ray's own box test (eight
+/// at once) for the leaves, and `|child, count, lanes| body` for every leaf
+/// with the rays that enter it; `body` tests its primitives, shrinks `limit`
+/// (the rays' current `t_max`) and says whether it did. Used inside AVX
+/// functions only.
+macro_rules! packet_walk {
+    ($nodes:expr, $frustum:expr, $lanes8:expr, $limit:ident, $n:expr, $all:expr, $t_lo:expr,
+     |$child:ident, $count:ident, $lanes:ident| $body:block) => {{
+        let nodes: &[Node] = $nodes;
+        let frustum: &Frustum = $frustum;
+        let lanes8: &Rays8 = $lanes8;
+        let t_lo: f32 = $t_lo;
+        let mut t_hi = $limit[..$n]
+            .iter()
+            .copied()
+            .fold(f32::NEG_INFINITY, f32::max);
+        // (node or leaf child, primitive count or 0, rays, entry bound)
+        let mut stack: Stack<(u32, u32, u32, f32), 256> = Stack::new();
+        let (mut $child, mut $count, mut $lanes): (u32, u32, u32) = (0, 0, $all);
+        'walk: loop {
+            if $count > 0 {
+                let changed: bool = $body;
+                if changed {
+                    t_hi = $limit[..$n]
+                        .iter()
+                        .copied()
+                        .fold(f32::NEG_INFINITY, f32::max);
+                }
+            } else {
+                let node = &nodes[$child as usize];
+                let (mut mask, near) = frustum.intersect4(&node.bounds, t_lo, t_hi);
+                let mut rays_of = [$lanes; 4];
+                let mut l = mask;
+                while l != 0 {
+                    let c = l.trailing_zeros() as usize;
+                    l &= l - 1;
+                    if node.count[c] > 0 {
+                        // Which rays enter the leaf: their own box tests.
+                        // SAFETY: only expanded inside functions with AVX enabled.
+                        rays_of[c] = unsafe { lanes8.enter_avx(&node.bounds, c, &$limit) } & $lanes;
+                        if rays_of[c] == 0 {
+                            mask &= !(1 << c);
+                        }
+                    }
+                }
+                if mask != 0 {
+                    // Entered lanes, sorted by entry bound (at most four).
+                    let mut order = [0usize; 4];
+                    let mut k = 0;
+                    let mut m = mask;
+                    while m != 0 {
+                        let c = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let mut j = k;
+                        while j > 0 && near[order[j - 1]] > near[c] {
+                            order[j] = order[j - 1];
+                            j -= 1;
+                        }
+                        order[j] = c;
+                        k += 1;
+                    }
+                    for &c in order[1..k].iter().rev() {
+                        stack.push((node.child[c], node.count[c], rays_of[c], near[c]));
+                    }
+                    let c = order[0];
+                    ($child, $count, $lanes) = (node.child[c], node.count[c], rays_of[c]);
+                    continue;
+                }
+            }
+            loop {
+                let Some((c, k, l, near)) = stack.pop() else {
+                    break 'walk;
+                };
+                if near <= t_hi {
+                    ($child, $count, $lanes) = (c, k, l);
+                    break;
+                }
+            }
+        }
+    }};
 }
 
 /// What a ray hit.
@@ -225,16 +308,22 @@ impl<'a> Tracer<'a> {
         let mut t_best = t_max;
         let d = ray.direction;
         let boxes = RayBoxes::new(ray.origin, ray.direction);
-        self.traverse_triangles(ray, &boxes, t_min, &mut t_best, |block, lane, k, t, u, v| {
-            if cull {
-                let (_, e1, e2) = block.get(lane);
-                if e1.cross(e2).dot(d) > 0.0 {
-                    return false;
+        self.traverse_triangles(
+            ray,
+            &boxes,
+            t_min,
+            &mut t_best,
+            |block, lane, k, t, u, v| {
+                if cull {
+                    let (_, e1, e2) = block.get(lane);
+                    if e1.cross(e2).dot(d) > 0.0 {
+                        return false;
+                    }
                 }
-            }
-            best = Some((t, Hit::Triangle { index: k, u, v }));
-            true
-        });
+                best = Some((t, Hit::Triangle { index: k, u, v }));
+                true
+            },
+        );
         self.analytic_hit(ray, &boxes, t_min, t_best, best, cull)
     }
 
@@ -250,23 +339,27 @@ impl<'a> Tracer<'a> {
         mut best: Option<(f32, Hit)>,
         cull: bool,
     ) -> Option<(f32, HitRef)> {
+        if self.spheres.is_empty() && self.planes.is_empty() {
+            return best.map(|(t, h)| (t, HitRef(h)));
+        }
         let d = ray.direction;
-        self.sphere_bvh.traverse_with(boxes, t_min, t_best, |i, t_limit| {
-            let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
-            // Culling keeps only where the ray enters a sphere (its front face),
-            // as the rasterizer does with the tessellation's back faces.
-            let hit = if cull {
-                ray.intersect_sphere_front(c, r, t_min, *t_limit)
-            } else {
-                ray.intersect_sphere(c, r, t_min, *t_limit)
-            };
-            if let Some(t) = hit {
-                *t_limit = t;
-                t_best = t;
-                best = Some((t, Hit::Sphere { index: i }));
-            }
-            false
-        });
+        self.sphere_bvh
+            .traverse_with(boxes, t_min, t_best, |i, t_limit| {
+                let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
+                // Culling keeps only where the ray enters a sphere (its front face),
+                // as the rasterizer does with the tessellation's back faces.
+                let hit = if cull {
+                    ray.intersect_sphere_front(c, r, t_min, *t_limit)
+                } else {
+                    ray.intersect_sphere(c, r, t_min, *t_limit)
+                };
+                if let Some(t) = hit {
+                    *t_limit = t;
+                    t_best = t;
+                    best = Some((t, Hit::Sphere { index: i }));
+                }
+                false
+            });
         for (i, p) in self.planes.iter().enumerate() {
             let (point, normal) = (p.a, p.b);
             if cull && normal.dot(d) > 0.0 {
@@ -325,20 +418,20 @@ impl<'a> Tracer<'a> {
     fn closest_hits_packet(
         &self,
         frustum: &Frustum,
+        lanes: &Rays8,
         rays: &[Ray],
-        t_min: &[f32],
         t_max: &[f32],
         cull: bool,
     ) -> [Option<(f32, HitRef)>; PACKET] {
         #[cfg(target_arch = "x86_64")]
         if self.avx {
             // SAFETY: `avx` is set only when the CPU has AVX.
-            return unsafe { self.closest_hits_packet_avx(frustum, rays, t_min, t_max, cull) };
+            return unsafe { self.closest_hits_packet_avx(frustum, lanes, rays, t_max, cull) };
         }
         let _ = frustum;
         let mut out = [None; PACKET];
         for (r, ray) in rays.iter().enumerate() {
-            out[r] = self.closest_hit(ray, t_min[r], t_max[r], cull);
+            out[r] = self.closest_hit(ray, lanes.t_min[r], t_max[r], cull);
         }
         out
     }
@@ -356,157 +449,162 @@ impl<'a> Tracer<'a> {
     unsafe fn closest_hits_packet_avx(
         &self,
         frustum: &Frustum,
+        lanes8: &Rays8,
         rays: &[Ray],
-        t_min: &[f32],
         t_max: &[f32],
         cull: bool,
     ) -> [Option<(f32, HitRef)>; PACKET] {
         let n = rays.len();
-        debug_assert!(n <= PACKET && n == t_min.len() && n == t_max.len());
+        debug_assert!(n <= PACKET && n == t_max.len());
+        let t_min = &lanes8.t_min;
         let mut limit = [0.0f32; PACKET];
-        limit[..n].copy_from_slice(t_max);
+        for r in 0..n {
+            limit[r] = t_max[r];
+        }
         let mut best: [Option<(f32, Hit)>; PACKET] = [None; PACKET];
-        let lanes8 = Rays8::new(frustum, rays, t_min);
-        let nodes = &self.triangle_nodes;
-        let t_lo = t_min.iter().copied().fold(f32::INFINITY, f32::min);
-        let mut t_hi = t_max.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        // (node or first block, triangle count or 0, rays, entry bound)
-        let mut stack: Stack<(u32, u32, u32, f32), 256> = Stack::new();
+        let t_lo = t_min[..n].iter().copied().fold(f32::INFINITY, f32::min);
         let all = (1u32 << n) - 1;
-        let (mut child, mut count, mut lanes) = (0u32, 0u32, all);
-        'walk: loop {
-            if count > 0 {
-                let mut changed = false;
-                let blocks = count.div_ceil(4);
-                if count * 6 < lanes.count_ones() * blocks * 5 {
-                    // Eight rays against one triangle at a time, in leaf order.
-                    for k in 0..count {
-                        let b = (child + k / 4) as usize;
-                        let lane = (k % 4) as usize;
-                        let block = &self.blocks[b];
-                        let (p0, e1, e2) = block.get(lane);
-                        // SAFETY: AVX is enabled in this function.
-                        let (mask, t, u, v) = unsafe { lanes8.triangle_avx(p0, e1, e2, &limit) };
-                        let mut hits = mask & lanes;
-                        if hits == 0 {
-                            continue;
-                        }
-                        let normal = e1.cross(e2);
-                        let index = self.block_first[b] + lane as u32;
-                        while hits != 0 {
-                            let r = hits.trailing_zeros() as usize;
-                            hits &= hits - 1;
-                            if cull && normal.dot(rays[r].direction) > 0.0 {
+        if !self.triangle_nodes.is_empty() {
+            packet_walk!(
+                &self.triangle_nodes,
+                frustum,
+                lanes8,
+                limit,
+                n,
+                all,
+                t_lo,
+                |child, count, lanes| {
+                    let mut changed = false;
+                    let blocks = count.div_ceil(4);
+                    if count * 6 < lanes.count_ones() * blocks * 5 {
+                        // Eight rays against one triangle at a time, in leaf order.
+                        for k in 0..count {
+                            let b = (child + k / 4) as usize;
+                            let lane = (k % 4) as usize;
+                            let block = &self.blocks[b];
+                            let (p0, e1, e2) = block.get(lane);
+                            // SAFETY: AVX is enabled in this function.
+                            let (mask, t, u, v) =
+                                unsafe { lanes8.triangle_avx(p0, e1, e2, &limit) };
+                            let mut hits = mask & lanes;
+                            if hits == 0 {
                                 continue;
                             }
-                            best[r] = Some((
-                                t[r],
-                                Hit::Triangle {
-                                    index,
-                                    u: u[r],
-                                    v: v[r],
-                                },
-                            ));
-                            limit[r] = t[r];
-                            changed = true;
+                            let normal = e1.cross(e2);
+                            let index = self.block_first[b] + lane as u32;
+                            while hits != 0 {
+                                let r = hits.trailing_zeros() as usize;
+                                hits &= hits - 1;
+                                if cull && normal.dot(rays[r].direction) > 0.0 {
+                                    continue;
+                                }
+                                best[r] = Some((
+                                    t[r],
+                                    Hit::Triangle {
+                                        index,
+                                        u: u[r],
+                                        v: v[r],
+                                    },
+                                ));
+                                limit[r] = t[r];
+                                changed = true;
+                            }
+                        }
+                    } else {
+                        let mut m = lanes;
+                        while m != 0 {
+                            let r = m.trailing_zeros() as usize;
+                            m &= m - 1;
+                            let (ray, d) = (&rays[r], rays[r].direction);
+                            for b in child..child + blocks {
+                                let block = &self.blocks[b as usize];
+                                let h = block.intersect(ray, t_min[r], limit[r]);
+                                let mut hits = h.mask;
+                                while hits != 0 {
+                                    let lane = hits.trailing_zeros() as usize;
+                                    hits &= hits - 1;
+                                    let t = h.t[lane];
+                                    if t >= limit[r] {
+                                        continue;
+                                    }
+                                    if cull {
+                                        let (_, e1, e2) = block.get(lane);
+                                        if e1.cross(e2).dot(d) > 0.0 {
+                                            continue;
+                                        }
+                                    }
+                                    let k = self.block_first[b as usize] + lane as u32;
+                                    best[r] = Some((
+                                        t,
+                                        Hit::Triangle {
+                                            index: k,
+                                            u: h.u[lane],
+                                            v: h.v[lane],
+                                        },
+                                    ));
+                                    limit[r] = t;
+                                    changed = true;
+                                }
+                            }
                         }
                     }
-                } else {
+                    changed
+                }
+            );
+        }
+        if !self.sphere_bvh.nodes.is_empty() {
+            let order = &self.sphere_bvh.order;
+            packet_walk!(
+                &self.sphere_bvh.nodes,
+                frustum,
+                lanes8,
+                limit,
+                n,
+                all,
+                t_lo,
+                |child, count, lanes| {
+                    let mut changed = false;
                     let mut m = lanes;
                     while m != 0 {
                         let r = m.trailing_zeros() as usize;
                         m &= m - 1;
-                        let (ray, d) = (&rays[r], rays[r].direction);
-                        for b in child..child + blocks {
-                            let block = &self.blocks[b as usize];
-                            let h = block.intersect(ray, t_min[r], limit[r]);
-                            let mut hits = h.mask;
-                            while hits != 0 {
-                                let lane = hits.trailing_zeros() as usize;
-                                hits &= hits - 1;
-                                let t = h.t[lane];
-                                if t >= limit[r] {
-                                    continue;
-                                }
-                                if cull {
-                                    let (_, e1, e2) = block.get(lane);
-                                    if e1.cross(e2).dot(d) > 0.0 {
-                                        continue;
-                                    }
-                                }
-                                let k = self.block_first[b as usize] + lane as u32;
-                                best[r] = Some((
-                                    t,
-                                    Hit::Triangle {
-                                        index: k,
-                                        u: h.u[lane],
-                                        v: h.v[lane],
-                                    },
-                                ));
+                        let ray = &rays[r];
+                        for k in child..child + count {
+                            let i = order[k as usize];
+                            let (c, radius) =
+                                (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
+                            // As in `analytic_hit`: culling keeps the front face only.
+                            let hit = if cull {
+                                ray.intersect_sphere_front(c, radius, t_min[r], limit[r])
+                            } else {
+                                ray.intersect_sphere(c, radius, t_min[r], limit[r])
+                            };
+                            if let Some(t) = hit {
                                 limit[r] = t;
+                                best[r] = Some((t, Hit::Sphere { index: i }));
                                 changed = true;
                             }
                         }
                     }
+                    changed
                 }
-                if changed {
-                    t_hi = limit[..n].iter().copied().fold(f32::NEG_INFINITY, f32::max);
-                }
-            } else {
-                let node = &nodes[child as usize];
-                let (mut mask, near) = frustum.intersect4(&node.bounds, t_lo, t_hi);
-                let mut rays_of = [lanes; 4];
-                let mut l = mask;
-                while l != 0 {
-                    let c = l.trailing_zeros() as usize;
-                    l &= l - 1;
-                    if node.count[c] > 0 {
-                        // Which rays enter the leaf: their own box tests.
-                        // SAFETY: AVX is enabled in this function.
-                        rays_of[c] = unsafe { lanes8.enter_avx(&node.bounds, c, &limit) } & lanes;
-                        if rays_of[c] == 0 {
-                            mask &= !(1 << c);
-                        }
-                    }
-                }
-                if mask != 0 {
-                    // Entered lanes, sorted by entry bound (at most four).
-                    let mut order = [0usize; 4];
-                    let mut k = 0;
-                    let mut m = mask;
-                    while m != 0 {
-                        let c = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        let mut j = k;
-                        while j > 0 && near[order[j - 1]] > near[c] {
-                            order[j] = order[j - 1];
-                            j -= 1;
-                        }
-                        order[j] = c;
-                        k += 1;
-                    }
-                    for &c in order[1..k].iter().rev() {
-                        stack.push((node.child[c], node.count[c], rays_of[c], near[c]));
-                    }
-                    let c = order[0];
-                    (child, count, lanes) = (node.child[c], node.count[c], rays_of[c]);
-                    continue;
-                }
-            }
-            loop {
-                let Some((c, k, l, near)) = stack.pop() else {
-                    break 'walk;
-                };
-                if near <= t_hi {
-                    (child, count, lanes) = (c, k, l);
-                    break;
-                }
-            }
+            );
         }
         let mut out = [None; PACKET];
         for r in 0..n {
-            let boxes = RayBoxes::new(rays[r].origin, rays[r].direction);
-            out[r] = self.analytic_hit(&rays[r], &boxes, t_min[r], limit[r], best[r], cull);
+            // The planes, after the triangles and spheres, as in `analytic_hit`.
+            let d = rays[r].direction;
+            for (i, p) in self.planes.iter().enumerate() {
+                let (point, normal) = (p.a, p.b);
+                if cull && normal.dot(d) > 0.0 {
+                    continue;
+                }
+                if let Some(t) = rays[r].intersect_plane(point, normal, t_min[r], limit[r]) {
+                    limit[r] = t;
+                    best[r] = Some((t, Hit::Plane { index: i as u32 }));
+                }
+            }
+            out[r] = best[r].map(|(t, h)| (t, HitRef(h)));
         }
         out
     }
@@ -530,11 +628,12 @@ impl<'a> Tracer<'a> {
         if blocked {
             return true;
         }
-        self.sphere_bvh.traverse_with(&boxes, 0.0, t_max, |i, limit| {
-            let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
-            blocked = ray.intersect_sphere(c, r, 0.0, *limit).is_some();
-            blocked
-        });
+        self.sphere_bvh
+            .traverse_with(&boxes, 0.0, t_max, |i, limit| {
+                let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
+                blocked = ray.intersect_sphere(c, r, 0.0, *limit).is_some();
+                blocked
+            });
         if blocked {
             return true;
         }
@@ -873,24 +972,23 @@ impl Context<'_> {
         let tracer = self.tracer;
         let cull = tracer.cull_backfaces;
         let origin = primaries[members[0]].ray.origin;
-        let frustum = if tracer.triangle_nodes.is_empty()
-            || members.iter().any(|&i| primaries[i].ray.origin != origin)
-        {
-            None
-        } else {
-            Frustum::new(origin, members.iter().map(|&i| primaries[i].ray.direction))
-        };
-        match frustum {
-            Some(f) => {
-                let n = members.len();
-                let mut rays = [Ray::new(origin, Vec3::X); PACKET];
-                let (mut t_min, mut t_max) = ([0.0; PACKET], [0.0; PACKET]);
-                for (r, &i) in members.iter().enumerate() {
-                    (rays[r], t_min[r], t_max[r]) =
-                        (primaries[i].ray, primaries[i].t_min, primaries[i].t_max);
-                }
-                let hits =
-                    tracer.closest_hits_packet(&f, &rays[..n], &t_min[..n], &t_max[..n], cull);
+        let n = members.len();
+        let mut rays = [Ray::new(origin, Vec3::X); PACKET];
+        let (mut t_min, mut t_max) = ([0.0; PACKET], [0.0; PACKET]);
+        for (r, &i) in members.iter().enumerate() {
+            (rays[r], t_min[r], t_max[r]) =
+                (primaries[i].ray, primaries[i].t_min, primaries[i].t_max);
+        }
+        let mut lanes = None;
+        if tracer.avx && !(tracer.triangle_nodes.is_empty() && tracer.sphere_bvh.nodes.is_empty()) {
+            let mut l = Rays8::new(&rays[..n], &t_min[..n]);
+            if let Some(f) = l.frustum(n) {
+                lanes = Some((l, f));
+            }
+        }
+        match lanes {
+            Some((l, f)) => {
+                let hits = tracer.closest_hits_packet(&f, &l, &rays[..n], &t_max[..n], cull);
                 for (&i, hit) in members.iter().zip(hits) {
                     primaries[i].hit = hit;
                 }
@@ -911,6 +1009,9 @@ impl Context<'_> {
         mut record: Option<&mut SampleRecord>,
         term: Option<&mut TermSample>,
     ) -> Rgb {
+        if p.hit.is_none() && record.is_none() && term.is_none() {
+            return self.tracer.scene.image.background;
+        }
         let (ray, x, y) = (p.ray, p.x, p.y);
         let value = match self.radiance_of(
             &ray,

@@ -36,37 +36,17 @@ pub(crate) struct Frustum {
 impl Frustum {
     /// The bounds of rays from `origin` along `directions`, or `None` unless
     /// every reciprocal direction is finite and they agree in sign per axis.
+    #[cfg(test)]
     pub(crate) fn new(origin: Vec3, directions: impl IntoIterator<Item = Vec3>) -> Option<Self> {
-        let mut lo = Vec3::INFINITY;
-        let mut hi = Vec3::NEG_INFINITY;
-        let mut negative: Option<[bool; 3]> = None;
-        for d in directions {
-            // The same reciprocal as the rays' own box tests (`RayBoxes::new`).
-            let inv = d.recip();
-            if !inv.is_finite() {
-                return None;
-            }
-            let sign = [
-                inv.x.is_sign_negative(),
-                inv.y.is_sign_negative(),
-                inv.z.is_sign_negative(),
-            ];
-            if *negative.get_or_insert(sign) != sign {
-                return None;
-            }
-            lo = lo.min(inv);
-            hi = hi.max(inv);
+        let rays: Vec<crate::math::Ray> = directions
+            .into_iter()
+            .map(|d| crate::math::Ray::new(origin, d))
+            .collect();
+        if rays.is_empty() || rays.len() > PACKET {
+            return None;
         }
-        let negative = negative?;
-        let row = |axis: usize| if negative[axis] { axis + 3 } else { axis };
-        let near_row = [row(0), row(1), row(2)];
-        Some(Frustum {
-            origin: origin.into(),
-            inv_lo: lo.into(),
-            inv_hi: hi.into(),
-            near_row,
-            far_row: near_row.map(|r| if r >= 3 { r - 3 } else { r + 3 }),
-        })
+        let t_min = vec![0.0; rays.len()];
+        Rays8::new(&rays, &t_min).frustum(rays.len())
     }
 
     /// A lower bound of every ray's entry distance into each of four boxes,
@@ -157,19 +137,19 @@ pub(crate) struct Rays8 {
 }
 
 impl Rays8 {
-    /// The lanes of `rays` (at most [`PACKET`]), each with its `t_min`, for a
-    /// packet whose signs `frustum` has checked.
-    pub(crate) fn new(frustum: &Frustum, rays: &[crate::math::Ray], t_min: &[f32]) -> Self {
+    /// The lanes of `rays` (one to [`PACKET`]), each with its `t_min`.
+    pub(crate) fn new(rays: &[crate::math::Ray], t_min: &[f32]) -> Self {
         let mut r = Rays8 {
             o: [[0.0; PACKET]; 3],
             d: [[0.0; PACKET]; 3],
             inv: [[0.0; PACKET]; 3],
             t_min: [0.0; PACKET],
-            near_row: frustum.near_row,
-            far_row: frustum.far_row,
+            near_row: [0, 1, 2],
+            far_row: [3, 4, 5],
         };
         for lane in 0..PACKET {
             let k = lane.min(rays.len() - 1);
+            // The same reciprocal as the rays' own box tests (`RayBoxes::new`).
             let inv = rays[k].direction.recip();
             for axis in 0..3 {
                 r.o[axis][lane] = rays[k].origin[axis];
@@ -179,6 +159,38 @@ impl Rays8 {
             r.t_min[lane] = t_min[k];
         }
         r
+    }
+
+    /// The interval bounds of the first `n` lanes, or `None` unless they
+    /// share their origin and every reciprocal direction is finite, with the
+    /// same sign per axis; also sets the lanes' near and far rows.
+    pub(crate) fn frustum(&mut self, n: usize) -> Option<Frustum> {
+        let mut f = Frustum {
+            origin: [self.o[0][0], self.o[1][0], self.o[2][0]],
+            inv_lo: [0.0; 3],
+            inv_hi: [0.0; 3],
+            near_row: [0; 3],
+            far_row: [0; 3],
+        };
+        for axis in 0..3 {
+            let inv = &self.inv[axis][..n];
+            let o = &self.o[axis][..n];
+            let negative = inv[0].is_sign_negative();
+            if o.iter().any(|&x| x.to_bits() != f.origin[axis].to_bits())
+                || inv
+                    .iter()
+                    .any(|&x| !x.is_finite() || x.is_sign_negative() != negative)
+            {
+                return None;
+            }
+            f.inv_lo[axis] = inv.iter().copied().fold(f32::INFINITY, f32::min);
+            f.inv_hi[axis] = inv.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            f.near_row[axis] = if negative { axis + 3 } else { axis };
+            f.far_row[axis] = if negative { axis } else { axis + 3 };
+        }
+        self.near_row = f.near_row;
+        self.far_row = f.far_row;
+        Some(f)
     }
 
     /// The ray of `lane`.
@@ -423,7 +435,9 @@ mod tests {
             let dirs = packet(Vec3::from(base), &jitter);
             let f = Frustum::new(Vec3::from(o), dirs.iter().copied()).expect("same signs");
             let rays: Vec<crate::math::Ray> = dirs.iter().map(|&d| crate::math::Ray::new(Vec3::from(o), d)).collect();
-            let r = Rays8::new(&f, &rays, &t_min[..rays.len()]);
+            let mut r = Rays8::new(&rays, &t_min[..rays.len()]);
+            prop_assert!(r.frustum(rays.len()).is_some());
+            let _ = f;
             for c in 0..4 {
                 // SAFETY: AVX was detected above.
                 let m = unsafe { r.enter_avx(&rows, c, &limit) };
@@ -448,8 +462,12 @@ mod tests {
         let o = Vec3::ZERO;
         assert!(Frustum::new(o, [Vec3::new(0.6, 0.8, 0.0)]).is_none());
         assert!(Frustum::new(o, [Vec3::new(0.6, 0.0, 0.8), Vec3::new(0.6, -0.0, 0.8)]).is_none());
-        assert!(Frustum::new(o, [Vec3::new(0.6, 0.48, 0.64), Vec3::new(-0.6, 0.48, 0.64)]).is_none());
-        assert!(Frustum::new(o, [Vec3::new(0.6, 0.48, 0.64), Vec3::new(0.48, 0.6, 0.64)]).is_some());
+        assert!(
+            Frustum::new(o, [Vec3::new(0.6, 0.48, 0.64), Vec3::new(-0.6, 0.48, 0.64)]).is_none()
+        );
+        assert!(
+            Frustum::new(o, [Vec3::new(0.6, 0.48, 0.64), Vec3::new(0.48, 0.6, 0.64)]).is_some()
+        );
         assert!(Frustum::new(o, std::iter::empty()).is_none());
     }
 }

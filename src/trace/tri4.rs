@@ -125,7 +125,10 @@ impl Tri4 {
             );
             let zero = _mm_setzero_ps();
             let one = _mm_set1_ps(1.0);
-            let mut ok = _mm_and_ps(usable, _mm_and_ps(_mm_cmpge_ps(u, zero), _mm_cmple_ps(u, one)));
+            let mut ok = _mm_and_ps(
+                usable,
+                _mm_and_ps(_mm_cmpge_ps(u, zero), _mm_cmple_ps(u, one)),
+            );
             // qv = tv × e1
             let qvx = _mm_sub_ps(_mm_mul_ps(tvy, e1z), _mm_mul_ps(e1y, tvz));
             let qvy = _mm_sub_ps(_mm_mul_ps(tvz, e1x), _mm_mul_ps(e1z, tvx));
