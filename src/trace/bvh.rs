@@ -252,6 +252,33 @@ pub(crate) fn traverse_leaves(
     boxes: &RayBoxes,
     t_min: f32,
     t_max: &mut f32,
+    leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+) {
+    traverse::<true>(nodes, boxes, t_min, t_max, leaf)
+}
+
+/// [`traverse_leaves`] for any-hit queries whose leaves never shrink
+/// `t_max`: the leaves visited are then the same in any order, so children
+/// are taken in lane order, unsorted (the answer is the same; only the work
+/// before the first blocker differs).
+#[inline]
+pub(crate) fn traverse_leaves_unordered(
+    nodes: &[Node],
+    boxes: &RayBoxes,
+    t_min: f32,
+    t_max: f32,
+    mut leaf: impl FnMut(u32, u32) -> bool,
+) {
+    let mut t_max = t_max;
+    traverse::<false>(nodes, boxes, t_min, &mut t_max, |c, k, _| leaf(c, k))
+}
+
+#[inline]
+fn traverse<const SORTED: bool>(
+    nodes: &[Node],
+    boxes: &RayBoxes,
+    t_min: f32,
+    t_max: &mut f32,
     mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
 ) {
     if nodes.is_empty() {
@@ -268,6 +295,18 @@ pub(crate) fn traverse_leaves(
         } else {
             let node = &nodes[child as usize];
             let (mask, near) = boxes.intersect4(&node.bounds, t_min, *t_max);
+            if mask != 0 && !SORTED {
+                let first = mask.trailing_zeros() as usize;
+                let mut m = mask & (mask - 1);
+                while m != 0 {
+                    let lane = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    stack.push((node.child[lane], node.count[lane], near[lane]));
+                }
+                child = node.child[first];
+                count = node.count[first];
+                continue;
+            }
             if mask != 0 {
                 // Entered lanes, sorted by entry distance (at most four).
                 let mut lanes = [0usize; 4];

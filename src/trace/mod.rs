@@ -30,7 +30,7 @@ use crate::math::{Aabb, Ray, Rgb};
 use crate::scene::{
     Material, Mesh, Scene, Shading, Shape, ShapeHit, SurfaceGeometry, TriangleRanges, View,
 };
-use bvh::{Bvh, Node, traverse_leaves};
+use bvh::{Bvh, Node, traverse_leaves, traverse_leaves_unordered};
 use glam::Vec3;
 use packet::{Frustum, PACKET, Rays8};
 use rayon::prelude::*;
@@ -611,29 +611,30 @@ impl<'a> Tracer<'a> {
 
     /// Whether anything blocks the segment from `origin` along `direction` up to `t_max`.
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        let mut limit = t_max;
         let boxes = RayBoxes::new(ray.origin, ray.direction);
         let mut blocked = false;
-        traverse_leaves(
-            &self.triangle_nodes,
-            &boxes,
-            0.0,
-            &mut limit,
-            |first, count, limit| {
-                blocked = (first..first + count.div_ceil(4))
-                    .any(|b| self.blocks[b as usize].intersect(ray, 0.0, *limit).mask != 0);
-                blocked
-            },
-        );
+        traverse_leaves_unordered(&self.triangle_nodes, &boxes, 0.0, t_max, |first, count| {
+            blocked = (first..first + count.div_ceil(4))
+                .any(|b| self.blocks[b as usize].intersect(ray, 0.0, t_max).mask != 0);
+            blocked
+        });
         if blocked {
             return true;
         }
-        self.sphere_bvh
-            .traverse_with(&boxes, 0.0, t_max, |i, limit| {
-                let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
-                blocked = ray.intersect_sphere(c, r, 0.0, *limit).is_some();
+        let order = &self.sphere_bvh.order;
+        traverse_leaves_unordered(
+            &self.sphere_bvh.nodes,
+            &boxes,
+            0.0,
+            t_max,
+            |first, count| {
+                blocked = (first..first + count).any(|k| {
+                    let s = &self.spheres[order[k as usize] as usize];
+                    ray.intersect_sphere(s.a, s.b.x, 0.0, t_max).is_some()
+                });
                 blocked
-            });
+            },
+        );
         if blocked {
             return true;
         }
@@ -971,23 +972,25 @@ impl Context<'_> {
     fn trace_packet(&self, primaries: &mut [Primary], members: &[usize]) {
         let tracer = self.tracer;
         let cull = tracer.cull_backfaces;
-        let origin = primaries[members[0]].ray.origin;
         let n = members.len();
-        let mut rays = [Ray::new(origin, Vec3::X); PACKET];
-        let (mut t_min, mut t_max) = ([0.0; PACKET], [0.0; PACKET]);
-        for (r, &i) in members.iter().enumerate() {
-            (rays[r], t_min[r], t_max[r]) =
-                (primaries[i].ray, primaries[i].t_min, primaries[i].t_max);
-        }
         let mut lanes = None;
         if tracer.avx && !(tracer.triangle_nodes.is_empty() && tracer.sphere_bvh.nodes.is_empty()) {
-            let mut l = Rays8::new(&rays[..n], &t_min[..n]);
-            if let Some(f) = l.frustum(n) {
+            let mut l = Rays8::gather(n, |k| {
+                let p = &primaries[members[k]];
+                (p.ray, p.t_min)
+            });
+            if let Some(f) = l.frustum() {
                 lanes = Some((l, f));
             }
         }
         match lanes {
             Some((l, f)) => {
+                let origin = primaries[members[0]].ray.origin;
+                let mut rays = [Ray::new(origin, Vec3::X); PACKET];
+                let mut t_max = [0.0; PACKET];
+                for (r, &i) in members.iter().enumerate() {
+                    (rays[r], t_max[r]) = (primaries[i].ray, primaries[i].t_max);
+                }
                 let hits = tracer.closest_hits_packet(&f, &l, &rays[..n], &t_max[..n], cull);
                 for (&i, hit) in members.iter().zip(hits) {
                     primaries[i].hit = hit;

@@ -46,7 +46,7 @@ impl Frustum {
             return None;
         }
         let t_min = vec![0.0; rays.len()];
-        Rays8::new(&rays, &t_min).frustum(rays.len())
+        Rays8::new(&rays, &t_min).frustum()
     }
 
     /// A lower bound of every ray's entry distance into each of four boxes,
@@ -138,7 +138,15 @@ pub(crate) struct Rays8 {
 
 impl Rays8 {
     /// The lanes of `rays` (one to [`PACKET`]), each with its `t_min`.
+    #[cfg(test)]
     pub(crate) fn new(rays: &[crate::math::Ray], t_min: &[f32]) -> Self {
+        Self::gather(rays.len(), |k| (rays[k], t_min[k]))
+    }
+
+    /// The lanes of rays `0..n` (one to [`PACKET`]) as `ray(k)` gives them
+    /// (the ray and its `t_min`).
+    #[inline]
+    pub(crate) fn gather(n: usize, ray: impl Fn(usize) -> (crate::math::Ray, f32)) -> Self {
         let mut r = Rays8 {
             o: [[0.0; PACKET]; 3],
             d: [[0.0; PACKET]; 3],
@@ -148,15 +156,18 @@ impl Rays8 {
             far_row: [3, 4, 5],
         };
         for lane in 0..PACKET {
-            let k = lane.min(rays.len() - 1);
-            // The same reciprocal as the rays' own box tests (`RayBoxes::new`).
-            let inv = rays[k].direction.recip();
+            let (ray, t_min) = ray(lane.min(n - 1));
             for axis in 0..3 {
-                r.o[axis][lane] = rays[k].origin[axis];
-                r.d[axis][lane] = rays[k].direction[axis];
-                r.inv[axis][lane] = inv[axis];
+                r.o[axis][lane] = ray.origin[axis];
+                r.d[axis][lane] = ray.direction[axis];
             }
-            r.t_min[lane] = t_min[k];
+            r.t_min[lane] = t_min;
+        }
+        // The same reciprocal as the rays' own box tests (`RayBoxes::new`).
+        for axis in 0..3 {
+            for lane in 0..PACKET {
+                r.inv[axis][lane] = 1.0 / r.d[axis][lane];
+            }
         }
         r
     }
@@ -164,7 +175,7 @@ impl Rays8 {
     /// The interval bounds of the first `n` lanes, or `None` unless they
     /// share their origin and every reciprocal direction is finite, with the
     /// same sign per axis; also sets the lanes' near and far rows.
-    pub(crate) fn frustum(&mut self, n: usize) -> Option<Frustum> {
+    pub(crate) fn frustum(&mut self) -> Option<Frustum> {
         let mut f = Frustum {
             origin: [self.o[0][0], self.o[1][0], self.o[2][0]],
             inv_lo: [0.0; 3],
@@ -172,19 +183,26 @@ impl Rays8 {
             near_row: [0; 3],
             far_row: [0; 3],
         };
+        // Lanes past the packet's rays repeat its last one, so all eight
+        // lanes give the same answer as the rays alone.
         for axis in 0..3 {
-            let inv = &self.inv[axis][..n];
-            let o = &self.o[axis][..n];
+            let (inv, o) = (&self.inv[axis], &self.o[axis]);
             let negative = inv[0].is_sign_negative();
-            if o.iter().any(|&x| x.to_bits() != f.origin[axis].to_bits())
-                || inv
-                    .iter()
-                    .any(|&x| !x.is_finite() || x.is_sign_negative() != negative)
-            {
+            let (mut lo, mut hi) = (inv[0], inv[0]);
+            let mut ok = true;
+            for lane in 0..PACKET {
+                let x = inv[lane];
+                ok &= x.is_finite()
+                    & (x.is_sign_negative() == negative)
+                    & (o[lane].to_bits() == f.origin[axis].to_bits());
+                lo = if x < lo { x } else { lo };
+                hi = if x > hi { x } else { hi };
+            }
+            if !ok {
                 return None;
             }
-            f.inv_lo[axis] = inv.iter().copied().fold(f32::INFINITY, f32::min);
-            f.inv_hi[axis] = inv.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            f.inv_lo[axis] = lo;
+            f.inv_hi[axis] = hi;
             f.near_row[axis] = if negative { axis + 3 } else { axis };
             f.far_row[axis] = if negative { axis } else { axis + 3 };
         }
@@ -436,7 +454,7 @@ mod tests {
             let f = Frustum::new(Vec3::from(o), dirs.iter().copied()).expect("same signs");
             let rays: Vec<crate::math::Ray> = dirs.iter().map(|&d| crate::math::Ray::new(Vec3::from(o), d)).collect();
             let mut r = Rays8::new(&rays, &t_min[..rays.len()]);
-            prop_assert!(r.frustum(rays.len()).is_some());
+            prop_assert!(r.frustum().is_some());
             let _ = f;
             for c in 0..4 {
                 // SAFETY: AVX was detected above.
