@@ -458,6 +458,8 @@ impl<'a> Tracer<'a> {
         debug_assert!(n <= PACKET && n == t_max.len());
         let t_min = &lanes8.t_min;
         let mut limit = [0.0f32; PACKET];
+        // Eight moves: a `copy_from_slice` here became a call to `memcpy`.
+        #[allow(clippy::manual_memcpy)]
         for r in 0..n {
             limit[r] = t_max[r];
         }
@@ -973,35 +975,26 @@ impl Context<'_> {
         let tracer = self.tracer;
         let cull = tracer.cull_backfaces;
         let n = members.len();
-        let mut lanes = None;
         if tracer.avx && !(tracer.triangle_nodes.is_empty() && tracer.sphere_bvh.nodes.is_empty()) {
-            let mut l = Rays8::gather(n, |k| {
-                let p = &primaries[members[k]];
-                (p.ray, p.t_min)
-            });
-            if let Some(f) = l.frustum() {
-                lanes = Some((l, f));
+            let origin = primaries[members[0]].ray.origin;
+            let mut rays = [Ray::new(origin, Vec3::X); PACKET];
+            let (mut t_min, mut t_max) = ([0.0; PACKET], [0.0; PACKET]);
+            for (r, &i) in members.iter().enumerate() {
+                let p = &primaries[i];
+                (rays[r], t_min[r], t_max[r]) = (p.ray, p.t_min, p.t_max);
             }
-        }
-        match lanes {
-            Some((l, f)) => {
-                let origin = primaries[members[0]].ray.origin;
-                let mut rays = [Ray::new(origin, Vec3::X); PACKET];
-                let mut t_max = [0.0; PACKET];
-                for (r, &i) in members.iter().enumerate() {
-                    (rays[r], t_max[r]) = (primaries[i].ray, primaries[i].t_max);
-                }
-                let hits = tracer.closest_hits_packet(&f, &l, &rays[..n], &t_max[..n], cull);
+            let mut lanes = Rays8::gather(n, |k| (rays[k], t_min[k]));
+            if let Some(f) = lanes.frustum() {
+                let hits = tracer.closest_hits_packet(&f, &lanes, &rays[..n], &t_max[..n], cull);
                 for (&i, hit) in members.iter().zip(hits) {
                     primaries[i].hit = hit;
                 }
+                return;
             }
-            None => {
-                for &i in members {
-                    let p = &mut primaries[i];
-                    p.hit = tracer.closest_hit(&p.ray, p.t_min, p.t_max, cull);
-                }
-            }
+        }
+        for &i in members {
+            let p = &mut primaries[i];
+            p.hit = tracer.closest_hit(&p.ray, p.t_min, p.t_max, cull);
         }
     }
 

@@ -223,10 +223,10 @@ impl Rays8 {
     #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
     pub(crate) fn enter_scalar(&self, boxes: &Boxes4, c: usize, limit: &[f32; PACKET]) -> u32 {
         let mut mask = 0;
-        for lane in 0..PACKET {
+        for (lane, (&t_min, &t_max)) in self.t_min.iter().zip(limit).enumerate() {
             let ray = self.ray(lane);
             let rb = super::simd4::RayBoxes::new(ray.origin, ray.direction);
-            let (m, _) = rb.intersect4_scalar(boxes, self.t_min[lane], limit[lane]);
+            let (m, _) = rb.intersect4_scalar(boxes, t_min, t_max);
             mask |= ((m >> c) & 1) << lane;
         }
         mask
