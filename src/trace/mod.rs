@@ -15,7 +15,9 @@
 //! Pixels are independent, so the image is the same for any thread count.
 
 pub(crate) mod bvh;
+mod packet;
 mod simd4;
+mod tri4;
 
 use crate::Progress;
 use crate::film::{Film, sample_offsets};
@@ -28,10 +30,13 @@ use crate::math::{Aabb, Ray, Rgb};
 use crate::scene::{
     Material, Mesh, Scene, Shading, Shape, ShapeHit, SurfaceGeometry, TriangleRanges, View,
 };
-use bvh::Bvh;
+use bvh::{Bvh, Node, traverse_leaves, traverse_leaves_unordered};
 use glam::Vec3;
+use packet::{Frustum, PACKET, Rays8};
 use rayon::prelude::*;
+use simd4::{RayBoxes, Stack};
 use std::cell::Cell;
+use tri4::Tri4;
 
 /// Tile edge in pixels for parallel work.
 const TILE: u32 = 16;
@@ -85,12 +90,87 @@ impl std::fmt::Display for TraceStats {
     }
 }
 
-/// A triangle in BVH order: a corner and two edges, ready for Möller–Trumbore.
-#[derive(Clone, Copy, Debug)]
-struct Triangle {
-    p0: Vec3,
-    e1: Vec3,
-    e2: Vec3,
+/// The walk of a packet through a hierarchy's `nodes`, nearest first: one
+/// interval test per node for the whole packet, each ray's own box test (eight
+/// at once) for the leaves, and `|child, count, lanes| body` for every leaf
+/// with the rays that enter it; `body` tests its primitives, shrinks `limit`
+/// (the rays' current `t_max`) and says whether it did. Used inside AVX
+/// functions only.
+macro_rules! packet_walk {
+    ($nodes:expr, $frustum:expr, $lanes8:expr, $limit:ident, $n:expr, $all:expr, $t_lo:expr,
+     |$child:ident, $count:ident, $lanes:ident| $body:block) => {{
+        let nodes: &[Node] = $nodes;
+        let frustum: &Frustum = $frustum;
+        let lanes8: &Rays8 = $lanes8;
+        let t_lo: f32 = $t_lo;
+        let mut t_hi = $limit[..$n]
+            .iter()
+            .copied()
+            .fold(f32::NEG_INFINITY, f32::max);
+        // (node or leaf child, primitive count or 0, rays, entry bound)
+        let mut stack: Stack<(u32, u32, u32, f32), 256> = Stack::new();
+        let (mut $child, mut $count, mut $lanes): (u32, u32, u32) = (0, 0, $all);
+        'walk: loop {
+            if $count > 0 {
+                let changed: bool = $body;
+                if changed {
+                    t_hi = $limit[..$n]
+                        .iter()
+                        .copied()
+                        .fold(f32::NEG_INFINITY, f32::max);
+                }
+            } else {
+                let node = &nodes[$child as usize];
+                let (mut mask, near) = frustum.intersect4(&node.bounds, t_lo, t_hi);
+                let mut rays_of = [$lanes; 4];
+                let mut l = mask;
+                while l != 0 {
+                    let c = l.trailing_zeros() as usize;
+                    l &= l - 1;
+                    if node.count[c] > 0 {
+                        // Which rays enter the leaf: their own box tests.
+                        // SAFETY: only expanded inside functions with AVX enabled.
+                        rays_of[c] = unsafe { lanes8.enter_avx(&node.bounds, c, &$limit) } & $lanes;
+                        if rays_of[c] == 0 {
+                            mask &= !(1 << c);
+                        }
+                    }
+                }
+                if mask != 0 {
+                    // Entered lanes, sorted by entry bound (at most four).
+                    let mut order = [0usize; 4];
+                    let mut k = 0;
+                    let mut m = mask;
+                    while m != 0 {
+                        let c = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let mut j = k;
+                        while j > 0 && near[order[j - 1]] > near[c] {
+                            order[j] = order[j - 1];
+                            j -= 1;
+                        }
+                        order[j] = c;
+                        k += 1;
+                    }
+                    for &c in order[1..k].iter().rev() {
+                        stack.push((node.child[c], node.count[c], rays_of[c], near[c]));
+                    }
+                    let c = order[0];
+                    ($child, $count, $lanes) = (node.child[c], node.count[c], rays_of[c]);
+                    continue;
+                }
+            }
+            loop {
+                let Some((c, k, l, near)) = stack.pop() else {
+                    break 'walk;
+                };
+                if near <= t_hi {
+                    ($child, $count, $lanes) = (c, k, l);
+                    break;
+                }
+            }
+        }
+    }};
 }
 
 /// What a ray hit.
@@ -120,14 +200,22 @@ pub struct Tracer<'a> {
     /// Mesh objects (shape, material, object index), numbered by `ranges`.
     meshes: Vec<(&'a Shape, &'a Material, usize)>,
     ranges: TriangleRanges,
-    triangles: Vec<Triangle>,
-    /// Global triangle id per BVH-order triangle.
+    /// The triangle hierarchy's nodes; a leaf lane's `child` is its first
+    /// block in `blocks`, its `count` the number of triangles.
+    triangle_nodes: Vec<Node>,
+    /// The triangles in leaf order, four to a block, each leaf starting a new
+    /// block (its last block's unused lanes hold a zero triangle).
+    blocks: Vec<Tri4>,
+    /// The BVH-order position of each block's lane 0 (lane `l` is `+ l`).
+    block_first: Vec<u32>,
+    /// Global triangle id per BVH-order position.
     triangle_ids: Vec<u32>,
-    triangle_bvh: Bvh,
     spheres: Vec<Analytic<'a>>,
     sphere_bvh: Bvh,
     planes: Vec<Analytic<'a>>,
     cull_backfaces: bool,
+    /// Whether the CPU has AVX (packets of primary rays use it).
+    avx: bool,
     stats: TraceStats,
 }
 
@@ -172,19 +260,11 @@ impl<'a> Tracer<'a> {
             .par_iter()
             .map(|c| Aabb::EMPTY.grow(c[0]).grow(c[1]).grow(c[2]))
             .collect();
-        let triangle_bvh = Bvh::build(&bounds);
-        let triangles = triangle_bvh
-            .order
-            .par_iter()
-            .map(|&i| {
-                let c = corners[i as usize];
-                Triangle {
-                    p0: c[0],
-                    e1: c[1] - c[0],
-                    e2: c[2] - c[0],
-                }
-            })
-            .collect();
+        let Bvh {
+            nodes: mut triangle_nodes,
+            order: triangle_ids,
+        } = Bvh::build(&bounds);
+        let (blocks, block_first) = leaf_blocks(&mut triangle_nodes, &triangle_ids, &corners);
         let sphere_bounds: Vec<Aabb> = spheres
             .iter()
             .map(|s| Aabb {
@@ -195,7 +275,7 @@ impl<'a> Tracer<'a> {
         let sphere_bvh = Bvh::build(&sphere_bounds);
         let stats = TraceStats {
             triangles: corners.len() as u64,
-            nodes: (triangle_bvh.node_count() + sphere_bvh.node_count()) as u64,
+            nodes: (triangle_nodes.len() + sphere_bvh.node_count()) as u64,
             build_seconds: start.elapsed().as_secs_f64(),
             ..Default::default()
         };
@@ -203,13 +283,15 @@ impl<'a> Tracer<'a> {
             scene,
             meshes,
             ranges,
-            triangle_ids: triangle_bvh.order.clone(),
-            triangles,
-            triangle_bvh,
+            triangle_nodes,
+            blocks,
+            block_first,
+            triangle_ids,
             spheres,
             sphere_bvh,
             planes,
             cull_backfaces: scene.render.cull_backfaces,
+            avx: cpu_has_avx(),
             stats,
         }
     }
@@ -225,31 +307,59 @@ impl<'a> Tracer<'a> {
         let mut best: Option<(f32, Hit)> = None;
         let mut t_best = t_max;
         let d = ray.direction;
-        // `triangles` is stored in BVH leaf order, so leaves index it directly.
-        self.traverse_triangles(ray, t_min, &mut t_best, |k, t, u, v| {
-            let tri = &self.triangles[k as usize];
-            if cull && tri.e1.cross(tri.e2).dot(d) > 0.0 {
-                return false;
-            }
-            best = Some((t, Hit::Triangle { index: k, u, v }));
-            true
-        });
-        self.sphere_bvh.traverse(ray, t_min, t_best, |i, t_limit| {
-            let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
-            // Culling keeps only where the ray enters a sphere (its front face),
-            // as the rasterizer does with the tessellation's back faces.
-            let hit = if cull {
-                ray.intersect_sphere_front(c, r, t_min, *t_limit)
-            } else {
-                ray.intersect_sphere(c, r, t_min, *t_limit)
-            };
-            if let Some(t) = hit {
-                *t_limit = t;
-                t_best = t;
-                best = Some((t, Hit::Sphere { index: i }));
-            }
-            false
-        });
+        let boxes = RayBoxes::new(ray.origin, ray.direction);
+        self.traverse_triangles(
+            ray,
+            &boxes,
+            t_min,
+            &mut t_best,
+            |block, lane, k, t, u, v| {
+                if cull {
+                    let (_, e1, e2) = block.get(lane);
+                    if e1.cross(e2).dot(d) > 0.0 {
+                        return false;
+                    }
+                }
+                best = Some((t, Hit::Triangle { index: k, u, v }));
+                true
+            },
+        );
+        self.analytic_hit(ray, &boxes, t_min, t_best, best, cull)
+    }
+
+    /// The nearest hit of `ray`, given `best`, its nearest triangle hit
+    /// before `t_best`: the spheres and planes are tested after the triangles.
+    #[inline]
+    fn analytic_hit(
+        &self,
+        ray: &Ray,
+        boxes: &RayBoxes,
+        t_min: f32,
+        mut t_best: f32,
+        mut best: Option<(f32, Hit)>,
+        cull: bool,
+    ) -> Option<(f32, HitRef)> {
+        if self.spheres.is_empty() && self.planes.is_empty() {
+            return best.map(|(t, h)| (t, HitRef(h)));
+        }
+        let d = ray.direction;
+        self.sphere_bvh
+            .traverse_with(boxes, t_min, t_best, |i, t_limit| {
+                let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
+                // Culling keeps only where the ray enters a sphere (its front face),
+                // as the rasterizer does with the tessellation's back faces.
+                let hit = if cull {
+                    ray.intersect_sphere_front(c, r, t_min, *t_limit)
+                } else {
+                    ray.intersect_sphere(c, r, t_min, *t_limit)
+                };
+                if let Some(t) = hit {
+                    *t_limit = t;
+                    t_best = t;
+                    best = Some((t, Hit::Sphere { index: i }));
+                }
+                false
+            });
         for (i, p) in self.planes.iter().enumerate() {
             let (point, normal) = (p.a, p.b);
             if cull && normal.dot(d) > 0.0 {
@@ -263,49 +373,270 @@ impl<'a> Tracer<'a> {
         best.map(|(t, h)| (t, HitRef(h)))
     }
 
-    /// Tests triangles leaf by leaf; `accept(k, t, u, v)` is called for each
-    /// geometric hit closer than `t_best` and returns whether to keep it.
+    /// Tests triangles leaf by leaf, four at a time, in leaf order;
+    /// `accept(block, lane, k, t, u, v)` is called for each geometric hit
+    /// closer than `t_best` (`k` its BVH-order position) and returns whether
+    /// to keep it. The calls are those of testing the leaf's triangles one by
+    /// one, in order, each against the closest hit kept so far.
     #[inline]
     fn traverse_triangles(
         &self,
         ray: &Ray,
+        boxes: &RayBoxes,
         t_min: f32,
         t_best: &mut f32,
-        mut accept: impl FnMut(u32, f32, f32, f32) -> bool,
+        mut accept: impl FnMut(&Tri4, usize, u32, f32, f32, f32) -> bool,
     ) {
-        let mut limit = *t_best;
-        self.triangle_bvh
-            .traverse_positions(ray, t_min, &mut limit, |k, limit| {
-                let tri = &self.triangles[k as usize];
-                if let Some((t, u, v)) = tri.intersect(ray, t_min, *limit)
-                    && accept(k, t, u, v)
-                {
-                    *limit = t;
+        traverse_leaves(
+            &self.triangle_nodes,
+            boxes,
+            t_min,
+            t_best,
+            |first, count, limit| {
+                for b in first..first + count.div_ceil(4) {
+                    let block = &self.blocks[b as usize];
+                    let h = block.intersect(ray, t_min, *limit);
+                    let mut m = h.mask;
+                    while m != 0 {
+                        let lane = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let t = h.t[lane];
+                        let k = self.block_first[b as usize] + lane as u32;
+                        if t < *limit && accept(block, lane, k, t, h.u[lane], h.v[lane]) {
+                            *limit = t;
+                        }
+                    }
                 }
                 false
-            });
-        *t_best = limit;
+            },
+        );
+    }
+
+    /// The nearest hits of up to [`PACKET`] rays from one origin (bounded by
+    /// `frustum`), each in `(t_min[r], t_max[r])`; with `cull`, back faces
+    /// are passed through. Each is the hit [`Tracer::closest_hit`] finds.
+    fn closest_hits_packet(
+        &self,
+        frustum: &Frustum,
+        lanes: &Rays8,
+        rays: &[Ray],
+        t_max: &[f32],
+        cull: bool,
+    ) -> [Option<(f32, HitRef)>; PACKET] {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx {
+            // SAFETY: `avx` is set only when the CPU has AVX.
+            return unsafe { self.closest_hits_packet_avx(frustum, lanes, rays, t_max, cull) };
+        }
+        let _ = frustum;
+        let mut out = [None; PACKET];
+        for (r, ray) in rays.iter().enumerate() {
+            out[r] = self.closest_hit(ray, lanes.t_min[r], t_max[r], cull);
+        }
+        out
+    }
+
+    /// [`Tracer::closest_hits_packet`] walking the triangle hierarchy with the
+    /// whole packet: nodes are tested once for all rays (see [`packet`]); a
+    /// leaf's box is tested for each ray (eight at once), and its triangles
+    /// for each ray that enters it, eight rays at once or ray by ray, with
+    /// the same per-ray tests and acceptance as [`Tracer::closest_hit`].
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn closest_hits_packet_avx(
+        &self,
+        frustum: &Frustum,
+        lanes8: &Rays8,
+        rays: &[Ray],
+        t_max: &[f32],
+        cull: bool,
+    ) -> [Option<(f32, HitRef)>; PACKET] {
+        let n = rays.len();
+        debug_assert!(n <= PACKET && n == t_max.len());
+        let t_min = &lanes8.t_min;
+        let mut limit = [0.0f32; PACKET];
+        // Eight moves: a `copy_from_slice` here became a call to `memcpy`.
+        #[allow(clippy::manual_memcpy)]
+        for r in 0..n {
+            limit[r] = t_max[r];
+        }
+        let mut best: [Option<(f32, Hit)>; PACKET] = [None; PACKET];
+        let t_lo = t_min[..n].iter().copied().fold(f32::INFINITY, f32::min);
+        let all = (1u32 << n) - 1;
+        if !self.triangle_nodes.is_empty() {
+            packet_walk!(
+                &self.triangle_nodes,
+                frustum,
+                lanes8,
+                limit,
+                n,
+                all,
+                t_lo,
+                |child, count, lanes| {
+                    let mut changed = false;
+                    let blocks = count.div_ceil(4);
+                    if count * 6 < lanes.count_ones() * blocks * 5 {
+                        // Eight rays against one triangle at a time, in leaf order.
+                        for k in 0..count {
+                            let b = (child + k / 4) as usize;
+                            let lane = (k % 4) as usize;
+                            let block = &self.blocks[b];
+                            let (p0, e1, e2) = block.get(lane);
+                            // SAFETY: AVX is enabled in this function.
+                            let (mask, t, u, v) =
+                                unsafe { lanes8.triangle_avx(p0, e1, e2, &limit) };
+                            let mut hits = mask & lanes;
+                            if hits == 0 {
+                                continue;
+                            }
+                            let normal = e1.cross(e2);
+                            let index = self.block_first[b] + lane as u32;
+                            while hits != 0 {
+                                let r = hits.trailing_zeros() as usize;
+                                hits &= hits - 1;
+                                if cull && normal.dot(rays[r].direction) > 0.0 {
+                                    continue;
+                                }
+                                best[r] = Some((
+                                    t[r],
+                                    Hit::Triangle {
+                                        index,
+                                        u: u[r],
+                                        v: v[r],
+                                    },
+                                ));
+                                limit[r] = t[r];
+                                changed = true;
+                            }
+                        }
+                    } else {
+                        let mut m = lanes;
+                        while m != 0 {
+                            let r = m.trailing_zeros() as usize;
+                            m &= m - 1;
+                            let (ray, d) = (&rays[r], rays[r].direction);
+                            for b in child..child + blocks {
+                                let block = &self.blocks[b as usize];
+                                let h = block.intersect(ray, t_min[r], limit[r]);
+                                let mut hits = h.mask;
+                                while hits != 0 {
+                                    let lane = hits.trailing_zeros() as usize;
+                                    hits &= hits - 1;
+                                    let t = h.t[lane];
+                                    if t >= limit[r] {
+                                        continue;
+                                    }
+                                    if cull {
+                                        let (_, e1, e2) = block.get(lane);
+                                        if e1.cross(e2).dot(d) > 0.0 {
+                                            continue;
+                                        }
+                                    }
+                                    let k = self.block_first[b as usize] + lane as u32;
+                                    best[r] = Some((
+                                        t,
+                                        Hit::Triangle {
+                                            index: k,
+                                            u: h.u[lane],
+                                            v: h.v[lane],
+                                        },
+                                    ));
+                                    limit[r] = t;
+                                    changed = true;
+                                }
+                            }
+                        }
+                    }
+                    changed
+                }
+            );
+        }
+        if !self.sphere_bvh.nodes.is_empty() {
+            let order = &self.sphere_bvh.order;
+            packet_walk!(
+                &self.sphere_bvh.nodes,
+                frustum,
+                lanes8,
+                limit,
+                n,
+                all,
+                t_lo,
+                |child, count, lanes| {
+                    let mut changed = false;
+                    let mut m = lanes;
+                    while m != 0 {
+                        let r = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let ray = &rays[r];
+                        for k in child..child + count {
+                            let i = order[k as usize];
+                            let (c, radius) =
+                                (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
+                            // As in `analytic_hit`: culling keeps the front face only.
+                            let hit = if cull {
+                                ray.intersect_sphere_front(c, radius, t_min[r], limit[r])
+                            } else {
+                                ray.intersect_sphere(c, radius, t_min[r], limit[r])
+                            };
+                            if let Some(t) = hit {
+                                limit[r] = t;
+                                best[r] = Some((t, Hit::Sphere { index: i }));
+                                changed = true;
+                            }
+                        }
+                    }
+                    changed
+                }
+            );
+        }
+        let mut out = [None; PACKET];
+        for r in 0..n {
+            // The planes, after the triangles and spheres, as in `analytic_hit`.
+            let d = rays[r].direction;
+            for (i, p) in self.planes.iter().enumerate() {
+                let (point, normal) = (p.a, p.b);
+                if cull && normal.dot(d) > 0.0 {
+                    continue;
+                }
+                if let Some(t) = rays[r].intersect_plane(point, normal, t_min[r], limit[r]) {
+                    limit[r] = t;
+                    best[r] = Some((t, Hit::Plane { index: i as u32 }));
+                }
+            }
+            out[r] = best[r].map(|(t, h)| (t, HitRef(h)));
+        }
+        out
     }
 
     /// Whether anything blocks the segment from `origin` along `direction` up to `t_max`.
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        let boxes = RayBoxes::new(ray.origin, ray.direction);
         let mut blocked = false;
-        let mut limit = t_max;
-        self.triangle_bvh
-            .traverse_positions(ray, 0.0, &mut limit, |k, limit| {
-                blocked = self.triangles[k as usize]
-                    .intersect(ray, 0.0, *limit)
-                    .is_some();
-                blocked
-            });
+        traverse_leaves_unordered(&self.triangle_nodes, &boxes, 0.0, t_max, |first, count| {
+            blocked = (first..first + count.div_ceil(4))
+                .any(|b| self.blocks[b as usize].intersect(ray, 0.0, t_max).mask != 0);
+            blocked
+        });
         if blocked {
             return true;
         }
-        self.sphere_bvh.traverse(ray, 0.0, t_max, |i, limit| {
-            let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
-            blocked = ray.intersect_sphere(c, r, 0.0, *limit).is_some();
-            blocked
-        });
+        let order = &self.sphere_bvh.order;
+        traverse_leaves_unordered(
+            &self.sphere_bvh.nodes,
+            &boxes,
+            0.0,
+            t_max,
+            |first, count| {
+                blocked = (first..first + count).any(|k| {
+                    let s = &self.spheres[order[k as usize] as usize];
+                    ray.intersect_sphere(s.a, s.b.x, 0.0, t_max).is_some()
+                });
+                blocked
+            },
+        );
         if blocked {
             return true;
         }
@@ -340,11 +671,59 @@ struct Surface<'a> {
     geometry: SurfaceGeometry,
 }
 
-impl Triangle {
-    #[inline]
-    fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
-        ray.intersect_triangle(self.p0, self.e1, self.e2, t_min, t_max)
+/// Whether the packet traversal's eight-lane tests can run.
+fn cpu_has_avx() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx")
     }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Fills the blocks of four triangles, in leaf order, each leaf starting a
+/// new block, and points the leaf lanes of `nodes` at their first block.
+/// Returns the blocks and the BVH-order position of each block's lane 0.
+fn leaf_blocks(nodes: &mut [Node], order: &[u32], corners: &[[Vec3; 3]]) -> (Vec<Tri4>, Vec<u32>) {
+    // (first position, count, node, lane) of every leaf, in position order.
+    let mut leaves: Vec<(u32, u32, u32, u8)> = Vec::new();
+    for (i, n) in nodes.iter().enumerate() {
+        for lane in 0..4 {
+            if n.count[lane] > 0 {
+                leaves.push((n.child[lane], n.count[lane], i as u32, lane as u8));
+            }
+        }
+    }
+    leaves.sort_unstable_by_key(|l| l.0);
+    let mut block_first = Vec::new();
+    for &(first, count, node, lane) in &leaves {
+        nodes[node as usize].child[lane as usize] = block_first.len() as u32;
+        block_first.extend((0..count.div_ceil(4)).map(|b| first + 4 * b));
+    }
+    // Each leaf's last block ends at the leaf's end.
+    let mut block_end = vec![0u32; block_first.len()];
+    let mut b = 0;
+    for &(first, count, _, _) in &leaves {
+        for _ in 0..count.div_ceil(4) {
+            block_end[b] = first + count;
+            b += 1;
+        }
+    }
+    let blocks = block_first
+        .par_iter()
+        .zip(&block_end)
+        .map(|(&first, &end)| {
+            let mut block = Tri4::default();
+            for (lane, k) in (first..end.min(first + 4)).enumerate() {
+                let c = corners[order[k as usize] as usize];
+                block.set(lane, c[0], c[1] - c[0], c[2] - c[0]);
+            }
+            block
+        })
+        .collect();
+    (blocks, block_first)
 }
 
 impl Tracer<'_> {
@@ -470,17 +849,16 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
                 lighting: &lighting,
                 counts: &counts,
             };
-            for y in y0..y1 {
-                for x in x0..x1 {
-                    let mut sum = Rgb::ZERO;
-                    for (o, t) in offsets.iter().zip(&mut samples) {
-                        let t = (!aovs.is_empty()).then_some(t);
-                        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, None, t);
-                    }
-                    out.push(sum / offsets.len() as f32);
-                    for (image, &aov) in terms.iter_mut().zip(aovs) {
-                        image.push(TermSample::reduce(aov, &samples));
-                    }
+            let primaries = ctx.primary_hits(x0, y0, x1, y1, &offsets);
+            for pixel in primaries.chunks_exact(offsets.len()) {
+                let mut sum = Rgb::ZERO;
+                for (p, t) in pixel.iter().zip(&mut samples) {
+                    let t = (!aovs.is_empty()).then_some(t);
+                    sum += ctx.pixel_sample(p, None, t);
+                }
+                out.push(sum / offsets.len() as f32);
+                for (image, &aov) in terms.iter_mut().zip(aovs) {
+                    image.push(TermSample::reduce(aov, &samples));
                 }
             }
             progress.advance(1);
@@ -524,21 +902,122 @@ struct Context<'a> {
     counts: &'a RayCounts,
 }
 
+/// A primary ray through raster point `(x, y)`, its range (the view volume
+/// between the near and far planes) and its nearest hit.
+struct Primary {
+    x: f32,
+    y: f32,
+    ray: Ray,
+    t_min: f32,
+    t_max: f32,
+    hit: Option<(f32, HitRef)>,
+}
+
+/// Pixels per packet block: 4 × 2 pixels, all their samples, [`PACKET`] rays at a time.
+const BLOCK: (u32, u32) = (4, 2);
+
 impl Context<'_> {
-    /// The final intensity of the primary ray through raster point `(x, y)`.
+    /// The primary rays of the pixels `x0..x1` × `y0..y1` (row by row, the
+    /// samples of a pixel together) with their nearest hits: the rays of each
+    /// 4 × 2-pixel block (aligned to multiples of 4 and 2, so a tile's blocks
+    /// are the same whether it is rendered whole or probed) are traced as
+    /// packets of [`PACKET`] when they share an origin.
+    fn primary_hits(
+        &self,
+        x0: u32,
+        y0: u32,
+        x1: u32,
+        y1: u32,
+        offsets: &[glam::Vec2],
+    ) -> Vec<Primary> {
+        let spp = offsets.len();
+        let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize * spp);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                for o in offsets {
+                    let (x, y) = (x as f32 + o.x, y as f32 + o.y);
+                    let (ray, depth_per_t) = self.view.primary_ray(x, y);
+                    // Clip to the view volume between the near and far planes, as the rasterizer does.
+                    out.push(Primary {
+                        x,
+                        y,
+                        ray,
+                        t_min: self.view.near / depth_per_t,
+                        t_max: self.view.far / depth_per_t,
+                        hit: None,
+                    });
+                }
+            }
+        }
+        let w = (x1 - x0) as usize;
+        let mut members = Vec::with_capacity((BLOCK.0 * BLOCK.1) as usize * spp);
+        for by in (y0..y1).step_by(BLOCK.1 as usize) {
+            for bx in (x0..x1).step_by(BLOCK.0 as usize) {
+                members.clear();
+                for y in by..(by + BLOCK.1).min(y1) {
+                    for x in bx..(bx + BLOCK.0).min(x1) {
+                        let first = ((y - y0) as usize * w + (x - x0) as usize) * spp;
+                        members.extend(first..first + spp);
+                    }
+                }
+                for packet in members.chunks(PACKET) {
+                    self.trace_packet(&mut out, packet);
+                }
+            }
+        }
+        out
+    }
+
+    /// Finds the nearest hits of the primary rays `members` of `primaries`
+    /// (at most [`PACKET`]): as one packet when they share an origin and
+    /// their directions' signs, one by one otherwise.
+    fn trace_packet(&self, primaries: &mut [Primary], members: &[usize]) {
+        let tracer = self.tracer;
+        let cull = tracer.cull_backfaces;
+        let n = members.len();
+        if tracer.avx && !(tracer.triangle_nodes.is_empty() && tracer.sphere_bvh.nodes.is_empty()) {
+            let origin = primaries[members[0]].ray.origin;
+            let mut rays = [Ray::new(origin, Vec3::X); PACKET];
+            let (mut t_min, mut t_max) = ([0.0; PACKET], [0.0; PACKET]);
+            for (r, &i) in members.iter().enumerate() {
+                let p = &primaries[i];
+                (rays[r], t_min[r], t_max[r]) = (p.ray, p.t_min, p.t_max);
+            }
+            let mut lanes = Rays8::gather(n, |k| (rays[k], t_min[k]));
+            if let Some(f) = lanes.frustum() {
+                let hits = tracer.closest_hits_packet(&f, &lanes, &rays[..n], &t_max[..n], cull);
+                for (&i, hit) in members.iter().zip(hits) {
+                    primaries[i].hit = hit;
+                }
+                return;
+            }
+        }
+        for &i in members {
+            let p = &mut primaries[i];
+            p.hit = tracer.closest_hit(&p.ray, p.t_min, p.t_max, cull);
+        }
+    }
+
+    /// The final intensity of primary ray `p`.
     fn pixel_sample(
         &self,
-        x: f32,
-        y: f32,
+        p: &Primary,
         mut record: Option<&mut SampleRecord>,
         term: Option<&mut TermSample>,
     ) -> Rgb {
-        let (ray, depth_per_t) = self.view.primary_ray(x, y);
-        // Clip to the view volume between the near and far planes, as the rasterizer does.
-        let t_min = self.view.near / depth_per_t;
-        let t_max = self.view.far / depth_per_t;
-        let value = match self.radiance(&ray, t_min, t_max, 0, Some((x, y)), record.as_deref_mut())
-        {
+        if p.hit.is_none() && record.is_none() && term.is_none() {
+            return self.tracer.scene.image.background;
+        }
+        let (ray, x, y) = (p.ray, p.x, p.y);
+        let value = match self.radiance_of(
+            &ray,
+            Some(p.hit),
+            p.t_min,
+            p.t_max,
+            0,
+            Some((x, y)),
+            record.as_deref_mut(),
+        ) {
             Some(seen) => {
                 let depth = self.view.depth(seen.position);
                 if let Some(r) = record.as_deref_mut() {
@@ -584,13 +1063,31 @@ impl Context<'_> {
         t_max: f32,
         depth: u32,
         pixel: Option<(f32, f32)>,
+        record: Option<&mut SampleRecord>,
+    ) -> Option<Seen> {
+        self.radiance_of(ray, None, t_min, t_max, depth, pixel, record)
+    }
+
+    /// [`Context::radiance`], given the ray's nearest hit when `known`.
+    #[allow(clippy::too_many_arguments)]
+    fn radiance_of(
+        &self,
+        ray: &Ray,
+        known: Option<Option<(f32, HitRef)>>,
+        t_min: f32,
+        t_max: f32,
+        depth: u32,
+        pixel: Option<(f32, f32)>,
         mut record: Option<&mut SampleRecord>,
     ) -> Option<Seen> {
         let scene = self.tracer.scene;
         let settings = &scene.render;
-        let (t, hit) = self
-            .tracer
-            .closest_hit(ray, t_min, t_max, self.tracer.cull_backfaces)?;
+        let (t, hit) = match known {
+            Some(hit) => hit?,
+            None => self
+                .tracer
+                .closest_hit(ray, t_min, t_max, self.tracer.cull_backfaces)?,
+        };
         let s = self.tracer.surface(ray, t, hit, settings.shading);
         // Textures: a primary ray's footprint is the pixel's (the rays through
         // the next pixels right and below); mirror rays read the full-size level.
@@ -732,12 +1229,20 @@ pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
     let offsets = sample_offsets(image.samples);
     let mut records = Vec::with_capacity(offsets.len());
     let mut sum = Rgb::ZERO;
-    for o in &offsets {
+    // The pixel's packet block, traced as `render` traces it.
+    let (bx, by) = (x / BLOCK.0 * BLOCK.0, y / BLOCK.1 * BLOCK.1);
+    let (bx1, by1) = (
+        (bx + BLOCK.0).min(image.width),
+        (by + BLOCK.1).min(image.height),
+    );
+    let block = ctx.primary_hits(bx, by, bx1, by1, &offsets);
+    let first = ((y - by) * (bx1 - bx) + (x - bx)) as usize * offsets.len();
+    for (o, p) in offsets.iter().zip(&block[first..]) {
         let mut r = SampleRecord {
             offset: *o,
             ..Default::default()
         };
-        sum += ctx.pixel_sample(x as f32 + o.x, y as f32 + o.y, Some(&mut r), None);
+        sum += ctx.pixel_sample(p, Some(&mut r), None);
         records.push(r);
     }
     (sum / offsets.len() as f32, records)
@@ -796,15 +1301,28 @@ mod tests {
             let n = coords.len() / 9 * 9;
             let scene = scene_of(vec![soup(&coords[..n]), soup(&coords[..n.min(90)])]);
             let tracer = Tracer::new(&scene);
-            prop_assert_eq!(tracer.triangle_bvh.check_consistent(
-                &tracer.triangles.iter().zip(&tracer.triangle_bvh.order).fold(vec![Aabb::EMPTY; tracer.triangles.len()], |mut b, (t, &i)| {
-                    b[i as usize] = Aabb::EMPTY.grow(t.p0).grow(t.p0 + t.e1).grow(t.p0 + t.e2);
-                    b
-                })), Ok(()));
+            let corners: Vec<[Vec3; 3]> = scene.objects.iter().flat_map(|o| match &o.shape {
+                Shape::Mesh(m) => (0..m.triangles.len()).map(|t| m.triangle_positions(t)).collect(),
+                _ => Vec::new(),
+            }).collect();
+            // Every triangle sits in the lane its position names, and no other lane is used.
+            let mut used = 0;
+            for (b, block) in tracer.blocks.iter().enumerate() {
+                for lane in 0..4 {
+                    let (p0, e1, e2) = block.get(lane);
+                    if (p0, e1, e2) == (Vec3::ZERO, Vec3::ZERO, Vec3::ZERO) {
+                        continue;
+                    }
+                    used += 1;
+                    let c = corners[tracer.triangle_ids[(tracer.block_first[b] + lane as u32) as usize] as usize];
+                    prop_assert_eq!((p0, e1, e2), (c[0], c[1] - c[0], c[2] - c[0]));
+                }
+            }
+            prop_assert_eq!(used, corners.len());
             for (ox, oy, oz, dx, dy, dz) in rays {
                 let Some(dir) = Vec3::new(dx, dy, dz).try_normalize() else { continue };
                 let ray = Ray::new(Vec3::new(ox, oy, oz), dir);
-                let brute = tracer.triangles.iter().filter_map(|t| t.intersect(&ray, 0.0, f32::INFINITY)).map(|h| h.0).fold(f32::INFINITY, f32::min);
+                let brute = corners.iter().filter_map(|c| ray.intersect_triangle(c[0], c[1] - c[0], c[2] - c[0], 0.0, f32::INFINITY)).map(|h| h.0).fold(f32::INFINITY, f32::min);
                 let bvh = tracer.closest_hit(&ray, 0.0, f32::INFINITY, false).map_or(f32::INFINITY, |h| h.0);
                 prop_assert_eq!(bvh, brute);
                 prop_assert_eq!(tracer.occluded(&ray, f32::INFINITY), brute.is_finite());
