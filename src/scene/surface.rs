@@ -50,6 +50,21 @@ impl Shape {
     /// A triangle hit on a sphere or plane (the rasterizer's tessellation)
     /// still gets the analytic normal at `position`.
     pub fn surface_at(&self, position: Vec3, hit: ShapeHit, shading: Shading) -> SurfaceGeometry {
+        self.surface_at_with(position, hit, shading, true)
+    }
+
+    /// [`Shape::surface_at`], with a sphere's or plane's texture coordinates
+    /// only if `analytic_uv` (they cost an `atan2` and an `acos` per point,
+    /// for materials that may not read them; [`Shape::analytic_uv`] gives
+    /// them later).
+    #[inline]
+    pub fn surface_at_with(
+        &self,
+        position: Vec3,
+        hit: ShapeHit,
+        shading: Shading,
+        analytic_uv: bool,
+    ) -> SurfaceGeometry {
         match (self, hit) {
             (Shape::Mesh(mesh), ShapeHit::Triangle { index, weights }) => {
                 let geometric = mesh.face_normal(index as usize);
@@ -71,14 +86,14 @@ impl Shape {
                 SurfaceGeometry {
                     geometric: n,
                     normal: n,
-                    uv: Some(sphere_uv(n)),
+                    uv: analytic_uv.then(|| sphere_uv(n)),
                     color: None,
                 }
             }
             (&Shape::Plane { point, normal }, _) => SurfaceGeometry {
                 geometric: normal,
                 normal,
-                uv: Some(plane_uv(position - point, normal)),
+                uv: analytic_uv.then(|| plane_uv(position - point, normal)),
                 color: None,
             },
             (Shape::Mesh(_), ShapeHit::Exact) => SurfaceGeometry {
@@ -87,6 +102,20 @@ impl Shape {
                 uv: None,
                 color: None,
             },
+        }
+    }
+
+    /// A sphere's or plane's texture coordinates at `position` (on it), as
+    /// [`Shape::surface_at`] gives them; `None` for a mesh.
+    pub fn analytic_uv(&self, position: Vec3) -> Option<Vec2> {
+        match *self {
+            Shape::Sphere { center, radius } => Some(sphere_uv(
+                ((position - center) / radius)
+                    .try_normalize()
+                    .unwrap_or(Vec3::Y),
+            )),
+            Shape::Plane { point, normal } => Some(plane_uv(position - point, normal)),
+            Shape::Mesh(_) => None,
         }
     }
 
@@ -269,6 +298,30 @@ mod tests {
         assert_eq!(r.locate(4), (2, 1));
         assert_eq!(r.locate(9), (3, 4));
         assert_eq!(r.first(3), 5);
+    }
+
+    #[test]
+    fn analytic_uv_later_is_the_uv_at_once() {
+        let shapes = [
+            Shape::Sphere {
+                center: Vec3::new(1.0, 2.0, 3.0),
+                radius: 2.0,
+            },
+            Shape::Plane {
+                point: Vec3::new(0.0, -1.0, 0.0),
+                normal: Vec3::Y,
+            },
+        ];
+        for shape in &shapes {
+            for p in [Vec3::new(2.0, 3.5, 4.2), Vec3::new(-0.3, -1.0, 7.0)] {
+                let full = shape.surface_at(p, ShapeHit::Exact, Shading::Phong);
+                let lean = shape.surface_at_with(p, ShapeHit::Exact, Shading::Phong, false);
+                assert_eq!(lean.uv, None);
+                assert_eq!(lean.normal, full.normal);
+                assert_eq!(shape.analytic_uv(p), full.uv);
+                assert!(full.uv.is_some());
+            }
+        }
     }
 
     #[test]

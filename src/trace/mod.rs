@@ -753,7 +753,7 @@ impl Tracer<'_> {
             ShapeHit::Triangle { index, .. } => Some(index),
             ShapeHit::Exact => None,
         };
-        let g = shape.surface_at(position, shape_hit, shading);
+        let g = shape.surface_at_with(position, shape_hit, shading, material.maps.any());
         let flipped = g.geometric.dot(ray.direction) > 0.0;
         let side = if flipped { -1.0 } else { 1.0 };
         Surface {
@@ -1175,7 +1175,7 @@ impl Context<'_> {
                 to_viewer: -ray.direction,
                 depth: 0.0,
                 back_face: s.geometric_flipped,
-                uv: s.geometry.uv,
+                uv: s.geometry.uv.or_else(|| s.shape.analytic_uv(s.position)),
                 tint,
             });
             r.ambient_light = ambient_at(self.lighting.ambient, s.position);
