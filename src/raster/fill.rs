@@ -62,10 +62,15 @@ impl TileBuffer {
         self.id[index(col, row, s)]
     }
 
-    /// Whether no triangle covers any sample of the pixel at `(col, row)`.
-    #[inline]
-    pub fn is_empty(&self, col: u32, row: u32) -> bool {
-        (0..self.samples).all(|s| self.id_at(col, row, s) == EMPTY)
+    /// Per column of the tile, bit `row` set where some sample of the pixel
+    /// at `(column, row)` is covered.
+    pub fn occupied_columns(&self) -> [u64; TILE as usize] {
+        let mut columns = [0u64; TILE as usize];
+        let n = (TILE * TILE) as usize;
+        for s in 0..self.samples {
+            crate::wide::occupancy(&self.id[s * n..(s + 1) * n], EMPTY, &mut columns);
+        }
+        columns
     }
 
     /// Rasterizes one triangle into the tile.
@@ -74,8 +79,10 @@ impl TileBuffer {
         self.fill_with(t, pattern, true);
     }
 
-    /// [`fill`](Self::fill), with the 32-bit SIMD scan allowed or not (tests
-    /// compare the two).
+    /// [`fill`](Self::fill), with the short paths (the 32-bit SIMD scan, and
+    /// the coverage-first path of the tiniest triangles) allowed or not:
+    /// without, every triangle takes the 64-bit scalar loop (tests compare
+    /// the two).
     #[inline]
     fn fill_with(&mut self, t: &RasterTri, pattern: &SamplePattern, wide: bool) {
         let x_lo = (t.pixels[0] as u32).max(self.x0);
@@ -101,29 +108,27 @@ impl TileBuffer {
             // Top-left rule (raster y down, clockwise on screen): a top edge runs
             // right along a row, a left edge runs up. Samples exactly on any other
             // edge belong to the neighbour.
-            let top_left = (dy == 0 && dx > 0) || dy < 0;
-            if !top_left {
-                c[k] -= 1;
-            }
+            let top_left = (dy == 0) & (dx > 0) | (dy < 0);
+            c[k] -= !top_left as i64;
         }
-        let area = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0]);
-        debug_assert!(area > 0);
-        // Depth plane relative to vertex 0, per fixed-point unit.
-        let inv_area = 1.0 / area as f64;
-        let dz1 = (t.z[1] - t.z[0]) as f64;
-        let dz2 = (t.z[2] - t.z[0]) as f64;
-        let ex = ((xs[1] - xs[0]) as f64, (ys[1] - ys[0]) as f64);
-        let ey = ((xs[2] - xs[0]) as f64, (ys[2] - ys[0]) as f64);
-        let dzdx = ((dz1 * ey.1 - dz2 * ex.1) * inv_area) as f32;
-        let dzdy = ((dz2 * ex.0 - dz1 * ey.0) * inv_area) as f32;
         // The 32-bit scan: every edge value it reaches lies within the bounds
         // widened by a pixel and an 8-row group, |E| < 2·2¹⁴·(2¹⁴ + 10·2⁸) < 2³¹.
         let extent = |v: [i32; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
         let columns = (x_hi - x_lo + 1) as usize;
+        let pixels = columns * (y_hi - y_lo + 1) as usize;
         // A triangle over at most 2 × 2 pixels (most of a large mesh's at
         // 1080p) costs fewer instructions in the scalar loop than in setting up
-        // even one vector scan.
-        let tiny = columns * (y_hi - y_lo + 1) as usize <= 4;
+        // even one vector scan; and many of them cover no sample at all, which
+        // `tiny_coverage` finds before the depth plane is set up.
+        let tiny = pixels <= 4;
+        if wide && tiny && pixels * pattern.offsets.len() <= 64 {
+            let covered = tiny_coverage(&a, &b, &c, x_lo, y_lo, x_hi, y_hi, pattern);
+            if covered != 0 {
+                self.fill_covered(t, &xs, &ys, covered, [x_lo, y_lo, x_hi, y_hi], pattern);
+            }
+            return;
+        }
+        let (dzdx, dzdy) = depth_plane(t, &xs, &ys);
         let small = wide && !tiny && extent(t.x) < 1 << 14 && extent(t.y) < 1 << 14;
         for (s, &(ox, oy)) in pattern.offsets.iter().enumerate() {
             let sx0 = x_lo as i64 * ONE + ox;
@@ -181,6 +186,94 @@ impl TileBuffer {
             }
         }
     }
+}
+
+impl TileBuffer {
+    /// The depth test and write of the samples `covered` marks (in the order
+    /// of [`tiny_coverage`]) in the pixel bounds `[x_lo, y_lo, x_hi, y_hi]`,
+    /// each with the depth the scalar loop of [`fill_with`](Self::fill_with)
+    /// computes there: the same products, and the same running sum along the
+    /// row from `x_lo`.
+    #[inline]
+    fn fill_covered(
+        &mut self,
+        t: &RasterTri,
+        xs: &[i64; 3],
+        ys: &[i64; 3],
+        covered: u64,
+        [x_lo, y_lo, x_hi, y_hi]: [u32; 4],
+        pattern: &SamplePattern,
+    ) {
+        let (dzdx, dzdy) = depth_plane(t, xs, ys);
+        let dz = dzdx * ONE as f32;
+        let mut bit = 0;
+        for (s, &(ox, oy)) in pattern.offsets.iter().enumerate() {
+            let sx0 = x_lo as i64 * ONE + ox;
+            let zx = t.z[0] + dzdx * (sx0 - xs[0]) as f32;
+            for py in y_lo..=y_hi {
+                let sy = py as i64 * ONE + oy;
+                let mut z = zx + dzdy * (sy - ys[0]) as f32;
+                for px in x_lo..=x_hi {
+                    if covered >> bit & 1 != 0 {
+                        let i = index(px - self.x0, py - self.y0, s);
+                        if z < self.depth[i] {
+                            self.depth[i] = z;
+                            self.id[i] = t.id;
+                        }
+                    }
+                    bit += 1;
+                    z += dz;
+                }
+            }
+        }
+    }
+}
+
+/// The depth plane of `t` relative to vertex 0, per fixed-point unit:
+/// `(dz/dx, dz/dy)`.
+#[inline]
+fn depth_plane(t: &RasterTri, xs: &[i64; 3], ys: &[i64; 3]) -> (f32, f32) {
+    let area = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0]);
+    debug_assert!(area > 0);
+    let inv_area = 1.0 / area as f64;
+    let dz1 = (t.z[1] - t.z[0]) as f64;
+    let dz2 = (t.z[2] - t.z[0]) as f64;
+    let ex = ((xs[1] - xs[0]) as f64, (ys[1] - ys[0]) as f64);
+    let ey = ((xs[2] - xs[0]) as f64, (ys[2] - ys[0]) as f64);
+    let dzdx = ((dz1 * ey.1 - dz2 * ex.1) * inv_area) as f32;
+    let dzdy = ((dz2 * ex.0 - dz1 * ey.0) * inv_area) as f32;
+    (dzdx, dzdy)
+}
+
+/// Which samples of the at most 64 in the pixel bounds `x_lo..=x_hi`,
+/// `y_lo..=y_hi` the edges `a·x + b·y + c ≥ 0` cover, one bit each (zero:
+/// none, and the triangle leaves the tile untouched).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn tiny_coverage(
+    a: &[i64; 3],
+    b: &[i64; 3],
+    c: &[i64; 3],
+    x_lo: u32,
+    y_lo: u32,
+    x_hi: u32,
+    y_hi: u32,
+    pattern: &SamplePattern,
+) -> u64 {
+    let mut covered = 0u64;
+    let mut bit = 0;
+    for &(ox, oy) in &pattern.offsets {
+        for py in y_lo..=y_hi {
+            let sy = py as i64 * ONE + oy;
+            for px in x_lo..=x_hi {
+                let sx = px as i64 * ONE + ox;
+                let e = [0, 1, 2].map(|k| a[k] * sx + b[k] * sy + c[k]);
+                covered |= (((e[0] | e[1] | e[2]) >= 0) as u64) << bit;
+                bit += 1;
+            }
+        }
+    }
+    covered
 }
 
 /// Where sample `s` of the tile's pixel at `(col, row)` lives in the buffers.
@@ -478,7 +571,8 @@ mod tests {
     }
 
     proptest! {
-        /// The 32-bit SIMD scan and the 64-bit scalar loop leave the same
+        /// The short paths (the 32-bit SIMD scan, the coverage-first path of
+        /// triangles over at most 4 pixels) and the 64-bit scalar loop leave the same
         /// depth and id in every sample, for overlapping triangles of every size
         /// at any place in any tile.
         #[test]

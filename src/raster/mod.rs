@@ -37,7 +37,7 @@ use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 use setup::{BACK_FACE, Bins, SamplePattern, TILE, Target, project, setup_chunk};
 use std::borrow::Cow;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 /// Triangles per set-up task. Fixed (not derived from the thread count) so
 /// that the submission order, and so the image, never depends on it.
@@ -109,6 +109,33 @@ struct Part<'a> {
     /// With term images: the terms behind `front` and `back`.
     front_terms: Vec<TermContributions>,
     back_terms: Vec<TermContributions>,
+    /// Gouraud on the resolve's short path: the vertex intensities for front
+    /// and back faces, computed where a visible sample first needs them
+    /// (instead of `front` and `back`, which stay empty).
+    on_demand: Option<[Vec<LitVertex>; 2]>,
+}
+
+/// A vertex intensity computed on first use, by whichever tile needs it
+/// first: the bits of r, g, b, then 1 once they are stored. Two tiles may
+/// compute the same vertex at once; both store the same bits.
+#[derive(Default)]
+struct LitVertex([AtomicU32; 4]);
+
+impl LitVertex {
+    #[inline]
+    fn get_or(&self, compute: impl FnOnce() -> Rgb) -> Rgb {
+        let c = &self.0;
+        if c[3].load(Ordering::Acquire) != 0 {
+            let bits = [0, 1, 2].map(|k| f32::from_bits(c[k].load(Ordering::Relaxed)));
+            return Rgb::from_array(bits);
+        }
+        let v = compute();
+        for (cell, x) in c.iter().zip(v.to_array()) {
+            cell.store(x.to_bits(), Ordering::Relaxed);
+        }
+        c[3].store(1, Ordering::Release);
+        v
+    }
 }
 
 /// Renders the scene with the z-buffer rasterizer: the image, then one film
@@ -182,6 +209,7 @@ fn run(
             back: Vec::new(),
             front_terms: Vec::new(),
             back_terms: Vec::new(),
+            on_demand: None,
         });
     }
     let ranges = TriangleRanges::new(parts.iter().map(|p| p.mesh.triangles.len()));
@@ -241,6 +269,26 @@ fn run(
     }
     stats.setup_seconds = clock.elapsed().as_secs_f64();
     let clock = std::time::Instant::now();
+    // Gouraud on the resolve's short path lights a vertex where a visible
+    // sample first needs it: on the 871k-triangle dragon at 1920×1080 fewer
+    // than half the vertices of the triangles that reach the tiles.
+    let fast: Vec<bool> = parts
+        .iter()
+        .map(|p| fast_part(p, settings.shading))
+        .collect();
+    let on_demand =
+        settings.shading == Shading::Gouraud && settings.aovs.is_empty() && probe.is_none();
+    for (part, &fast) in parts.iter_mut().zip(&fast) {
+        if on_demand && fast {
+            let n = part.mesh.positions.len();
+            let side = |on: bool| {
+                (0..if on { n } else { 0 })
+                    .map(|_| LitVertex::default())
+                    .collect()
+            };
+            part.on_demand = Some([side(true), side(two_sided)]);
+        }
+    }
     if settings.shading != Shading::Phong {
         light_vertices(
             &mut parts,
@@ -269,16 +317,11 @@ fn run(
         shading: settings.shading,
         background: image.background,
         pattern: &pattern,
+        fast,
     };
     let samples = pattern.offsets.len();
-    let fill_tile = |buffer: &mut TileBuffer, t: usize| {
-        buffer.clear((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
-        for b in &bins {
-            for &r in &b.refs[b.tile_start[t] as usize..b.tile_start[t + 1] as usize] {
-                buffer.fill(&b.tris[r as usize], &pattern);
-            }
-        }
-    };
+    let fill_tile =
+        |buffer: &mut TileBuffer, t: usize| scan_tile(buffer, &bins, t, tiles_x, &pattern);
     let mut film = Film::new(image.width, image.height, image.background);
     let mut aov_films: Vec<Film> = settings
         .aovs
@@ -323,6 +366,24 @@ fn run(
     }
     stats.tile_seconds = clock.elapsed().as_secs_f64();
     (film, aov_films, stats, records)
+}
+
+/// Scan-converts tile `t`'s triangles, chunk after chunk, into `buffer`.
+/// (Never inlined, so that a profile shows the scan apart from the resolve.)
+#[inline(never)]
+fn scan_tile(
+    buffer: &mut TileBuffer,
+    bins: &[Bins],
+    t: usize,
+    tiles_x: u32,
+    pattern: &SamplePattern,
+) {
+    buffer.clear((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
+    for b in bins {
+        for &r in &b.refs[b.tile_start[t] as usize..b.tile_start[t + 1] as usize] {
+            buffer.fill(&b.tris[r as usize], pattern);
+        }
+    }
 }
 
 /// The rows of an image `width` pixels wide, cut at the tile columns: entry
@@ -386,10 +447,16 @@ fn light_vertices(
     };
     let masks: Vec<[Mask; 2]> = parts
         .iter()
-        .map(|p| [Mask::new(size(p)), Mask::new(size(p))])
+        .map(|p| {
+            let n = if p.on_demand.is_some() { 0 } else { size(p) };
+            [Mask::new(n), Mask::new(n)]
+        })
         .collect();
     bins.par_iter().zip(jobs).for_each(|(b, &(i, _))| {
         let (p, m) = (&parts[i], &masks[i]);
+        if p.on_demand.is_some() {
+            return;
+        }
         for t in &b.tris {
             let side = &m[(t.id & BACK_FACE != 0) as usize];
             let local = ((t.id & !BACK_FACE) - ranges.first(i)) as usize;
@@ -403,6 +470,9 @@ fn light_vertices(
         }
     });
     for (part, [front, back]) in parts.iter_mut().zip(&masks) {
+        if part.on_demand.is_some() {
+            continue;
+        }
         let material = part.material;
         // A textured material keeps its terms apart: the texture multiplies
         // them per pixel (see `Resolver::shade_sample`).
@@ -425,15 +495,17 @@ fn light_vertices(
             (0..size(part))
                 .into_par_iter()
                 .map(|i| {
-                    if mask.contains(i) {
+                    if !mask.contains(i) {
+                        Rgb::ZERO
+                    } else if per_vertex {
+                        vertex_intensity(mesh, material, i, sign, view, lighting)
+                    } else {
                         let (p, n) = point(i);
                         shade(
                             &vertex_sample(view, p, sign * n, material, tint(i)),
                             lighting,
                             &AlwaysVisible,
                         )
-                    } else {
-                        Rgb::ZERO
                     }
                 })
                 .collect()
@@ -488,12 +560,110 @@ struct Resolver<'a> {
     shading: Shading,
     background: Rgb,
     pattern: &'a SamplePattern,
+    /// Per part: whether [`Resolver::fast_sample`] computes its samples
+    /// (see [`fast_part`]).
+    fast: Vec<bool>,
+}
+
+/// Whether the samples of `part` can take the resolve's short path, which
+/// computes the same values as [`Resolver::shade_sample`] with what it has
+/// kept of the last triangle: no textures (their tint and footprint are per
+/// pixel), and for Phong a mesh without vertex colours (spheres and planes
+/// are shaded on their exact surface).
+fn fast_part(part: &Part, shading: Shading) -> bool {
+    !part.material.maps.any()
+        && (shading != Shading::Phong
+            || matches!(part.shape, Shape::Mesh(_)) && part.mesh.colors.is_empty())
+}
+
+/// The perspective-correct barycentric weights of the point `(1 − u − v)·p0
+/// + u·p1 + v·p2`, clamped into the triangle and renormalised.
+#[inline]
+fn normalized_weights(u: f32, v: f32) -> Vec3 {
+    let w = Vec3::new(1.0 - u - v, u, v).max(Vec3::ZERO);
+    w / (w.x + w.y + w.z).max(f32::MIN_POSITIVE)
+}
+
+/// What the resolve keeps of the triangle it saw last: consecutive samples
+/// mostly see the same one, and everything here depends on the triangle
+/// alone (the eye is every primary ray's origin in perspective).
+#[derive(Clone, Copy)]
+struct Seen {
+    /// The triangle id, with [`BACK_FACE`]; [`EMPTY`] before the first.
+    id: u32,
+    slot: usize,
+    fast: bool,
+    /// The corners.
+    p: [Vec3; 3],
+    /// The edges `p1 − p0` and `p2 − p0`.
+    e1: Vec3,
+    e2: Vec3,
+    /// `eye − p0` and its cross product with `e1`: the parts of the ray–plane
+    /// test that depend only on the triangle (perspective only).
+    tv: Vec3,
+    qv: Vec3,
+    /// Gouraud: the corners' intensities (on the side seen); Phong: the
+    /// corners' normals; flat: the polygon's intensity three times.
+    corner: [Vec3; 3],
+    /// Phong: the geometric normal, where the interpolated one cancels out.
+    geometric: Vec3,
+}
+
+impl Seen {
+    const NONE: Seen = Seen {
+        id: EMPTY,
+        slot: 0,
+        fast: false,
+        p: [Vec3::ZERO; 3],
+        e1: Vec3::ZERO,
+        e2: Vec3::ZERO,
+        tv: Vec3::ZERO,
+        qv: Vec3::ZERO,
+        corner: [Vec3::ZERO; 3],
+        geometric: Vec3::ZERO,
+    };
+
+    /// The ray–plane test's share of the triangle with corners `p`, for rays
+    /// from `eye`.
+    #[inline]
+    fn set_corners(&mut self, p: [Vec3; 3], eye: Vec3) {
+        let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+        let tv = eye - p[0];
+        self.p = p;
+        self.e1 = e1;
+        self.e2 = e2;
+        self.tv = tv;
+        self.qv = tv.cross(e1);
+    }
+
+    /// The weights of the point where `ray` meets the triangle's plane, as
+    /// [`Ray::triangle_plane_hit`] and [`normalized_weights`] compute them
+    /// (the same operations on the same values, so the same bits).
+    #[inline]
+    fn weights(&self, ray: &crate::math::Ray, orthographic: bool) -> Vec3 {
+        let (tv, qv) = if orthographic {
+            let tv = ray.origin - self.p[0];
+            (tv, tv.cross(self.e1))
+        } else {
+            (self.tv, self.qv)
+        };
+        let pv = ray.direction.cross(self.e2);
+        let det = self.e1.dot(pv);
+        if !(det.abs() >= crate::math::MIN_TRIANGLE_DETERMINANT && det.is_finite()) {
+            return Vec3::splat(1.0 / 3.0);
+        }
+        let inv = 1.0 / det;
+        let u = tv.dot(pv) * inv;
+        let v = ray.direction.dot(qv) * inv;
+        normalized_weights(u, v)
+    }
 }
 
 impl Resolver<'_> {
     /// Writes the tile's pixels into `rows` (the tile's rows of the image,
     /// clipped to it), each the mean of its samples, and into `terms[i]` the
     /// same rows of the term image `aovs[i]`.
+    #[inline(never)]
     fn resolve(
         &self,
         buffer: &TileBuffer,
@@ -509,22 +679,42 @@ impl Resolver<'_> {
             empty += self.background;
         }
         let empty = empty / samples as f32;
+        if aovs.is_empty() {
+            // Column by column, as the buffer lies, and only where a triangle
+            // covers a sample; the film starts as the background, so where
+            // that is what an empty pixel computes to the pixel is left alone.
+            let prefilled =
+                empty.to_array().map(f32::to_bits) == self.background.to_array().map(f32::to_bits);
+            let occupied = buffer.occupied_columns();
+            let in_image = u64::MAX >> (64 - rows.len());
+            let mut seen = Seen::NONE;
+            for (col, &column) in occupied.iter().take(rows[0].len()).enumerate() {
+                let column = column & in_image;
+                if !prefilled {
+                    for (row, line) in rows.iter_mut().enumerate() {
+                        if column >> row & 1 == 0 {
+                            line[col] = empty;
+                        }
+                    }
+                }
+                let mut left = column;
+                while left != 0 {
+                    let row = left.trailing_zeros() as usize;
+                    left &= left - 1;
+                    rows[row][col] =
+                        self.resolve_pixel_fast(buffer, col as u32, row as u32, &mut seen);
+                }
+            }
+            return;
+        }
         let mut list = Vec::new();
         for (row, line) in rows.iter_mut().enumerate() {
             for (col, out) in line.iter_mut().enumerate() {
                 let (col, row) = (col as u32, row as u32);
-                if aovs.is_empty() {
-                    *out = if buffer.is_empty(col, row) {
-                        empty
-                    } else {
-                        self.resolve_pixel(buffer, col, row, None, None)
-                    };
-                } else {
-                    list.clear();
-                    *out = self.resolve_pixel(buffer, col, row, None, Some(&mut list));
-                    for (image, &aov) in terms.iter_mut().zip(aovs) {
-                        image[row as usize][col as usize] = TermSample::reduce(aov, &list);
-                    }
+                list.clear();
+                *out = self.resolve_pixel(buffer, col, row, None, Some(&mut list));
+                for (image, &aov) in terms.iter_mut().zip(aovs) {
+                    image[row as usize][col as usize] = TermSample::reduce(aov, &list);
                 }
             }
         }
@@ -575,6 +765,126 @@ impl Resolver<'_> {
         sum / samples as f32
     }
 
+    /// [`resolve_pixel`](Self::resolve_pixel) without records or term
+    /// images: the same sum of the same sample values, through
+    /// [`fast_sample`](Self::fast_sample) where the part allows it.
+    #[inline]
+    fn resolve_pixel_fast(&self, buffer: &TileBuffer, col: u32, row: u32, seen: &mut Seen) -> Rgb {
+        let samples = self.pattern.offsets.len();
+        let mut sum = Rgb::ZERO;
+        for s in 0..samples {
+            let id = buffer.id_at(col, row, s);
+            let value = if id == EMPTY {
+                self.background
+            } else {
+                let (ox, oy) = self.pattern.offset_px(s);
+                let (x, y) = ((buffer.x0 + col) as f32 + ox, (buffer.y0 + row) as f32 + oy);
+                if id != seen.id {
+                    self.see(id, seen);
+                }
+                if seen.fast {
+                    self.fast_sample(seen, x, y)
+                } else {
+                    self.shade_sample(id, x, y, None, None)
+                }
+            };
+            sum += value;
+        }
+        sum / samples as f32
+    }
+
+    /// Keeps in `seen` what [`fast_sample`](Self::fast_sample) needs of
+    /// triangle `id`.
+    #[inline]
+    fn see(&self, id: u32, seen: &mut Seen) {
+        let back = id & BACK_FACE != 0;
+        let (slot, local) = self.ranges.locate(id & !BACK_FACE);
+        seen.id = id;
+        seen.slot = slot;
+        seen.fast = self.fast[slot];
+        if !seen.fast {
+            return;
+        }
+        let part = &self.parts[slot];
+        let mesh = &part.mesh;
+        let local = local as usize;
+        let tri = mesh.triangles[local];
+        let table = if back { &part.back } else { &part.front };
+        seen.corner = match self.shading {
+            Shading::Flat => [table[local]; 3],
+            Shading::Gouraud => match &part.on_demand {
+                Some(lit) => {
+                    let sign = if back { -1.0 } else { 1.0 };
+                    tri.map(|i| {
+                        lit[back as usize][i as usize].get_or(|| {
+                            vertex_intensity(
+                                mesh,
+                                part.material,
+                                i as usize,
+                                sign,
+                                self.view,
+                                self.lighting,
+                            )
+                        })
+                    })
+                }
+                None => tri.map(|i| table[i as usize]),
+            },
+            Shading::Phong => {
+                seen.geometric = mesh.face_normal(local);
+                tri.map(|i| mesh.normals[i as usize])
+            }
+        };
+        seen.set_corners(mesh.triangle_positions(local), self.view.eye);
+    }
+
+    /// [`shade_sample`](Self::shade_sample) without a record or term sample,
+    /// for a part [`fast_part`] allows: the same operations on the same
+    /// values (so the same bits), with the triangle's share computed once in
+    /// [`see`](Self::see).
+    #[inline]
+    fn fast_sample(&self, seen: &Seen, x: f32, y: f32) -> Rgb {
+        let flat = self.shading == Shading::Flat;
+        let cue = self.lighting.depth_cue.is_some();
+        if flat && !cue {
+            return seen.corner[0];
+        }
+        let (ray, _) = self.view.primary_ray(x, y);
+        let weights = seen.weights(&ray, self.view.is_orthographic());
+        let lerp = |[a, b, c]: [Vec3; 3]| a * weights.x + b * weights.y + c * weights.z;
+        let intensity = match self.shading {
+            Shading::Flat => seen.corner[0],
+            Shading::Gouraud => lerp(seen.corner),
+            Shading::Phong => {
+                let position = lerp(seen.p);
+                let normal = lerp(seen.corner).try_normalize().unwrap_or(seen.geometric);
+                let sample = SurfaceSample {
+                    position,
+                    normal: if seen.id & BACK_FACE != 0 {
+                        -normal
+                    } else {
+                        normal
+                    },
+                    to_viewer: -ray.direction,
+                    material: self.parts[seen.slot].material,
+                    tint: Tint::NONE,
+                };
+                let intensity = shade(&sample, self.lighting, &AlwaysVisible);
+                if !cue {
+                    return intensity;
+                }
+                return self
+                    .lighting
+                    .depth_cue(intensity, self.view.depth(position));
+            }
+        };
+        if !cue {
+            return intensity;
+        }
+        let depth = self.view.depth(lerp(seen.p));
+        self.lighting.depth_cue(intensity, depth)
+    }
+
     /// The final (depth-cued) intensity of the sample at raster `(x, y)`
     /// covered by triangle `id`; with `record`, everything the model computed.
     fn shade_sample(
@@ -595,10 +905,7 @@ impl Resolver<'_> {
         let [p0, p1, p2] = mesh.triangle_positions(local as usize);
         let (ray, _) = self.view.primary_ray(x, y);
         let weights = match ray.triangle_plane_hit(p0, p1 - p0, p2 - p0) {
-            Some((_, u, v)) => {
-                let w = Vec3::new(1.0 - u - v, u, v).max(Vec3::ZERO);
-                w / (w.x + w.y + w.z).max(f32::MIN_POSITIVE)
-            }
+            Some((_, u, v)) => normalized_weights(u, v),
             None => Vec3::splat(1.0 / 3.0),
         };
         let lerp = |a: Vec3, b: Vec3, c: Vec3| a * weights.x + b * weights.y + c * weights.z;
@@ -848,6 +1155,26 @@ impl Resolver<'_> {
     }
 }
 
+/// Gouraud's intensity at vertex `i` of `mesh`, with the normal times
+/// `sign` (−1 for back faces): what `light_vertices` computes for its table.
+#[inline]
+fn vertex_intensity(
+    mesh: &Mesh,
+    material: &Material,
+    i: usize,
+    sign: f32,
+    view: &View,
+    lighting: &Lighting,
+) -> Rgb {
+    let (p, n) = (mesh.positions[i], mesh.normals[i]);
+    let tint = vertex_tint(mesh, i, true);
+    shade(
+        &vertex_sample(view, p, sign * n, material, tint),
+        lighting,
+        &AlwaysVisible,
+    )
+}
+
 /// The surface sample at a vertex or polygon anchor, seen from the eye.
 #[inline]
 fn vertex_sample<'m>(
@@ -877,5 +1204,43 @@ fn vertex_tint(mesh: &Mesh, i: usize, per_vertex: bool) -> Tint {
     } else {
         let c = mesh.triangles[i].map(|v| mesh.colors[v as usize]);
         Tint::color((c[0] + c[1] + c[2]) / 3.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Ray;
+    use proptest::prelude::*;
+
+    fn vec3() -> impl Strategy<Value = Vec3> {
+        proptest::array::uniform3(-10.0f32..10.0).prop_map(Vec3::from)
+    }
+
+    proptest! {
+        /// The resolve's short path finds the same weights, bit for bit, as
+        /// the ray–triangle test and the clamping of the full path, for rays
+        /// from the eye (perspective) and from anywhere (orthographic).
+        #[test]
+        fn kept_triangle_weights_equal_the_ray_test(
+            p0 in vec3(), p1 in vec3(), p2 in vec3(), eye in vec3(), origin in vec3(),
+            direction in vec3(), degenerate in any::<bool>(),
+        ) {
+            let p2 = if degenerate { p0 + (p1 - p0) * 0.5 } else { p2 };
+            let Some(direction) = direction.try_normalize() else { return Ok(()) };
+            let mut seen = Seen::NONE;
+            seen.set_corners([p0, p1, p2], eye);
+            for (ray, orthographic) in [
+                (Ray::new(eye, direction), false),
+                (Ray::new(origin, direction), true),
+            ] {
+                let expected = match ray.triangle_plane_hit(p0, p1 - p0, p2 - p0) {
+                    Some((_, u, v)) => normalized_weights(u, v),
+                    None => Vec3::splat(1.0 / 3.0),
+                };
+                let got = seen.weights(&ray, orthographic);
+                prop_assert_eq!(expected.to_array().map(f32::to_bits), got.to_array().map(f32::to_bits));
+            }
+        }
     }
 }

@@ -274,6 +274,7 @@ fn snap(v: f32) -> i32 {
 /// Sets up triangles `ids` (global ids `first_id..`) of a mesh whose vertices
 /// are already in clip space (`clip`) and projected (`projected`, from
 /// [`project`]), and bins them.
+#[inline(never)]
 pub fn setup_chunk(
     clip: &[Vec4],
     projected: &[Projected],

@@ -84,6 +84,23 @@ pub fn scan_columns(
     scalar::scan_columns(scan, columns, stride, depth, ids);
 }
 
+/// ORs into `out[j]` bit `i` for each `ids[64 · j + i]` that is not `empty`:
+/// which of a tile column's 64 rows a triangle covers, for the resolve.
+///
+/// # Panics
+/// If `ids` does not hold exactly 64 entries per word of `out`.
+#[inline]
+pub fn occupancy(ids: &[u32], empty: u32, out: &mut [u64]) {
+    assert_eq!(ids.len(), out.len() * 64);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 is present; the lengths were checked above.
+        unsafe { x86::occupancy_avx2(ids, empty, out) };
+        return;
+    }
+    scalar::occupancy(ids, empty, out);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,6 +156,27 @@ mod tests {
     }
 
     const EMPTY_ID: u32 = u32::MAX;
+
+    proptest! {
+        /// The dispatched occupancy (AVX2 where present) equals the scalar one.
+        #[test]
+        fn occupancy_simd_equals_scalar(
+            ids in proptest::collection::vec(prop_oneof![Just(EMPTY_ID), any::<u32>(), Just(0)], 64 * 5),
+            before in proptest::collection::vec(any::<u64>(), 5),
+        ) {
+            let mut a = before.clone();
+            let mut b = before.clone();
+            scalar::occupancy(&ids, EMPTY_ID, &mut a);
+            occupancy(&ids, EMPTY_ID, &mut b);
+            prop_assert_eq!(&a, &b);
+            for (j, word) in a.iter().enumerate() {
+                for i in 0..64 {
+                    let expected = before[j] >> i & 1 == 1 || ids[64 * j + i] != EMPTY_ID;
+                    prop_assert_eq!(word >> i & 1 == 1, expected);
+                }
+            }
+        }
+    }
 
     proptest! {
         /// The dispatched path (AVX2 where present) equals the scalar path bit for bit.

@@ -38,3 +38,12 @@ pub fn scan_columns(
         }
     }
 }
+
+/// See [`super::occupancy`].
+pub fn occupancy(ids: &[u32], empty: u32, out: &mut [u64]) {
+    for (word, ids) in out.iter_mut().zip(ids.chunks_exact(64)) {
+        for (i, &id) in ids.iter().enumerate() {
+            *word |= ((id != empty) as u64) << i;
+        }
+    }
+}

@@ -73,3 +73,27 @@ pub unsafe fn scan_columns_avx2(
         }
     }
 }
+
+/// See [`super::occupancy`].
+///
+/// # Safety
+/// The CPU must support AVX2, and `ids` must hold `64 · out.len()` elements.
+#[target_feature(enable = "avx2")]
+pub unsafe fn occupancy_avx2(ids: &[u32], empty: u32, out: &mut [u64]) {
+    // SAFETY (whole body): 8 loads of 8 lanes per word of `out`, inside
+    // `ids` by the caller's contract.
+    unsafe {
+        let empty = _mm256_set1_epi32(empty as i32);
+        let p = ids.as_ptr() as *const __m256i;
+        for (j, word) in out.iter_mut().enumerate() {
+            let mut bits = 0u64;
+            for k in 0..8 {
+                let v = _mm256_loadu_si256(p.add(8 * j + k));
+                let is_empty = _mm256_cmpeq_epi32(v, empty);
+                let m = _mm256_movemask_ps(_mm256_castsi256_ps(is_empty)) as u64;
+                bits |= (!m & 0xff) << (8 * k);
+            }
+            *word |= bits;
+        }
+    }
+}
