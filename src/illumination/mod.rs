@@ -349,7 +349,7 @@ impl Observer for Vec<LightTerm> {
 }
 
 /// The specular geometry and factor for a light with `N·L > 0` (see [`specular_factor`]).
-#[inline]
+#[inline(always)]
 pub fn highlight(
     model: SpecularModel,
     n: Vec3,
@@ -408,7 +408,9 @@ pub fn reflect(l: Vec3, n: Vec3) -> Vec3 {
 /// spot:         radiance = f_spot(α)·f_att(d)·I_p,  cos α = D·(−L)
 /// directional:  radiance = I_p,  L = −direction,  d = ∞
 /// ```
-#[inline]
+// Always inlined: as a call, its `Option<LightSample>` went through memory
+// (75 instructions a light on the dragon's Phong frame, callgrind).
+#[inline(always)]
 pub fn sample_light(light: &Light, point: Vec3, attenuation_on: bool) -> Option<LightSample> {
     let towards = |position: Vec3, att: Attenuation| {
         let offset = position - point;
@@ -526,7 +528,7 @@ pub fn spot_factor(cone: SpotCone, cos_alpha: f32) -> f32 {
 /// The windowed form is KHR_lights_punctual's recommended fall-off for a
 /// light with a `range`: the inverse square law, brought smoothly (with zero
 /// slope) to exactly 0 at d = range and kept at 0 beyond.
-#[inline]
+#[inline(always)]
 pub fn attenuation(att: Attenuation, distance: f32) -> f32 {
     let d = distance.max(MIN_LIGHT_DISTANCE);
     match att {
