@@ -32,6 +32,7 @@ use crate::math::Rgb;
 use crate::scene::{
     Aov, Material, Mesh, Scene, Shading, Shape, ShapeHit, Tint, TriangleRanges, View,
 };
+use crate::wide;
 use fill::{EMPTY, TileBuffer};
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
@@ -317,6 +318,14 @@ fn run(
         shading: settings.shading,
         background: image.background,
         pattern: &pattern,
+        models: parts
+            .iter()
+            .zip(&fast)
+            .map(|(p, &fast)| {
+                let phong = fast && settings.shading == Shading::Phong;
+                phong.then(|| batch_model(&lighting, p.material)).flatten()
+            })
+            .collect(),
         fast,
     };
     let samples = pattern.offsets.len();
@@ -563,6 +572,116 @@ struct Resolver<'a> {
     /// Per part: whether [`Resolver::fast_sample`] computes its samples
     /// (see [`fast_part`]).
     fast: Vec<bool>,
+    /// Per part, Phong on the short path: the model for 8 samples at once
+    /// (see [`batch_model`]), where the lights and material allow it.
+    models: Vec<Option<wide::Model>>,
+}
+
+/// The model of `lighting` for `material` (untinted) as [`wide::shade`]
+/// evaluates it, 8 points at a time: for point lights with no attenuation
+/// or the safe form, a constant ambient light and a lit material; `None`
+/// otherwise. Everything here is what `illumination::shade_terms_observed`
+/// computes before its loop over the lights, in the same way.
+fn batch_model(lighting: &Lighting, material: &Material) -> Option<wide::Model> {
+    use crate::scene::{Ambient, Attenuation, Light, SpecularModel};
+    let terms = lighting.terms;
+    let tint = Tint::NONE;
+    if material.unlit || !matches!(lighting.ambient, Ambient::Constant(_)) {
+        return None;
+    }
+    let lights = lighting
+        .lights
+        .iter()
+        .map(|light| match *light {
+            Light::Point {
+                position,
+                intensity,
+                attenuation,
+            } => {
+                let safe = match (terms.attenuation, attenuation) {
+                    (false, _) | (true, Attenuation::None) => None,
+                    (true, Attenuation::Safe { c1, c2, c3 }) => Some([c1, c2, c3]),
+                    _ => return None,
+                };
+                Some(wide::PointLight {
+                    position: position.to_array(),
+                    intensity: intensity.to_array(),
+                    safe,
+                })
+            }
+            _ => None,
+        })
+        .collect::<Option<Vec<_>>>()?;
+    let ambient = if terms.ambient {
+        ambient_at(lighting.ambient, Vec3::ZERO) * material.ka * tint.ambient
+    } else {
+        Rgb::ZERO
+    };
+    let emission = if terms.emission {
+        material.emission
+    } else {
+        Rgb::ZERO
+    };
+    let ks = material.ks * tint.specular;
+    Some(wide::Model {
+        ambient: ambient.to_array(),
+        emission: emission.to_array(),
+        kd: (material.kd * tint.diffuse).to_array(),
+        ks: ks.to_array(),
+        shininess: material.shininess,
+        diffuse: terms.diffuse,
+        specular: terms.specular && ks != Rgb::ZERO,
+        blinn: material.specular.unwrap_or(lighting.specular) == SpecularModel::Blinn,
+        lights,
+    })
+}
+
+/// Phong samples waiting to be shaded 8 at a time, all of one part.
+struct Batch {
+    slot: usize,
+    len: usize,
+    points: wide::Points,
+    /// Where each lane's value goes, and its position (for the depth cue).
+    dest: [usize; wide::LANES],
+    position: [Vec3; wide::LANES],
+}
+
+impl Batch {
+    fn new() -> Self {
+        Batch {
+            slot: 0,
+            len: 0,
+            points: wide::Points::default(),
+            dest: [0; wide::LANES],
+            position: [Vec3::ZERO; wide::LANES],
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, slot: usize, dest: usize, sample: &SurfaceSample) {
+        let i = self.len;
+        self.slot = slot;
+        self.dest[i] = dest;
+        self.position[i] = sample.position;
+        for (k, (p, (n, v))) in sample
+            .position
+            .to_array()
+            .into_iter()
+            .zip(
+                sample
+                    .normal
+                    .to_array()
+                    .into_iter()
+                    .zip(sample.to_viewer.to_array()),
+            )
+            .enumerate()
+        {
+            self.points.p[k][i] = p;
+            self.points.n[k][i] = n;
+            self.points.v[k][i] = v;
+        }
+        self.len += 1;
+    }
 }
 
 /// Whether the samples of `part` can take the resolve's short path, which
@@ -639,7 +758,7 @@ impl Seen {
     /// The weights of the point where `ray` meets the triangle's plane, as
     /// [`Ray::triangle_plane_hit`] and [`normalized_weights`] compute them
     /// (the same operations on the same values, so the same bits).
-    #[inline]
+    #[inline(always)]
     fn weights(&self, ray: &crate::math::Ray, orthographic: bool) -> Vec3 {
         let (tv, qv) = if orthographic {
             let tv = ray.origin - self.p[0];
@@ -688,6 +807,8 @@ impl Resolver<'_> {
             let occupied = buffer.occupied_columns();
             let in_image = u64::MAX >> (64 - rows.len());
             let mut seen = Seen::NONE;
+            let batched = self.models.iter().any(Option::is_some);
+            let mut pixels = Vec::new();
             for (col, &column) in occupied.iter().take(rows[0].len()).enumerate() {
                 let column = column & in_image;
                 if !prefilled {
@@ -701,9 +822,16 @@ impl Resolver<'_> {
                 while left != 0 {
                     let row = left.trailing_zeros() as usize;
                     left &= left - 1;
-                    rows[row][col] =
-                        self.resolve_pixel_fast(buffer, col as u32, row as u32, &mut seen);
+                    if batched {
+                        pixels.push((col as u32, row as u32));
+                    } else {
+                        rows[row][col] =
+                            self.resolve_pixel_fast(buffer, col as u32, row as u32, &mut seen);
+                    }
                 }
+            }
+            if batched {
+                self.resolve_batched(buffer, &pixels, rows);
             }
             return;
         }
@@ -768,7 +896,7 @@ impl Resolver<'_> {
     /// [`resolve_pixel`](Self::resolve_pixel) without records or term
     /// images: the same sum of the same sample values, through
     /// [`fast_sample`](Self::fast_sample) where the part allows it.
-    #[inline]
+    #[inline(always)]
     fn resolve_pixel_fast(&self, buffer: &TileBuffer, col: u32, row: u32, seen: &mut Seen) -> Rgb {
         let samples = self.pattern.offsets.len();
         let mut sum = Rgb::ZERO;
@@ -795,7 +923,7 @@ impl Resolver<'_> {
 
     /// Keeps in `seen` what [`fast_sample`](Self::fast_sample) needs of
     /// triangle `id`.
-    #[inline]
+    #[inline(always)]
     fn see(&self, id: u32, seen: &mut Seen) {
         let back = id & BACK_FACE != 0;
         let (slot, local) = self.ranges.locate(id & !BACK_FACE);
@@ -842,7 +970,7 @@ impl Resolver<'_> {
     /// for a part [`fast_part`] allows: the same operations on the same
     /// values (so the same bits), with the triangle's share computed once in
     /// [`see`](Self::see).
-    #[inline]
+    #[inline(always)]
     fn fast_sample(&self, seen: &Seen, x: f32, y: f32) -> Rgb {
         let flat = self.shading == Shading::Flat;
         let cue = self.lighting.depth_cue.is_some();
@@ -856,26 +984,14 @@ impl Resolver<'_> {
             Shading::Flat => seen.corner[0],
             Shading::Gouraud => lerp(seen.corner),
             Shading::Phong => {
-                let position = lerp(seen.p);
-                let normal = lerp(seen.corner).try_normalize().unwrap_or(seen.geometric);
-                let sample = SurfaceSample {
-                    position,
-                    normal: if seen.id & BACK_FACE != 0 {
-                        -normal
-                    } else {
-                        normal
-                    },
-                    to_viewer: -ray.direction,
-                    material: self.parts[seen.slot].material,
-                    tint: Tint::NONE,
-                };
+                let sample = self.phong_point(seen, &ray, weights);
                 let intensity = shade(&sample, self.lighting, &AlwaysVisible);
                 if !cue {
                     return intensity;
                 }
                 return self
                     .lighting
-                    .depth_cue(intensity, self.view.depth(position));
+                    .depth_cue(intensity, self.view.depth(sample.position));
             }
         };
         if !cue {
@@ -883,6 +999,92 @@ impl Resolver<'_> {
         }
         let depth = self.view.depth(lerp(seen.p));
         self.lighting.depth_cue(intensity, depth)
+    }
+
+    /// The surface sample Phong shades where `ray` meets the kept triangle,
+    /// at `weights`: as [`shade_sample`](Self::shade_sample) finds it.
+    #[inline(always)]
+    fn phong_point(&self, seen: &Seen, ray: &crate::math::Ray, weights: Vec3) -> SurfaceSample<'_> {
+        let lerp = |[a, b, c]: [Vec3; 3]| a * weights.x + b * weights.y + c * weights.z;
+        let normal = lerp(seen.corner).try_normalize().unwrap_or(seen.geometric);
+        SurfaceSample {
+            position: lerp(seen.p),
+            normal: if seen.id & BACK_FACE != 0 {
+                -normal
+            } else {
+                normal
+            },
+            to_viewer: -ray.direction,
+            material: self.parts[seen.slot].material,
+            tint: Tint::NONE,
+        }
+    }
+
+    /// The resolve of the tile's `pixels` (column, row) for Phong with
+    /// [`wide::shade`]: each sample's value into `values` (pixel by pixel,
+    /// sample by sample), the model 8 samples at a time where the part has a
+    /// [`batch_model`], then each pixel's mean as
+    /// [`resolve_pixel_fast`](Self::resolve_pixel_fast) sums it.
+    fn resolve_batched(&self, buffer: &TileBuffer, pixels: &[(u32, u32)], rows: &mut [&mut [Rgb]]) {
+        let samples = self.pattern.offsets.len();
+        let mut values = vec![Rgb::ZERO; pixels.len() * samples];
+        let mut batch = Batch::new();
+        let mut seen = Seen::NONE;
+        for (k, &(col, row)) in pixels.iter().enumerate() {
+            for s in 0..samples {
+                let id = buffer.id_at(col, row, s);
+                let dest = k * samples + s;
+                if id == EMPTY {
+                    values[dest] = self.background;
+                    continue;
+                }
+                let (ox, oy) = self.pattern.offset_px(s);
+                let (x, y) = ((buffer.x0 + col) as f32 + ox, (buffer.y0 + row) as f32 + oy);
+                if id != seen.id {
+                    self.see(id, &mut seen);
+                }
+                if seen.fast && self.models[seen.slot].is_some() {
+                    let (ray, _) = self.view.primary_ray(x, y);
+                    let weights = seen.weights(&ray, self.view.is_orthographic());
+                    let sample = self.phong_point(&seen, &ray, weights);
+                    if batch.len == wide::LANES || (batch.len > 0 && batch.slot != seen.slot) {
+                        self.flush(&mut batch, &mut values);
+                    }
+                    batch.push(seen.slot, dest, &sample);
+                } else if seen.fast {
+                    values[dest] = self.fast_sample(&seen, x, y);
+                } else {
+                    values[dest] = self.shade_sample(id, x, y, None, None);
+                }
+            }
+        }
+        self.flush(&mut batch, &mut values);
+        for (k, &(col, row)) in pixels.iter().enumerate() {
+            let mut sum = Rgb::ZERO;
+            for value in &values[k * samples..(k + 1) * samples] {
+                sum += *value;
+            }
+            rows[row as usize][col as usize] = sum / samples as f32;
+        }
+    }
+
+    /// Shades the waiting samples of `batch` into `values`.
+    fn flush(&self, batch: &mut Batch, values: &mut [Rgb]) {
+        if batch.len == 0 {
+            return;
+        }
+        let model = self.models[batch.slot].as_ref().expect("a batched part");
+        let out = wide::shade(model, &batch.points);
+        for i in 0..batch.len {
+            let intensity = Rgb::new(out[0][i], out[1][i], out[2][i]);
+            values[batch.dest[i]] = match self.lighting.depth_cue {
+                None => intensity,
+                Some(_) => self
+                    .lighting
+                    .depth_cue(intensity, self.view.depth(batch.position[i])),
+            };
+        }
+        batch.len = 0;
     }
 
     /// The final (depth-cued) intensity of the sample at raster `(x, y)`
@@ -1218,6 +1420,86 @@ mod tests {
     }
 
     proptest! {
+        /// The model of 8 points at a time (AVX2 where present, and its
+        /// scalar twin) gives each lane the bits `illumination::shade` gives
+        /// that point, for any mix of terms, both specular forms, attenuated
+        /// or not, k_s zero or not, points at a light and facing away.
+        #[test]
+        fn batched_model_equals_the_model(
+            seed in any::<u64>(),
+            blinn in any::<bool>(),
+            safe in any::<bool>(),
+            ks_zero in any::<bool>(),
+            shininess in prop_oneof![Just(0.0f32), 0.5f32..200.0],
+            switches in any::<u8>(),
+        ) {
+            use crate::scene::{Ambient, Attenuation, Light, SpecularModel, Terms};
+            let mut state = seed | 1;
+            let mut random = move |lo: f32, hi: f32| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                lo + (hi - lo) * ((state >> 40) as f32 / (1u64 << 24) as f32)
+            };
+            let mut v3 = |lo, hi| Vec3::new(random(lo, hi), random(lo, hi), random(lo, hi));
+            let attenuation = if safe {
+                Attenuation::Safe { c1: 1.0, c2: 0.05, c3: 0.01 }
+            } else {
+                Attenuation::None
+            };
+            let lights = [
+                Light::Point { position: v3(-4.0, 4.0), intensity: v3(0.0, 1.0), attenuation },
+                Light::Point { position: v3(-4.0, 4.0), intensity: v3(0.0, 1.0), attenuation },
+            ];
+            let ambient = Ambient::Constant(v3(0.0, 0.3));
+            let bit = |i: u8| switches & (1 << i) != 0;
+            let lighting = Lighting {
+                lights: &lights,
+                ambient: &ambient,
+                depth_cue: None,
+                terms: Terms {
+                    ambient: bit(0),
+                    diffuse: bit(1) || bit(5),
+                    specular: bit(2) || bit(6),
+                    attenuation: bit(3),
+                    depth_cue: false,
+                    mirror: false,
+                    emission: bit(4),
+                },
+                specular: SpecularModel::Phong,
+            };
+            let material = Material {
+                ka: v3(0.0, 1.0),
+                kd: v3(0.0, 1.0),
+                ks: if ks_zero { Rgb::ZERO } else { v3(0.0, 1.0) },
+                shininess,
+                specular: blinn.then_some(SpecularModel::Blinn),
+                emission: v3(0.0, 0.2),
+                ..Material::default()
+            };
+            let model = batch_model(&lighting, &material).expect("point lights");
+            let mut points = wide::Points::default();
+            let mut samples = Vec::new();
+            for i in 0..wide::LANES {
+                let position = if i == 3 { lights[0].position().unwrap_or(Vec3::ZERO) } else { v3(-2.0, 2.0) };
+                let normal = v3(-1.0, 1.0).try_normalize().unwrap_or(Vec3::Z);
+                let to_viewer = v3(-1.0, 1.0).try_normalize().unwrap_or(Vec3::X);
+                for k in 0..3 {
+                    points.p[k][i] = position[k];
+                    points.n[k][i] = normal[k];
+                    points.v[k][i] = to_viewer[k];
+                }
+                samples.push(SurfaceSample { position, normal, to_viewer, material: &material, tint: Tint::NONE });
+            }
+            let bits = |out: [[f32; wide::LANES]; 3], i: usize| [0, 1, 2].map(|c| out[c][i].to_bits());
+            let (simd, scalar) = (wide::shade(&model, &points), wide::shade::shade_scalar(&model, &points));
+            for (i, sample) in samples.iter().enumerate() {
+                let expected = shade(sample, &lighting, &AlwaysVisible).to_array().map(f32::to_bits);
+                prop_assert_eq!(bits(simd, i), expected, "lane {} (SIMD)", i);
+                prop_assert_eq!(bits(scalar, i), expected, "lane {} (scalar)", i);
+            }
+        }
+
         /// The resolve's short path finds the same weights, bit for bit, as
         /// the ray–triangle test and the clamping of the full path, for rays
         /// from the eye (perspective) and from anywhere (orthographic).

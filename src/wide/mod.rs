@@ -13,6 +13,9 @@
 //! scan is for the larger triangles, where one vector step tests 8 samples.
 
 mod scalar;
+pub mod shade;
+
+pub use shade::{Model, PointLight, Points, shade};
 #[cfg(target_arch = "x86_64")]
 mod x86;
 

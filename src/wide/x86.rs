@@ -97,3 +97,122 @@ pub unsafe fn occupancy_avx2(ids: &[u32], empty: u32, out: &mut [u64]) {
         }
     }
 }
+
+/// See [`super::shade::shade`].
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[target_feature(enable = "avx2")]
+pub unsafe fn shade_avx2(
+    model: &super::shade::Model,
+    points: &super::shade::Points,
+) -> [[f32; 8]; 3] {
+    // SAFETY (whole body): loads and stores of whole `[f32; 8]` arrays.
+    unsafe {
+        let load = |a: &[f32; 8]| _mm256_loadu_ps(a.as_ptr());
+        let p = points.p.each_ref().map(load);
+        let n = points.n.each_ref().map(load);
+        let v = points.v.each_ref().map(load);
+        let zero = _mm256_setzero_ps();
+        let one = _mm256_set1_ps(1.0);
+        let infinity = _mm256_set1_ps(f32::INFINITY);
+        // (a·b) as glam's `dot`: (a0·b0 + a1·b1) + a2·b2.
+        let dot = |a: [__m256; 3], b: [__m256; 3]| {
+            _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(a[0], b[0]), _mm256_mul_ps(a[1], b[1])),
+                _mm256_mul_ps(a[2], b[2]),
+            )
+        };
+        // 0 < x < ∞ (false for NaN), as `x > 0.0 && x.is_finite()`.
+        let positive_finite = |x: __m256| {
+            _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_GT_OQ>(x, zero),
+                _mm256_cmp_ps::<_CMP_LT_OQ>(x, infinity),
+            )
+        };
+        let mut diffuse = [zero; 3];
+        let mut specular = [zero; 3];
+        if model.diffuse || model.specular {
+            for light in &model.lights {
+                let offset =
+                    [0, 1, 2].map(|k| _mm256_sub_ps(_mm256_set1_ps(light.position[k]), p[k]));
+                let distance = _mm256_sqrt_ps(dot(offset, offset));
+                let reached = positive_finite(distance);
+                let f = match light.safe {
+                    Some([c1, c2, c3]) => {
+                        let q = _mm256_add_ps(
+                            _mm256_add_ps(
+                                _mm256_set1_ps(c1),
+                                _mm256_mul_ps(_mm256_set1_ps(c2), distance),
+                            ),
+                            _mm256_mul_ps(_mm256_mul_ps(_mm256_set1_ps(c3), distance), distance),
+                        );
+                        let near = _mm256_cmp_ps::<_CMP_LE_OQ>(q, one);
+                        _mm256_blendv_ps(_mm256_div_ps(one, q), one, near)
+                    }
+                    None => one,
+                };
+                let l = offset.map(|o| _mm256_div_ps(o, distance));
+                let radiance = light.intensity.map(|c| _mm256_mul_ps(_mm256_set1_ps(c), f));
+                let n_dot_l = dot(n, l);
+                // Where the light is reached and in front: the scalar model's
+                // `continue`s elsewhere; masked lanes add +0, which leaves a
+                // sum that started at +0 unchanged.
+                let lit = _mm256_and_ps(reached, _mm256_cmp_ps::<_CMP_GT_OQ>(n_dot_l, zero));
+                let lanes = _mm256_movemask_ps(lit);
+                if lanes == 0 {
+                    continue;
+                }
+                if model.diffuse {
+                    for c in 0..3 {
+                        let d = _mm256_mul_ps(
+                            _mm256_mul_ps(radiance[c], _mm256_set1_ps(model.kd[c])),
+                            n_dot_l,
+                        );
+                        diffuse[c] = _mm256_add_ps(diffuse[c], _mm256_and_ps(d, lit));
+                    }
+                }
+                if model.specular {
+                    let cosine = if model.blinn {
+                        let s = [0, 1, 2].map(|k| _mm256_add_ps(l[k], v[k]));
+                        let rcp = _mm256_div_ps(one, _mm256_sqrt_ps(dot(s, s)));
+                        let h = s.map(|x| _mm256_mul_ps(x, rcp));
+                        _mm256_and_ps(dot(n, h), positive_finite(rcp))
+                    } else {
+                        let twice = _mm256_mul_ps(_mm256_set1_ps(2.0), n_dot_l);
+                        let r = [0, 1, 2].map(|k| _mm256_sub_ps(_mm256_mul_ps(twice, n[k]), l[k]));
+                        dot(r, v)
+                    };
+                    let mut cosines = [0f32; 8];
+                    _mm256_storeu_ps(cosines.as_mut_ptr(), cosine);
+                    let mut factors = [0f32; 8];
+                    for (i, (factor, cosine)) in factors.iter_mut().zip(cosines).enumerate() {
+                        if lanes & (1 << i) != 0 {
+                            *factor = cosine.max(0.0).powf(model.shininess);
+                        }
+                    }
+                    let factor = _mm256_loadu_ps(factors.as_ptr());
+                    for c in 0..3 {
+                        let s = _mm256_mul_ps(
+                            _mm256_mul_ps(radiance[c], _mm256_set1_ps(model.ks[c])),
+                            factor,
+                        );
+                        specular[c] = _mm256_add_ps(specular[c], _mm256_and_ps(s, lit));
+                    }
+                }
+            }
+        }
+        let mut out = [[0f32; 8]; 3];
+        for c in 0..3 {
+            let total = _mm256_add_ps(
+                _mm256_add_ps(
+                    _mm256_add_ps(_mm256_set1_ps(model.ambient[c]), diffuse[c]),
+                    specular[c],
+                ),
+                _mm256_set1_ps(model.emission[c]),
+            );
+            _mm256_storeu_ps(out[c].as_mut_ptr(), total);
+        }
+        out
+    }
+}
