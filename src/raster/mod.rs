@@ -896,7 +896,7 @@ impl Resolver<'_> {
     /// [`resolve_pixel`](Self::resolve_pixel) without records or term
     /// images: the same sum of the same sample values, through
     /// [`fast_sample`](Self::fast_sample) where the part allows it.
-    #[inline(always)]
+    #[inline]
     fn resolve_pixel_fast(&self, buffer: &TileBuffer, col: u32, row: u32, seen: &mut Seen) -> Rgb {
         let samples = self.pattern.offsets.len();
         let mut sum = Rgb::ZERO;
@@ -923,7 +923,7 @@ impl Resolver<'_> {
 
     /// Keeps in `seen` what [`fast_sample`](Self::fast_sample) needs of
     /// triangle `id`.
-    #[inline(always)]
+    #[inline]
     fn see(&self, id: u32, seen: &mut Seen) {
         let back = id & BACK_FACE != 0;
         let (slot, local) = self.ranges.locate(id & !BACK_FACE);
@@ -966,11 +966,29 @@ impl Resolver<'_> {
         seen.set_corners(mesh.triangle_positions(local), self.view.eye);
     }
 
+    /// [`see`](Self::see) for Phong, in the batched resolve (a second caller
+    /// of `see` cost Gouraud's short path its inlining).
+    #[inline]
+    fn see_phong(&self, id: u32, seen: &mut Seen) {
+        let (slot, local) = self.ranges.locate(id & !BACK_FACE);
+        seen.id = id;
+        seen.slot = slot;
+        seen.fast = self.fast[slot];
+        if !seen.fast {
+            return;
+        }
+        let mesh = &self.parts[slot].mesh;
+        let local = local as usize;
+        seen.geometric = mesh.face_normal(local);
+        seen.corner = mesh.triangles[local].map(|i| mesh.normals[i as usize]);
+        seen.set_corners(mesh.triangle_positions(local), self.view.eye);
+    }
+
     /// [`shade_sample`](Self::shade_sample) without a record or term sample,
     /// for a part [`fast_part`] allows: the same operations on the same
     /// values (so the same bits), with the triangle's share computed once in
     /// [`see`](Self::see).
-    #[inline(always)]
+    #[inline]
     fn fast_sample(&self, seen: &Seen, x: f32, y: f32) -> Rgb {
         let flat = self.shading == Shading::Flat;
         let cue = self.lighting.depth_cue.is_some();
@@ -1025,6 +1043,7 @@ impl Resolver<'_> {
     /// sample by sample), the model 8 samples at a time where the part has a
     /// [`batch_model`], then each pixel's mean as
     /// [`resolve_pixel_fast`](Self::resolve_pixel_fast) sums it.
+    #[inline(never)]
     fn resolve_batched(&self, buffer: &TileBuffer, pixels: &[(u32, u32)], rows: &mut [&mut [Rgb]]) {
         let samples = self.pattern.offsets.len();
         let mut values = vec![Rgb::ZERO; pixels.len() * samples];
@@ -1041,7 +1060,7 @@ impl Resolver<'_> {
                 let (ox, oy) = self.pattern.offset_px(s);
                 let (x, y) = ((buffer.x0 + col) as f32 + ox, (buffer.y0 + row) as f32 + oy);
                 if id != seen.id {
-                    self.see(id, &mut seen);
+                    self.see_phong(id, &mut seen);
                 }
                 if seen.fast && self.models[seen.slot].is_some() {
                     let (ray, _) = self.view.primary_ray(x, y);
@@ -1052,7 +1071,16 @@ impl Resolver<'_> {
                     }
                     batch.push(seen.slot, dest, &sample);
                 } else if seen.fast {
-                    values[dest] = self.fast_sample(&seen, x, y);
+                    let (ray, _) = self.view.primary_ray(x, y);
+                    let weights = seen.weights(&ray, self.view.is_orthographic());
+                    let sample = self.phong_point(&seen, &ray, weights);
+                    let intensity = shade(&sample, self.lighting, &AlwaysVisible);
+                    values[dest] = match self.lighting.depth_cue {
+                        None => intensity,
+                        Some(_) => self
+                            .lighting
+                            .depth_cue(intensity, self.view.depth(sample.position)),
+                    };
                 } else {
                     values[dest] = self.shade_sample(id, x, y, None, None);
                 }
