@@ -280,7 +280,10 @@ fn run(
     let on_demand =
         settings.shading == Shading::Gouraud && settings.aovs.is_empty() && probe.is_none();
     for (part, &fast) in parts.iter_mut().zip(&fast) {
-        if on_demand && fast {
+        // (Where the lighting fits `wide::shade`, all the vertices of the
+        // binned triangles 8 at a time cost fewer instructions than the
+        // visible ones one by one: `light_vertices`.)
+        if on_demand && fast && gouraud_model(part, &lighting).is_none() {
             let n = part.mesh.positions.len();
             let side = |on: bool| {
                 (0..if on { n } else { 0 })
@@ -539,7 +542,17 @@ fn light_vertices(
         let totals =
             |t: &[TermContributions]| -> Vec<Rgb> { t.par_iter().map(|t| t.total()).collect() };
         let (mut front_terms, mut back_terms) = (Vec::new(), Vec::new());
-        let (f, b) = if with_terms {
+        let batched = (per_vertex && !with_terms)
+            .then(|| gouraud_model(part, lighting))
+            .flatten();
+        let (f, b) = if let Some(model) = &batched {
+            let b = if two_sided {
+                lit_in_batches(mesh, model, back, -1.0, view)
+            } else {
+                Vec::new()
+            };
+            (lit_in_batches(mesh, model, front, 1.0, view), b)
+        } else if with_terms {
             front_terms = table(front, 1.0);
             if two_sided {
                 back_terms = table(back, -1.0);
@@ -1383,6 +1396,63 @@ impl Resolver<'_> {
             intensity: terms.total(),
         }
     }
+}
+
+/// The model for Gouraud's vertices of `part` 8 at a time, where
+/// [`batch_model`] has one and the vertices have no colours of their own.
+fn gouraud_model(part: &Part, lighting: &Lighting) -> Option<wide::Model> {
+    if !part.mesh.colors.is_empty() || part.material.maps.any() {
+        return None;
+    }
+    batch_model(lighting, part.material)
+}
+
+/// [`vertex_intensity`] of every vertex of `mesh` in `mask` (zero elsewhere),
+/// with [`wide::shade`] 8 vertices at a time: the same bits.
+fn lit_in_batches(
+    mesh: &Mesh,
+    model: &wide::Model,
+    mask: &Mask,
+    sign: f32,
+    view: &View,
+) -> Vec<Rgb> {
+    const PIECE: usize = 4096;
+    let mut out = vec![Rgb::ZERO; mesh.positions.len()];
+    out.par_chunks_mut(PIECE)
+        .enumerate()
+        .for_each(|(c, piece)| {
+            let mut points = wide::Points::default();
+            let mut lanes = [0usize; wide::LANES];
+            let mut len = 0;
+            let flush = |points: &wide::Points, lanes: &[usize], piece: &mut [Rgb]| {
+                let lit = wide::shade(model, points);
+                for (i, &j) in lanes.iter().enumerate() {
+                    piece[j] = Rgb::new(lit[0][i], lit[1][i], lit[2][i]);
+                }
+            };
+            for j in 0..piece.len() {
+                let i = c * PIECE + j;
+                if !mask.contains(i) {
+                    continue;
+                }
+                let position = mesh.positions[i];
+                // As `vertex_sample` makes them for `vertex_intensity`.
+                let (normal, to_viewer) = (sign * mesh.normals[i], view.to_viewer(position));
+                for k in 0..3 {
+                    points.p[k][len] = position[k];
+                    points.n[k][len] = normal[k];
+                    points.v[k][len] = to_viewer[k];
+                }
+                lanes[len] = j;
+                len += 1;
+                if len == wide::LANES {
+                    flush(&points, &lanes, piece);
+                    len = 0;
+                }
+            }
+            flush(&points, &lanes[..len], piece);
+        });
+    out
 }
 
 /// Gouraud's intensity at vertex `i` of `mesh`, with the normal times
