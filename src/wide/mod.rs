@@ -1,6 +1,9 @@
-//! Explicit SIMD, in one place: the rasterizer's inner loop, the depth test of
-//! one column of 8 samples at a time, with AVX2 where the CPU has it (detected
-//! at run time) and a scalar path everywhere else.
+//! Explicit SIMD, in one place, with AVX2 where the CPU has it (detected at
+//! run time) and a scalar path everywhere else: the rasterizer's inner loop,
+//! the depth test of one column of 8 samples at a time ([`scan_columns`]);
+//! which rows of a tile column are covered ([`occupancy`], for the resolve);
+//! and the illumination model for 8 points at once ([`shade`], for Phong's
+//! samples and Gouraud's vertices).
 //!
 //! Both paths do the same IEEE-754 single-precision additions and comparisons
 //! on the same values in the same order (no fused multiply–add, no
