@@ -1417,7 +1417,12 @@ fn lit_in_batches(
     view: &View,
 ) -> Vec<Rgb> {
     const PIECE: usize = 4096;
-    let mut out = vec![Rgb::ZERO; mesh.positions.len()];
+    // Zeroed on all cores (60 MB at 5M vertices, a serial stretch otherwise).
+    let mut out: Vec<Rgb> = (0..mesh.positions.len())
+        .into_par_iter()
+        .with_min_len(PIECE)
+        .map(|_| Rgb::ZERO)
+        .collect();
     out.par_chunks_mut(PIECE)
         .enumerate()
         .for_each(|(c, piece)| {
