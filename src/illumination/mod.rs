@@ -408,8 +408,9 @@ pub fn reflect(l: Vec3, n: Vec3) -> Vec3 {
 /// spot:         radiance = f_spot(α)·f_att(d)·I_p,  cos α = D·(−L)
 /// directional:  radiance = I_p,  L = −direction,  d = ∞
 /// ```
-// Always inlined: as a call, its `Option<LightSample>` went through memory
-// (75 instructions a light on the dragon's Phong frame, callgrind).
+// Always inlined: as a call, its `Option<LightSample>` went through memory;
+// inlined, a dragon frame takes 3 M (Gouraud) to 8 M (Phong) fewer
+// instructions (callgrind).
 #[inline(always)]
 pub fn sample_light(light: &Light, point: Vec3, attenuation_on: bool) -> Option<LightSample> {
     let towards = |position: Vec3, att: Attenuation| {
