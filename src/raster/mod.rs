@@ -32,12 +32,13 @@ use crate::math::Rgb;
 use crate::scene::{
     Aov, Material, Mesh, Scene, Shading, Shape, ShapeHit, Tint, TriangleRanges, View,
 };
+use crate::wide;
 use fill::{EMPTY, TileBuffer};
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 use setup::{BACK_FACE, Bins, SamplePattern, TILE, Target, project, setup_chunk};
 use std::borrow::Cow;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 /// Triangles per set-up task. Fixed (not derived from the thread count) so
 /// that the submission order, and so the image, never depends on it.
@@ -109,6 +110,33 @@ struct Part<'a> {
     /// With term images: the terms behind `front` and `back`.
     front_terms: Vec<TermContributions>,
     back_terms: Vec<TermContributions>,
+    /// Gouraud on the resolve's short path: the vertex intensities for front
+    /// and back faces, computed where a visible sample first needs them
+    /// (instead of `front` and `back`, which stay empty).
+    on_demand: Option<[Vec<LitVertex>; 2]>,
+}
+
+/// A vertex intensity computed on first use, by whichever tile needs it
+/// first: the bits of r, g, b, then 1 once they are stored. Two tiles may
+/// compute the same vertex at once; both store the same bits.
+#[derive(Default)]
+struct LitVertex([AtomicU32; 4]);
+
+impl LitVertex {
+    #[inline]
+    fn get_or(&self, compute: impl FnOnce() -> Rgb) -> Rgb {
+        let c = &self.0;
+        if c[3].load(Ordering::Acquire) != 0 {
+            let bits = [0, 1, 2].map(|k| f32::from_bits(c[k].load(Ordering::Relaxed)));
+            return Rgb::from_array(bits);
+        }
+        let v = compute();
+        for (cell, x) in c.iter().zip(v.to_array()) {
+            cell.store(x.to_bits(), Ordering::Relaxed);
+        }
+        c[3].store(1, Ordering::Release);
+        v
+    }
 }
 
 /// Renders the scene with the z-buffer rasterizer: the image, then one film
@@ -182,6 +210,7 @@ fn run(
             back: Vec::new(),
             front_terms: Vec::new(),
             back_terms: Vec::new(),
+            on_demand: None,
         });
     }
     let ranges = TriangleRanges::new(parts.iter().map(|p| p.mesh.triangles.len()));
@@ -241,6 +270,29 @@ fn run(
     }
     stats.setup_seconds = clock.elapsed().as_secs_f64();
     let clock = std::time::Instant::now();
+    // Gouraud on the resolve's short path lights a vertex where a visible
+    // sample first needs it: on the 871k-triangle dragon at 1920×1080 fewer
+    // than half the vertices of the triangles that reach the tiles.
+    let fast: Vec<bool> = parts
+        .iter()
+        .map(|p| fast_part(p, settings.shading))
+        .collect();
+    let on_demand =
+        settings.shading == Shading::Gouraud && settings.aovs.is_empty() && probe.is_none();
+    for (part, &fast) in parts.iter_mut().zip(&fast) {
+        // (Where the lighting fits `wide::shade`, all the vertices of the
+        // binned triangles 8 at a time cost fewer instructions than the
+        // visible ones one by one: `light_vertices`.)
+        if on_demand && fast && gouraud_model(part, &lighting).is_none() {
+            let n = part.mesh.positions.len();
+            let side = |on: bool| {
+                (0..if on { n } else { 0 })
+                    .map(|_| LitVertex::default())
+                    .collect()
+            };
+            part.on_demand = Some([side(true), side(two_sided)]);
+        }
+    }
     if settings.shading != Shading::Phong {
         light_vertices(
             &mut parts,
@@ -269,16 +321,19 @@ fn run(
         shading: settings.shading,
         background: image.background,
         pattern: &pattern,
+        models: parts
+            .iter()
+            .zip(&fast)
+            .map(|(p, &fast)| {
+                let phong = fast && settings.shading == Shading::Phong;
+                phong.then(|| batch_model(&lighting, p.material)).flatten()
+            })
+            .collect(),
+        fast,
     };
     let samples = pattern.offsets.len();
-    let fill_tile = |buffer: &mut TileBuffer, t: usize| {
-        buffer.clear((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
-        for b in &bins {
-            for &r in &b.refs[b.tile_start[t] as usize..b.tile_start[t + 1] as usize] {
-                buffer.fill(&b.tris[r as usize], &pattern);
-            }
-        }
-    };
+    let fill_tile =
+        |buffer: &mut TileBuffer, t: usize| scan_tile(buffer, &bins, t, tiles_x, &pattern);
     let mut film = Film::new(image.width, image.height, image.background);
     let mut aov_films: Vec<Film> = settings
         .aovs
@@ -323,6 +378,24 @@ fn run(
     }
     stats.tile_seconds = clock.elapsed().as_secs_f64();
     (film, aov_films, stats, records)
+}
+
+/// Scan-converts tile `t`'s triangles, chunk after chunk, into `buffer`.
+/// (Never inlined, so that a profile shows the scan apart from the resolve.)
+#[inline(never)]
+fn scan_tile(
+    buffer: &mut TileBuffer,
+    bins: &[Bins],
+    t: usize,
+    tiles_x: u32,
+    pattern: &SamplePattern,
+) {
+    buffer.clear((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
+    for b in bins {
+        for &r in &b.refs[b.tile_start[t] as usize..b.tile_start[t + 1] as usize] {
+            buffer.fill(&b.tris[r as usize], pattern);
+        }
+    }
 }
 
 /// The rows of an image `width` pixels wide, cut at the tile columns: entry
@@ -386,10 +459,16 @@ fn light_vertices(
     };
     let masks: Vec<[Mask; 2]> = parts
         .iter()
-        .map(|p| [Mask::new(size(p)), Mask::new(size(p))])
+        .map(|p| {
+            let n = if p.on_demand.is_some() { 0 } else { size(p) };
+            [Mask::new(n), Mask::new(n)]
+        })
         .collect();
     bins.par_iter().zip(jobs).for_each(|(b, &(i, _))| {
         let (p, m) = (&parts[i], &masks[i]);
+        if p.on_demand.is_some() {
+            return;
+        }
         for t in &b.tris {
             let side = &m[(t.id & BACK_FACE != 0) as usize];
             let local = ((t.id & !BACK_FACE) - ranges.first(i)) as usize;
@@ -403,6 +482,9 @@ fn light_vertices(
         }
     });
     for (part, [front, back]) in parts.iter_mut().zip(&masks) {
+        if part.on_demand.is_some() {
+            continue;
+        }
         let material = part.material;
         // A textured material keeps its terms apart: the texture multiplies
         // them per pixel (see `Resolver::shade_sample`).
@@ -425,15 +507,17 @@ fn light_vertices(
             (0..size(part))
                 .into_par_iter()
                 .map(|i| {
-                    if mask.contains(i) {
+                    if !mask.contains(i) {
+                        Rgb::ZERO
+                    } else if per_vertex {
+                        vertex_intensity(mesh, material, i, sign, view, lighting)
+                    } else {
                         let (p, n) = point(i);
                         shade(
                             &vertex_sample(view, p, sign * n, material, tint(i)),
                             lighting,
                             &AlwaysVisible,
                         )
-                    } else {
-                        Rgb::ZERO
                     }
                 })
                 .collect()
@@ -458,7 +542,17 @@ fn light_vertices(
         let totals =
             |t: &[TermContributions]| -> Vec<Rgb> { t.par_iter().map(|t| t.total()).collect() };
         let (mut front_terms, mut back_terms) = (Vec::new(), Vec::new());
-        let (f, b) = if with_terms {
+        let batched = (per_vertex && !with_terms)
+            .then(|| gouraud_model(part, lighting))
+            .flatten();
+        let (f, b) = if let Some(model) = &batched {
+            let b = if two_sided {
+                lit_in_batches(mesh, model, back, -1.0, view)
+            } else {
+                Vec::new()
+            };
+            (lit_in_batches(mesh, model, front, 1.0, view), b)
+        } else if with_terms {
             front_terms = table(front, 1.0);
             if two_sided {
                 back_terms = table(back, -1.0);
@@ -488,12 +582,220 @@ struct Resolver<'a> {
     shading: Shading,
     background: Rgb,
     pattern: &'a SamplePattern,
+    /// Per part: whether [`Resolver::fast_sample`] computes its samples
+    /// (see [`fast_part`]).
+    fast: Vec<bool>,
+    /// Per part, Phong on the short path: the model for 8 samples at once
+    /// (see [`batch_model`]), where the lights and material allow it.
+    models: Vec<Option<wide::Model>>,
+}
+
+/// The model of `lighting` for `material` (untinted) as [`wide::shade`]
+/// evaluates it, 8 points at a time: for point lights with no attenuation
+/// or the safe form, a constant ambient light and a lit material; `None`
+/// otherwise. Everything here is what `illumination::shade_terms_observed`
+/// computes before its loop over the lights, in the same way.
+fn batch_model(lighting: &Lighting, material: &Material) -> Option<wide::Model> {
+    use crate::scene::{Ambient, Attenuation, Light, SpecularModel};
+    let terms = lighting.terms;
+    let tint = Tint::NONE;
+    if material.unlit || !matches!(lighting.ambient, Ambient::Constant(_)) {
+        return None;
+    }
+    let lights = lighting
+        .lights
+        .iter()
+        .map(|light| match *light {
+            Light::Point {
+                position,
+                intensity,
+                attenuation,
+            } => {
+                let safe = match (terms.attenuation, attenuation) {
+                    (false, _) | (true, Attenuation::None) => None,
+                    (true, Attenuation::Safe { c1, c2, c3 }) => Some([c1, c2, c3]),
+                    _ => return None,
+                };
+                Some(wide::PointLight {
+                    position: position.to_array(),
+                    intensity: intensity.to_array(),
+                    safe,
+                })
+            }
+            _ => None,
+        })
+        .collect::<Option<Vec<_>>>()?;
+    let ambient = if terms.ambient {
+        ambient_at(lighting.ambient, Vec3::ZERO) * material.ka * tint.ambient
+    } else {
+        Rgb::ZERO
+    };
+    let emission = if terms.emission {
+        material.emission
+    } else {
+        Rgb::ZERO
+    };
+    let ks = material.ks * tint.specular;
+    Some(wide::Model {
+        ambient: ambient.to_array(),
+        emission: emission.to_array(),
+        kd: (material.kd * tint.diffuse).to_array(),
+        ks: ks.to_array(),
+        shininess: material.shininess,
+        diffuse: terms.diffuse,
+        specular: terms.specular && ks != Rgb::ZERO,
+        blinn: material.specular.unwrap_or(lighting.specular) == SpecularModel::Blinn,
+        lights,
+    })
+}
+
+/// Phong samples waiting to be shaded 8 at a time, all of one part.
+struct Batch {
+    slot: usize,
+    len: usize,
+    points: wide::Points,
+    /// Where each lane's value goes, and its position (for the depth cue).
+    dest: [usize; wide::LANES],
+    position: [Vec3; wide::LANES],
+}
+
+impl Batch {
+    fn new() -> Self {
+        Batch {
+            slot: 0,
+            len: 0,
+            points: wide::Points::default(),
+            dest: [0; wide::LANES],
+            position: [Vec3::ZERO; wide::LANES],
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, slot: usize, dest: usize, sample: &SurfaceSample) {
+        let i = self.len;
+        self.slot = slot;
+        self.dest[i] = dest;
+        self.position[i] = sample.position;
+        for (k, (p, (n, v))) in sample
+            .position
+            .to_array()
+            .into_iter()
+            .zip(
+                sample
+                    .normal
+                    .to_array()
+                    .into_iter()
+                    .zip(sample.to_viewer.to_array()),
+            )
+            .enumerate()
+        {
+            self.points.p[k][i] = p;
+            self.points.n[k][i] = n;
+            self.points.v[k][i] = v;
+        }
+        self.len += 1;
+    }
+}
+
+/// Whether the samples of `part` can take the resolve's short path, which
+/// computes the same values as [`Resolver::shade_sample`] with what it has
+/// kept of the last triangle: no textures (their tint and footprint are per
+/// pixel), and for Phong a mesh without vertex colours (spheres and planes
+/// are shaded on their exact surface).
+fn fast_part(part: &Part, shading: Shading) -> bool {
+    !part.material.maps.any()
+        && (shading != Shading::Phong
+            || matches!(part.shape, Shape::Mesh(_)) && part.mesh.colors.is_empty())
+}
+
+/// The perspective-correct barycentric weights of the point `(1 − u − v)·p0
+/// + u·p1 + v·p2`, clamped into the triangle and renormalised.
+#[inline]
+fn normalized_weights(u: f32, v: f32) -> Vec3 {
+    let w = Vec3::new(1.0 - u - v, u, v).max(Vec3::ZERO);
+    w / (w.x + w.y + w.z).max(f32::MIN_POSITIVE)
+}
+
+/// What the resolve keeps of the triangle it saw last: consecutive samples
+/// mostly see the same one, and everything here depends on the triangle
+/// alone (the eye is every primary ray's origin in perspective).
+#[derive(Clone, Copy)]
+struct Seen {
+    /// The triangle id, with [`BACK_FACE`]; [`EMPTY`] before the first.
+    id: u32,
+    slot: usize,
+    fast: bool,
+    /// The corners.
+    p: [Vec3; 3],
+    /// The edges `p1 − p0` and `p2 − p0`.
+    e1: Vec3,
+    e2: Vec3,
+    /// `eye − p0` and its cross product with `e1`: the parts of the ray–plane
+    /// test that depend only on the triangle (perspective only).
+    tv: Vec3,
+    qv: Vec3,
+    /// Gouraud: the corners' intensities (on the side seen); Phong: the
+    /// corners' normals; flat: the polygon's intensity three times.
+    corner: [Vec3; 3],
+    /// Phong: the geometric normal, where the interpolated one cancels out.
+    geometric: Vec3,
+}
+
+impl Seen {
+    const NONE: Seen = Seen {
+        id: EMPTY,
+        slot: 0,
+        fast: false,
+        p: [Vec3::ZERO; 3],
+        e1: Vec3::ZERO,
+        e2: Vec3::ZERO,
+        tv: Vec3::ZERO,
+        qv: Vec3::ZERO,
+        corner: [Vec3::ZERO; 3],
+        geometric: Vec3::ZERO,
+    };
+
+    /// The ray–plane test's share of the triangle with corners `p`, for rays
+    /// from `eye`.
+    #[inline]
+    fn set_corners(&mut self, p: [Vec3; 3], eye: Vec3) {
+        let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+        let tv = eye - p[0];
+        self.p = p;
+        self.e1 = e1;
+        self.e2 = e2;
+        self.tv = tv;
+        self.qv = tv.cross(e1);
+    }
+
+    /// The weights of the point where `ray` meets the triangle's plane, as
+    /// [`Ray::triangle_plane_hit`] and [`normalized_weights`] compute them
+    /// (the same operations on the same values, so the same bits).
+    #[inline(always)]
+    fn weights(&self, ray: &crate::math::Ray, orthographic: bool) -> Vec3 {
+        let (tv, qv) = if orthographic {
+            let tv = ray.origin - self.p[0];
+            (tv, tv.cross(self.e1))
+        } else {
+            (self.tv, self.qv)
+        };
+        let pv = ray.direction.cross(self.e2);
+        let det = self.e1.dot(pv);
+        if !(det.abs() >= crate::math::MIN_TRIANGLE_DETERMINANT && det.is_finite()) {
+            return Vec3::splat(1.0 / 3.0);
+        }
+        let inv = 1.0 / det;
+        let u = tv.dot(pv) * inv;
+        let v = ray.direction.dot(qv) * inv;
+        normalized_weights(u, v)
+    }
 }
 
 impl Resolver<'_> {
     /// Writes the tile's pixels into `rows` (the tile's rows of the image,
     /// clipped to it), each the mean of its samples, and into `terms[i]` the
     /// same rows of the term image `aovs[i]`.
+    #[inline(never)]
     fn resolve(
         &self,
         buffer: &TileBuffer,
@@ -509,22 +811,51 @@ impl Resolver<'_> {
             empty += self.background;
         }
         let empty = empty / samples as f32;
+        if aovs.is_empty() {
+            // Column by column, as the buffer lies, and only where a triangle
+            // covers a sample; the film starts as the background, so where
+            // that is what an empty pixel computes to the pixel is left alone.
+            let prefilled =
+                empty.to_array().map(f32::to_bits) == self.background.to_array().map(f32::to_bits);
+            let occupied = buffer.occupied_columns();
+            let in_image = u64::MAX >> (64 - rows.len());
+            let mut seen = Seen::NONE;
+            let batched = self.models.iter().any(Option::is_some);
+            let mut pixels = Vec::new();
+            for (col, &column) in occupied.iter().take(rows[0].len()).enumerate() {
+                let column = column & in_image;
+                if !prefilled {
+                    for (row, line) in rows.iter_mut().enumerate() {
+                        if column >> row & 1 == 0 {
+                            line[col] = empty;
+                        }
+                    }
+                }
+                let mut left = column;
+                while left != 0 {
+                    let row = left.trailing_zeros() as usize;
+                    left &= left - 1;
+                    if batched {
+                        pixels.push((col as u32, row as u32));
+                    } else {
+                        rows[row][col] =
+                            self.resolve_pixel_fast(buffer, col as u32, row as u32, &mut seen);
+                    }
+                }
+            }
+            if batched {
+                self.resolve_batched(buffer, &pixels, rows);
+            }
+            return;
+        }
         let mut list = Vec::new();
         for (row, line) in rows.iter_mut().enumerate() {
             for (col, out) in line.iter_mut().enumerate() {
                 let (col, row) = (col as u32, row as u32);
-                if aovs.is_empty() {
-                    *out = if buffer.is_empty(col, row) {
-                        empty
-                    } else {
-                        self.resolve_pixel(buffer, col, row, None, None)
-                    };
-                } else {
-                    list.clear();
-                    *out = self.resolve_pixel(buffer, col, row, None, Some(&mut list));
-                    for (image, &aov) in terms.iter_mut().zip(aovs) {
-                        image[row as usize][col as usize] = TermSample::reduce(aov, &list);
-                    }
+                list.clear();
+                *out = self.resolve_pixel(buffer, col, row, None, Some(&mut list));
+                for (image, &aov) in terms.iter_mut().zip(aovs) {
+                    image[row as usize][col as usize] = TermSample::reduce(aov, &list);
                 }
             }
         }
@@ -575,6 +906,228 @@ impl Resolver<'_> {
         sum / samples as f32
     }
 
+    /// [`resolve_pixel`](Self::resolve_pixel) without records or term
+    /// images: the same sum of the same sample values, through
+    /// [`fast_sample`](Self::fast_sample) where the part allows it.
+    #[inline]
+    fn resolve_pixel_fast(&self, buffer: &TileBuffer, col: u32, row: u32, seen: &mut Seen) -> Rgb {
+        let samples = self.pattern.offsets.len();
+        let mut sum = Rgb::ZERO;
+        for s in 0..samples {
+            let id = buffer.id_at(col, row, s);
+            let value = if id == EMPTY {
+                self.background
+            } else {
+                let (ox, oy) = self.pattern.offset_px(s);
+                let (x, y) = ((buffer.x0 + col) as f32 + ox, (buffer.y0 + row) as f32 + oy);
+                if id != seen.id {
+                    self.see(id, seen);
+                }
+                if seen.fast {
+                    self.fast_sample(seen, x, y)
+                } else {
+                    self.shade_sample(id, x, y, None, None)
+                }
+            };
+            sum += value;
+        }
+        sum / samples as f32
+    }
+
+    /// Keeps in `seen` what [`fast_sample`](Self::fast_sample) needs of
+    /// triangle `id`.
+    #[inline]
+    fn see(&self, id: u32, seen: &mut Seen) {
+        let back = id & BACK_FACE != 0;
+        let (slot, local) = self.ranges.locate(id & !BACK_FACE);
+        seen.id = id;
+        seen.slot = slot;
+        seen.fast = self.fast[slot];
+        if !seen.fast {
+            return;
+        }
+        let part = &self.parts[slot];
+        let mesh = &part.mesh;
+        let local = local as usize;
+        let tri = mesh.triangles[local];
+        let table = if back { &part.back } else { &part.front };
+        seen.corner = match self.shading {
+            Shading::Flat => [table[local]; 3],
+            Shading::Gouraud => match &part.on_demand {
+                Some(lit) => {
+                    let sign = if back { -1.0 } else { 1.0 };
+                    tri.map(|i| {
+                        lit[back as usize][i as usize].get_or(|| {
+                            vertex_intensity(
+                                mesh,
+                                part.material,
+                                i as usize,
+                                sign,
+                                self.view,
+                                self.lighting,
+                            )
+                        })
+                    })
+                }
+                None => tri.map(|i| table[i as usize]),
+            },
+            Shading::Phong => {
+                seen.geometric = mesh.face_normal(local);
+                tri.map(|i| mesh.normals[i as usize])
+            }
+        };
+        seen.set_corners(mesh.triangle_positions(local), self.view.eye);
+    }
+
+    /// [`see`](Self::see) for Phong, in the batched resolve (a second caller
+    /// of `see` cost Gouraud's short path its inlining).
+    #[inline]
+    fn see_phong(&self, id: u32, seen: &mut Seen) {
+        let (slot, local) = self.ranges.locate(id & !BACK_FACE);
+        seen.id = id;
+        seen.slot = slot;
+        seen.fast = self.fast[slot];
+        if !seen.fast {
+            return;
+        }
+        let mesh = &self.parts[slot].mesh;
+        let local = local as usize;
+        seen.geometric = mesh.face_normal(local);
+        seen.corner = mesh.triangles[local].map(|i| mesh.normals[i as usize]);
+        seen.set_corners(mesh.triangle_positions(local), self.view.eye);
+    }
+
+    /// [`shade_sample`](Self::shade_sample) without a record or term sample,
+    /// for a part [`fast_part`] allows: the same operations on the same
+    /// values (so the same bits), with the triangle's share computed once in
+    /// [`see`](Self::see).
+    #[inline]
+    fn fast_sample(&self, seen: &Seen, x: f32, y: f32) -> Rgb {
+        let flat = self.shading == Shading::Flat;
+        let cue = self.lighting.depth_cue.is_some();
+        if flat && !cue {
+            return seen.corner[0];
+        }
+        let (ray, _) = self.view.primary_ray(x, y);
+        let weights = seen.weights(&ray, self.view.is_orthographic());
+        let lerp = |[a, b, c]: [Vec3; 3]| a * weights.x + b * weights.y + c * weights.z;
+        let intensity = match self.shading {
+            Shading::Flat => seen.corner[0],
+            Shading::Gouraud => lerp(seen.corner),
+            Shading::Phong => {
+                let sample = self.phong_point(seen, &ray, weights);
+                let intensity = shade(&sample, self.lighting, &AlwaysVisible);
+                if !cue {
+                    return intensity;
+                }
+                return self
+                    .lighting
+                    .depth_cue(intensity, self.view.depth(sample.position));
+            }
+        };
+        if !cue {
+            return intensity;
+        }
+        let depth = self.view.depth(lerp(seen.p));
+        self.lighting.depth_cue(intensity, depth)
+    }
+
+    /// The surface sample Phong shades where `ray` meets the kept triangle,
+    /// at `weights`: as [`shade_sample`](Self::shade_sample) finds it.
+    #[inline(always)]
+    fn phong_point(&self, seen: &Seen, ray: &crate::math::Ray, weights: Vec3) -> SurfaceSample<'_> {
+        let lerp = |[a, b, c]: [Vec3; 3]| a * weights.x + b * weights.y + c * weights.z;
+        let normal = lerp(seen.corner).try_normalize().unwrap_or(seen.geometric);
+        SurfaceSample {
+            position: lerp(seen.p),
+            normal: if seen.id & BACK_FACE != 0 {
+                -normal
+            } else {
+                normal
+            },
+            to_viewer: -ray.direction,
+            material: self.parts[seen.slot].material,
+            tint: Tint::NONE,
+        }
+    }
+
+    /// The resolve of the tile's `pixels` (column, row) for Phong with
+    /// [`wide::shade`]: each sample's value into `values` (pixel by pixel,
+    /// sample by sample), the model 8 samples at a time where the part has a
+    /// [`batch_model`], then each pixel's mean as
+    /// [`resolve_pixel_fast`](Self::resolve_pixel_fast) sums it.
+    #[inline(never)]
+    fn resolve_batched(&self, buffer: &TileBuffer, pixels: &[(u32, u32)], rows: &mut [&mut [Rgb]]) {
+        let samples = self.pattern.offsets.len();
+        let mut values = vec![Rgb::ZERO; pixels.len() * samples];
+        let mut batch = Batch::new();
+        let mut seen = Seen::NONE;
+        for (k, &(col, row)) in pixels.iter().enumerate() {
+            for s in 0..samples {
+                let id = buffer.id_at(col, row, s);
+                let dest = k * samples + s;
+                if id == EMPTY {
+                    values[dest] = self.background;
+                    continue;
+                }
+                let (ox, oy) = self.pattern.offset_px(s);
+                let (x, y) = ((buffer.x0 + col) as f32 + ox, (buffer.y0 + row) as f32 + oy);
+                if id != seen.id {
+                    self.see_phong(id, &mut seen);
+                }
+                if seen.fast && self.models[seen.slot].is_some() {
+                    let (ray, _) = self.view.primary_ray(x, y);
+                    let weights = seen.weights(&ray, self.view.is_orthographic());
+                    let sample = self.phong_point(&seen, &ray, weights);
+                    if batch.len == wide::LANES || (batch.len > 0 && batch.slot != seen.slot) {
+                        self.flush(&mut batch, &mut values);
+                    }
+                    batch.push(seen.slot, dest, &sample);
+                } else if seen.fast {
+                    let (ray, _) = self.view.primary_ray(x, y);
+                    let weights = seen.weights(&ray, self.view.is_orthographic());
+                    let sample = self.phong_point(&seen, &ray, weights);
+                    let intensity = shade(&sample, self.lighting, &AlwaysVisible);
+                    values[dest] = match self.lighting.depth_cue {
+                        None => intensity,
+                        Some(_) => self
+                            .lighting
+                            .depth_cue(intensity, self.view.depth(sample.position)),
+                    };
+                } else {
+                    values[dest] = self.shade_sample(id, x, y, None, None);
+                }
+            }
+        }
+        self.flush(&mut batch, &mut values);
+        for (k, &(col, row)) in pixels.iter().enumerate() {
+            let mut sum = Rgb::ZERO;
+            for value in &values[k * samples..(k + 1) * samples] {
+                sum += *value;
+            }
+            rows[row as usize][col as usize] = sum / samples as f32;
+        }
+    }
+
+    /// Shades the waiting samples of `batch` into `values`.
+    fn flush(&self, batch: &mut Batch, values: &mut [Rgb]) {
+        if batch.len == 0 {
+            return;
+        }
+        let model = self.models[batch.slot].as_ref().expect("a batched part");
+        let out = wide::shade(model, &batch.points);
+        for i in 0..batch.len {
+            let intensity = Rgb::new(out[0][i], out[1][i], out[2][i]);
+            values[batch.dest[i]] = match self.lighting.depth_cue {
+                None => intensity,
+                Some(_) => self
+                    .lighting
+                    .depth_cue(intensity, self.view.depth(batch.position[i])),
+            };
+        }
+        batch.len = 0;
+    }
+
     /// The final (depth-cued) intensity of the sample at raster `(x, y)`
     /// covered by triangle `id`; with `record`, everything the model computed.
     fn shade_sample(
@@ -595,10 +1148,7 @@ impl Resolver<'_> {
         let [p0, p1, p2] = mesh.triangle_positions(local as usize);
         let (ray, _) = self.view.primary_ray(x, y);
         let weights = match ray.triangle_plane_hit(p0, p1 - p0, p2 - p0) {
-            Some((_, u, v)) => {
-                let w = Vec3::new(1.0 - u - v, u, v).max(Vec3::ZERO);
-                w / (w.x + w.y + w.z).max(f32::MIN_POSITIVE)
-            }
+            Some((_, u, v)) => normalized_weights(u, v),
             None => Vec3::splat(1.0 / 3.0),
         };
         let lerp = |a: Vec3, b: Vec3, c: Vec3| a * weights.x + b * weights.y + c * weights.z;
@@ -848,6 +1398,88 @@ impl Resolver<'_> {
     }
 }
 
+/// The model for Gouraud's vertices of `part` 8 at a time, where
+/// [`batch_model`] has one and the vertices have no colours of their own.
+fn gouraud_model(part: &Part, lighting: &Lighting) -> Option<wide::Model> {
+    if !part.mesh.colors.is_empty() || part.material.maps.any() {
+        return None;
+    }
+    batch_model(lighting, part.material)
+}
+
+/// [`vertex_intensity`] of every vertex of `mesh` in `mask` (zero elsewhere),
+/// with [`wide::shade`] 8 vertices at a time: the same bits.
+fn lit_in_batches(
+    mesh: &Mesh,
+    model: &wide::Model,
+    mask: &Mask,
+    sign: f32,
+    view: &View,
+) -> Vec<Rgb> {
+    const PIECE: usize = 4096;
+    // Zeroed on all cores (60 MB at 5M vertices, a serial stretch otherwise).
+    let mut out: Vec<Rgb> = (0..mesh.positions.len())
+        .into_par_iter()
+        .with_min_len(PIECE)
+        .map(|_| Rgb::ZERO)
+        .collect();
+    out.par_chunks_mut(PIECE)
+        .enumerate()
+        .for_each(|(c, piece)| {
+            let mut points = wide::Points::default();
+            let mut lanes = [0usize; wide::LANES];
+            let mut len = 0;
+            let flush = |points: &wide::Points, lanes: &[usize], piece: &mut [Rgb]| {
+                let lit = wide::shade(model, points);
+                for (i, &j) in lanes.iter().enumerate() {
+                    piece[j] = Rgb::new(lit[0][i], lit[1][i], lit[2][i]);
+                }
+            };
+            for j in 0..piece.len() {
+                let i = c * PIECE + j;
+                if !mask.contains(i) {
+                    continue;
+                }
+                let position = mesh.positions[i];
+                // As `vertex_sample` makes them for `vertex_intensity`.
+                let (normal, to_viewer) = (sign * mesh.normals[i], view.to_viewer(position));
+                for k in 0..3 {
+                    points.p[k][len] = position[k];
+                    points.n[k][len] = normal[k];
+                    points.v[k][len] = to_viewer[k];
+                }
+                lanes[len] = j;
+                len += 1;
+                if len == wide::LANES {
+                    flush(&points, &lanes, piece);
+                    len = 0;
+                }
+            }
+            flush(&points, &lanes[..len], piece);
+        });
+    out
+}
+
+/// Gouraud's intensity at vertex `i` of `mesh`, with the normal times
+/// `sign` (−1 for back faces): what `light_vertices` computes for its table.
+#[inline]
+fn vertex_intensity(
+    mesh: &Mesh,
+    material: &Material,
+    i: usize,
+    sign: f32,
+    view: &View,
+    lighting: &Lighting,
+) -> Rgb {
+    let (p, n) = (mesh.positions[i], mesh.normals[i]);
+    let tint = vertex_tint(mesh, i, true);
+    shade(
+        &vertex_sample(view, p, sign * n, material, tint),
+        lighting,
+        &AlwaysVisible,
+    )
+}
+
 /// The surface sample at a vertex or polygon anchor, seen from the eye.
 #[inline]
 fn vertex_sample<'m>(
@@ -877,5 +1509,123 @@ fn vertex_tint(mesh: &Mesh, i: usize, per_vertex: bool) -> Tint {
     } else {
         let c = mesh.triangles[i].map(|v| mesh.colors[v as usize]);
         Tint::color((c[0] + c[1] + c[2]) / 3.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Ray;
+    use proptest::prelude::*;
+
+    fn vec3() -> impl Strategy<Value = Vec3> {
+        proptest::array::uniform3(-10.0f32..10.0).prop_map(Vec3::from)
+    }
+
+    proptest! {
+        /// The model of 8 points at a time (AVX2 where present, and its
+        /// scalar twin) gives each lane the bits `illumination::shade` gives
+        /// that point, for any mix of terms, both specular forms, attenuated
+        /// or not, k_s zero or not, points at a light and facing away.
+        #[test]
+        fn batched_model_equals_the_model(
+            seed in any::<u64>(),
+            blinn in any::<bool>(),
+            safe in any::<bool>(),
+            ks_zero in any::<bool>(),
+            shininess in prop_oneof![Just(0.0f32), 0.5f32..200.0],
+            switches in any::<u8>(),
+        ) {
+            use crate::scene::{Ambient, Attenuation, Light, SpecularModel, Terms};
+            let mut state = seed | 1;
+            let mut random = move |lo: f32, hi: f32| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                lo + (hi - lo) * ((state >> 40) as f32 / (1u64 << 24) as f32)
+            };
+            let mut v3 = |lo, hi| Vec3::new(random(lo, hi), random(lo, hi), random(lo, hi));
+            let attenuation = if safe {
+                Attenuation::Safe { c1: 1.0, c2: 0.05, c3: 0.01 }
+            } else {
+                Attenuation::None
+            };
+            let lights = [
+                Light::Point { position: v3(-4.0, 4.0), intensity: v3(0.0, 1.0), attenuation },
+                Light::Point { position: v3(-4.0, 4.0), intensity: v3(0.0, 1.0), attenuation },
+            ];
+            let ambient = Ambient::Constant(v3(0.0, 0.3));
+            let bit = |i: u8| switches & (1 << i) != 0;
+            let lighting = Lighting {
+                lights: &lights,
+                ambient: &ambient,
+                depth_cue: None,
+                terms: Terms {
+                    ambient: bit(0),
+                    diffuse: bit(1) || bit(5),
+                    specular: bit(2) || bit(6),
+                    attenuation: bit(3),
+                    depth_cue: false,
+                    mirror: false,
+                    emission: bit(4),
+                },
+                specular: SpecularModel::Phong,
+            };
+            let material = Material {
+                ka: v3(0.0, 1.0),
+                kd: v3(0.0, 1.0),
+                ks: if ks_zero { Rgb::ZERO } else { v3(0.0, 1.0) },
+                shininess,
+                specular: blinn.then_some(SpecularModel::Blinn),
+                emission: v3(0.0, 0.2),
+                ..Material::default()
+            };
+            let model = batch_model(&lighting, &material).expect("point lights");
+            let mut points = wide::Points::default();
+            let mut samples = Vec::new();
+            for i in 0..wide::LANES {
+                let position = if i == 3 { lights[0].position().unwrap_or(Vec3::ZERO) } else { v3(-2.0, 2.0) };
+                let normal = v3(-1.0, 1.0).try_normalize().unwrap_or(Vec3::Z);
+                let to_viewer = v3(-1.0, 1.0).try_normalize().unwrap_or(Vec3::X);
+                for k in 0..3 {
+                    points.p[k][i] = position[k];
+                    points.n[k][i] = normal[k];
+                    points.v[k][i] = to_viewer[k];
+                }
+                samples.push(SurfaceSample { position, normal, to_viewer, material: &material, tint: Tint::NONE });
+            }
+            let bits = |out: [[f32; wide::LANES]; 3], i: usize| [0, 1, 2].map(|c| out[c][i].to_bits());
+            let (simd, scalar) = (wide::shade(&model, &points), wide::shade::shade_scalar(&model, &points));
+            for (i, sample) in samples.iter().enumerate() {
+                let expected = shade(sample, &lighting, &AlwaysVisible).to_array().map(f32::to_bits);
+                prop_assert_eq!(bits(simd, i), expected, "lane {} (SIMD)", i);
+                prop_assert_eq!(bits(scalar, i), expected, "lane {} (scalar)", i);
+            }
+        }
+
+        /// The resolve's short path finds the same weights, bit for bit, as
+        /// the ray–triangle test and the clamping of the full path, for rays
+        /// from the eye (perspective) and from anywhere (orthographic).
+        #[test]
+        fn kept_triangle_weights_equal_the_ray_test(
+            p0 in vec3(), p1 in vec3(), p2 in vec3(), eye in vec3(), origin in vec3(),
+            direction in vec3(), degenerate in any::<bool>(),
+        ) {
+            let p2 = if degenerate { p0 + (p1 - p0) * 0.5 } else { p2 };
+            let Some(direction) = direction.try_normalize() else { return Ok(()) };
+            let mut seen = Seen::NONE;
+            seen.set_corners([p0, p1, p2], eye);
+            for (ray, orthographic) in [
+                (Ray::new(eye, direction), false),
+                (Ray::new(origin, direction), true),
+            ] {
+                let expected = match ray.triangle_plane_hit(p0, p1 - p0, p2 - p0) {
+                    Some((_, u, v)) => normalized_weights(u, v),
+                    None => Vec3::splat(1.0 / 3.0),
+                };
+                let got = seen.weights(&ray, orthographic);
+                prop_assert_eq!(expected.to_array().map(f32::to_bits), got.to_array().map(f32::to_bits));
+            }
+        }
     }
 }

@@ -1,6 +1,9 @@
-//! Explicit SIMD, in one place: the rasterizer's inner loop, the depth test of
-//! one column of 8 samples at a time, with AVX2 where the CPU has it (detected
-//! at run time) and a scalar path everywhere else.
+//! Explicit SIMD, in one place, with AVX2 where the CPU has it (detected at
+//! run time) and a scalar path everywhere else: the rasterizer's inner loop,
+//! the depth test of one column of 8 samples at a time ([`scan_columns`]);
+//! which rows of a tile column are covered ([`occupancy`], for the resolve);
+//! and the illumination model for 8 points at once ([`shade`], for Phong's
+//! samples and Gouraud's vertices).
 //!
 //! Both paths do the same IEEE-754 single-precision additions and comparisons
 //! on the same values in the same order (no fused multiply–add, no
@@ -13,6 +16,9 @@
 //! scan is for the larger triangles, where one vector step tests 8 samples.
 
 mod scalar;
+pub mod shade;
+
+pub use shade::{Model, PointLight, Points, shade};
 #[cfg(target_arch = "x86_64")]
 mod x86;
 
@@ -84,6 +90,23 @@ pub fn scan_columns(
     scalar::scan_columns(scan, columns, stride, depth, ids);
 }
 
+/// ORs into `out[j]` bit `i` for each `ids[64 · j + i]` that is not `empty`:
+/// which of a tile column's 64 rows a triangle covers, for the resolve.
+///
+/// # Panics
+/// If `ids` does not hold exactly 64 entries per word of `out`.
+#[inline]
+pub fn occupancy(ids: &[u32], empty: u32, out: &mut [u64]) {
+    assert_eq!(ids.len(), out.len() * 64);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 is present; the lengths were checked above.
+        unsafe { x86::occupancy_avx2(ids, empty, out) };
+        return;
+    }
+    scalar::occupancy(ids, empty, out);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,6 +162,27 @@ mod tests {
     }
 
     const EMPTY_ID: u32 = u32::MAX;
+
+    proptest! {
+        /// The dispatched occupancy (AVX2 where present) equals the scalar one.
+        #[test]
+        fn occupancy_simd_equals_scalar(
+            ids in proptest::collection::vec(prop_oneof![Just(EMPTY_ID), any::<u32>(), Just(0)], 64 * 5),
+            before in proptest::collection::vec(any::<u64>(), 5),
+        ) {
+            let mut a = before.clone();
+            let mut b = before.clone();
+            scalar::occupancy(&ids, EMPTY_ID, &mut a);
+            occupancy(&ids, EMPTY_ID, &mut b);
+            prop_assert_eq!(&a, &b);
+            for (j, word) in a.iter().enumerate() {
+                for i in 0..64 {
+                    let expected = before[j] >> i & 1 == 1 || ids[64 * j + i] != EMPTY_ID;
+                    prop_assert_eq!(word >> i & 1 == 1, expected);
+                }
+            }
+        }
+    }
 
     proptest! {
         /// The dispatched path (AVX2 where present) equals the scalar path bit for bit.
