@@ -606,6 +606,16 @@ impl PartTriangles {
     fn smoothing(&self, k: usize) -> u32 {
         self.smoothing.get(k).copied().unwrap_or(0)
     }
+
+    /// The mesh's triangles and polygon numbers (none if all are triangles).
+    fn into_mesh_arrays(self) -> (Vec<[u32; 3]>, Vec<u32>) {
+        let polygons = if self.any_polygon {
+            self.polygon
+        } else {
+            Vec::new()
+        };
+        (self.triangles, polygons)
+    }
 }
 
 /// The state carried from piece to piece.
@@ -946,15 +956,12 @@ impl<'a> Stitcher<'a> {
             .for_each(|t| *t = t.map(|v| vertex[v as usize][0]));
         let mut normals = std::mem::take(&mut self.normals);
         normals.par_iter_mut().for_each(|n| *n = n.normalize());
+        let (triangles, polygons) = part.into_mesh_arrays();
         Ok(Mesh {
             positions: std::mem::take(&mut self.positions),
             normals,
-            triangles: part.triangles,
-            polygons: if part.any_polygon {
-                part.polygon
-            } else {
-                Vec::new()
-            },
+            triangles,
+            polygons,
             uvs: Vec::new(),
             colors: std::mem::take(&mut self.colors),
         })
@@ -1021,15 +1028,12 @@ impl<'a> Stitcher<'a> {
                     .map(|&v| colors[vertex(v)[0] as usize])
                     .collect()
             };
+            let (triangles, polygons) = part.into_mesh_arrays();
             return Mesh {
                 positions,
                 normals,
-                triangles: part.triangles,
-                polygons: if part.any_polygon {
-                    part.polygon
-                } else {
-                    Vec::new()
-                },
+                triangles,
+                polygons,
                 uvs,
                 colors,
             };
