@@ -631,6 +631,8 @@ fn render(args: RenderArgs) -> Result<()> {
     let mut times = Vec::with_capacity(args.repeat as usize);
     let mut output = None;
     for _ in 0..args.repeat {
+        // The last frame's film goes before the next is made (peak memory).
+        drop(output.take());
         let t = Instant::now();
         output = Some(illume::render(&scene, &bar));
         times.push(t.elapsed());
