@@ -1198,7 +1198,11 @@ impl Resolver<'_> {
                     }
                 }
                 if per_pixel || textured {
-                    let g = part.shape.surface_at(position, hit, Shading::Phong);
+                    // A sphere's (u, v) only where a texture or a record reads it.
+                    let uv_read = textured || record.is_some();
+                    let g = part
+                        .shape
+                        .surface_at_with(position, hit, Shading::Phong, uv_read);
                     uv = g.uv;
                     if textured {
                         let footprint = self.footprint(part.shape, position, hit, g.uv, x, y);
@@ -1264,7 +1268,10 @@ impl Resolver<'_> {
                 if let Some(t) = exact {
                     position = ray.at(t);
                 }
-                let g = part.shape.surface_at(position, hit, Shading::Phong);
+                let uv_read = textured || record.is_some();
+                let g = part
+                    .shape
+                    .surface_at_with(position, hit, Shading::Phong, uv_read);
                 normal = if back { -g.normal } else { g.normal };
                 uv = g.uv;
                 let footprint = if textured {

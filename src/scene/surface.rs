@@ -108,14 +108,12 @@ impl Shape {
     /// A sphere's or plane's texture coordinates at `position` (on it), as
     /// [`Shape::surface_at`] gives them; `None` for a mesh.
     pub fn analytic_uv(&self, position: Vec3) -> Option<Vec2> {
-        match *self {
-            Shape::Sphere { center, radius } => Some(sphere_uv(
-                ((position - center) / radius)
-                    .try_normalize()
-                    .unwrap_or(Vec3::Y),
-            )),
-            Shape::Plane { point, normal } => Some(plane_uv(position - point, normal)),
+        match self {
             Shape::Mesh(_) => None,
+            _ => {
+                self.surface_at_with(position, ShapeHit::Exact, Shading::Phong, true)
+                    .uv
+            }
         }
     }
 
