@@ -4,8 +4,12 @@
 fn main() {
     let path = std::env::args().nth(1).expect("usage: load_mesh FILE");
     let start = std::time::Instant::now();
-    match illume::io::load_mesh(std::path::Path::new(&path), 60.0, true) {
+    let warnings = illume::Warnings::new();
+    match illume::io::load_mesh(std::path::Path::new(&path), 60.0, true, &warnings) {
         Ok(parts) => {
+            for w in warnings.take() {
+                eprintln!("warning: {w}");
+            }
             let tris: usize = parts.iter().map(|p| p.mesh.triangles.len()).sum();
             let verts: usize = parts.iter().map(|p| p.mesh.positions.len()).sum();
             let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);

@@ -10,6 +10,7 @@
 //! A tour of the modules, each depending only on those above it:
 //!
 //! - [`math`]: rays, boxes, frames, transforms, colour (glam underneath).
+//! - [`Warning`]s: what a loader repaired in a file made by another tool.
 //! - [`film`]: the linear image, the sample pattern, 8-bit encodings.
 //! - [`scene`]: the scene as plain data; meshes, normals, the surface at a hit.
 //! - [`illumination`]: the model of SPEC §1, written once.
@@ -47,6 +48,7 @@ mod raster;
 pub mod scene;
 pub mod serve;
 mod trace;
+mod warning;
 mod wide;
 
 pub use explain::{Explanation, explain};
@@ -56,6 +58,7 @@ pub use raster::{RasterStats, SetupStats};
 pub use scene::Scene;
 pub use trace::TraceStats;
 pub use trace::bvh::Bvh;
+pub use warning::{Warning, Warnings};
 
 /// What a render produced.
 #[derive(Clone, Debug)]

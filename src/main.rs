@@ -28,9 +28,15 @@ struct Cli {
     command: Command,
 
     /// Print errors as JSON, one object a line on stderr: file, line, column,
-    /// key, message, fix, kind (docs/exit-codes.md).
+    /// key, message, fix, kind (docs/exit-codes.md); warnings too, with
+    /// `"level": "warning"`.
     #[arg(long, global = true)]
     json_errors: bool,
+
+    /// Refuse a mesh, material or texture file that illume would repair with
+    /// a warning (exit 2, the warning's file and line), for validating assets.
+    #[arg(long, global = true)]
+    strict: bool,
 }
 
 #[derive(Subcommand)]
@@ -395,6 +401,7 @@ fn main() {
         }
     };
     JSON_ERRORS.store(cli.json_errors, Ordering::Relaxed);
+    STRICT.store(cli.strict, Ordering::Relaxed);
     let result = match cli.command {
         Command::Render(args) => render(args),
         Command::Explain(args) => explain(args),
@@ -412,6 +419,32 @@ fn main() {
 
 /// Whether errors are printed as JSON (`--json-errors`).
 static JSON_ERRORS: AtomicBool = AtomicBool::new(false);
+/// Whether warnings are errors (`--strict`).
+static STRICT: AtomicBool = AtomicBool::new(false);
+
+/// Prints a warning of an input file on stderr (`-q` does not hide it): as
+/// `warning: FILE:LINE: …`, or with `--json-errors` as one JSON object.
+fn say_warning(w: &io::Warning) -> String {
+    if JSON_ERRORS.load(Ordering::Relaxed) {
+        w.to_json().to_string()
+    } else {
+        format!("warning: {w}")
+    }
+}
+
+/// The scene's warnings: printed, or under `--strict` the first one as the
+/// error (exit 2).
+fn report_warnings(scene: &Scene) -> Result<()> {
+    if STRICT.load(Ordering::Relaxed)
+        && let Some(first) = scene.warnings.first()
+    {
+        return Err(io::FileError::from(first).into());
+    }
+    for w in &scene.warnings {
+        eprintln!("{}", say_warning(w));
+    }
+    Ok(())
+}
 
 /// An error of the command line itself, or of an output, with its fix. Input
 /// files report a [`io::FileError`] instead.
@@ -808,6 +841,7 @@ fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
         // Framed (or seen by the file's own camera) for the final image size.
         Some(path) if path != stdin && io::is_mesh_path(path) => {
             let scene = io::load_mesh_scene(path, Turntable::STILL, &settings.overrides())?;
+            report_warnings(&scene)?;
             warn_unhonoured(&scene);
             return Ok(scene);
         }
@@ -824,6 +858,7 @@ fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
             None,
         )?,
     };
+    report_warnings(&scene)?;
     settings.overrides().apply(&mut scene);
     if scene.objects.is_empty() {
         let name = path.map_or(Path::new("<embedded default scene>"), |p| {
@@ -1007,6 +1042,7 @@ fn batch(args: BatchArgs) -> i32 {
         out_dir: args.out.unwrap_or_else(|| manifest.dir.clone()),
         shard,
         force: args.force,
+        strict: STRICT.load(Ordering::Relaxed),
     };
     let total = batch::shard_jobs(&manifest, shard).len() as u64;
     let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
@@ -1031,6 +1067,9 @@ fn batch(args: BatchArgs) -> i32 {
         None => eprintln!("{text}"),
     };
     let on_job = |job: &batch::Job, report: &batch::JobReport| {
+        for w in &report.warnings {
+            say(say_warning(w));
+        }
         if let (JobStatus::Failed, Some(error)) = (report.status, &report.error) {
             say(format!(
                 "error: {}:{}: job {} failed: {error}",

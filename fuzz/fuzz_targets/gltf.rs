@@ -13,6 +13,6 @@ fuzz_target!(|data: &[u8]| {
     };
     let path = dir.join(name);
     if std::fs::write(&path, data).is_ok() {
-        let _ = illume::io::load_mesh(&path, 60.0, true);
+        let _ = illume::io::load_mesh(&path, 60.0, true, &illume::Warnings::new());
     }
 });

@@ -10,5 +10,5 @@ const OBJ: &str =
 fuzz_target!(|data: &[u8]| {
     let mtl = String::from_utf8_lossy(data).into_owned();
     let reader = move |_: &Path| Ok(mtl.clone());
-    let _ = illume::io::load_obj(OBJ, Path::new("fuzz.obj"), 60.0, Some(&reader));
+    let _ = illume::io::load_obj(OBJ, Path::new("fuzz.obj"), 60.0, Some(&reader), &illume::Warnings::new());
 });

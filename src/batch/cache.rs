@@ -8,14 +8,14 @@
 //! task: a rayon worker that waits can run other tasks on its stack, and one
 //! of them could wait for the very load it sits on.
 
-use crate::io::{FileError, MeshPart, load_mesh};
+use crate::io::{FileError, MeshPart, Warning, Warnings, load_mesh};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
 type Key = (PathBuf, u32, bool);
-type Slot = Arc<OnceLock<Result<Arc<Vec<MeshPart>>, FileError>>>;
+type Slot = Arc<OnceLock<Result<Arc<(Vec<MeshPart>, Vec<Warning>)>, FileError>>>;
 
 /// A cache of parsed mesh files keyed by canonical path, crease angle and
 /// whether materials were read. A failed load is kept too (the same file
@@ -33,13 +33,15 @@ impl MeshCache {
     }
 
     /// The mesh file's parts, as [`load_mesh`] gives them; the file is read
-    /// and parsed by the first call only. Not to be called from inside a
-    /// rayon task (see the module docs): a wait there may deadlock.
+    /// and parsed by the first call only, and its warnings are given to every
+    /// caller. Not to be called from inside a rayon task (see the module
+    /// docs): a wait there may deadlock.
     pub fn load(
         &self,
         path: &Path,
         crease_angle_degrees: f32,
         materials: bool,
+        warnings: &Warnings,
     ) -> Result<Vec<MeshPart>, FileError> {
         let canonical = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
         let key = (canonical, crease_angle_degrees.to_bits(), materials);
@@ -54,10 +56,15 @@ impl MeshCache {
         );
         let parts = slot.get_or_init(|| {
             self.loads.fetch_add(1, Ordering::Relaxed);
-            load_mesh(path, crease_angle_degrees, materials).map(Arc::new)
+            let mine = Warnings::new();
+            load_mesh(path, crease_angle_degrees, materials, &mine)
+                .map(|parts| Arc::new((parts, mine.take())))
         });
         match parts {
-            Ok(parts) => Ok(parts.as_ref().clone()),
+            Ok(loaded) => {
+                warnings.extend(loaded.1.iter().cloned());
+                Ok(loaded.0.clone())
+            }
             Err(e) => Err(e.clone()),
         }
     }
@@ -79,22 +86,21 @@ mod tests {
         let path = dir.join("tri.obj");
         std::fs::write(&path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
         let cache = MeshCache::new();
-        let a = cache.load(&path, 60.0, true).unwrap();
-        let b = cache
-            .load(&dir.join(".").join("tri.obj"), 60.0, true)
+        let a = cache.load(&path, 60.0, true, &Warnings::new()).unwrap();
+        let b = cache.load(&dir.join(".").join("tri.obj"), 60.0, true, &Warnings::new())
             .unwrap();
         assert_eq!(cache.loads(), 1, "the same file through another path");
         assert_eq!(a[0].mesh.positions, b[0].mesh.positions);
-        cache.load(&path, 30.0, true).unwrap();
+        cache.load(&path, 30.0, true, &Warnings::new()).unwrap();
         assert_eq!(cache.loads(), 2, "another crease angle is another mesh");
-        assert!(cache.load(&dir.join("missing.obj"), 60.0, true).is_err());
-        assert!(cache.load(&dir.join("missing.obj"), 60.0, true).is_err());
+        assert!(cache.load(&dir.join("missing.obj"), 60.0, true, &Warnings::new()).is_err());
+        assert!(cache.load(&dir.join("missing.obj"), 60.0, true, &Warnings::new()).is_err());
         assert_eq!(cache.loads(), 3, "a failure is kept");
         // Threads asking at once share one load.
         let cache = MeshCache::new();
         std::thread::scope(|s| {
             for _ in 0..8 {
-                s.spawn(|| cache.load(&path, 60.0, true).unwrap());
+                s.spawn(|| cache.load(&path, 60.0, true, &Warnings::new()).unwrap());
             }
         });
         assert_eq!(cache.loads(), 1);

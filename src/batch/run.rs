@@ -11,7 +11,9 @@ use super::cache::MeshCache;
 use super::manifest::{Job, JobSource, Manifest, ManifestError};
 use super::shard::Shard;
 use crate::NoProgress;
-use crate::io::{self, FileError, ImageFormat, MESH_CREASE_ANGLE_DEGREES, write_image};
+use crate::io::{
+    self, FileError, ImageFormat, MESH_CREASE_ANGLE_DEGREES, Warning, Warnings, write_image,
+};
 use crate::scene::{Scene, Turntable};
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -41,6 +43,8 @@ pub struct RunOptions {
     pub shard: Shard,
     /// Render even when the outputs exist.
     pub force: bool,
+    /// Fail a job whose files have warnings (`--strict`).
+    pub strict: bool,
 }
 
 /// How a job ended.
@@ -68,6 +72,9 @@ pub struct JobReport {
     pub seconds: f64,
     /// The message of a failed job.
     pub error: Option<String>,
+    /// What the job's mesh, material and texture files got wrong and illume
+    /// repaired (SPEC §6), each as `--json-errors` prints it.
+    pub warnings: Vec<Warning>,
     /// The files the job writes.
     pub outputs: Vec<String>,
     /// The shard that ran it, `I/N`.
@@ -164,13 +171,19 @@ pub fn run(
         })?;
     let report = Mutex::new(report);
     let shard = options.shard;
-    let record = |job: &Job, status, seconds, error: Option<String>, outputs: &[PathBuf]| {
+    let record = |job: &Job,
+                  status,
+                  seconds,
+                  error: Option<String>,
+                  outputs: &[PathBuf],
+                  warnings: Vec<Warning>| {
         let line = JobReport {
             line: job.index,
             manifest_line: job.line,
             status,
             seconds,
             error,
+            warnings,
             outputs: outputs.iter().map(|p| p.display().to_string()).collect(),
             shard: shard.to_string(),
         };
@@ -188,7 +201,7 @@ pub fn run(
             .filter(|&v| options.force || !outputs[v as usize].exists())
             .collect();
         if missing.is_empty() {
-            record(job, JobStatus::Skipped, 0.0, None, &outputs);
+            record(job, JobStatus::Skipped, 0.0, None, &outputs, Vec::new());
             summary.skipped += 1;
         } else {
             todo.push((job, outputs, missing));
@@ -198,8 +211,9 @@ pub fn run(
     let cache = MeshCache::new();
     let run_one = |(job, outputs, missing): &(&Job, Vec<PathBuf>, Vec<u32>)| {
         let start = Instant::now();
+        let warnings = Warnings::new();
         let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            run_job(job, outputs, missing, &cache)
+            run_job(job, outputs, missing, &cache, &warnings, options.strict)
         }))
         .unwrap_or_else(|panic| {
             let message = panic
@@ -210,14 +224,16 @@ pub fn run(
             Err(JobError::Panic(message))
         });
         let seconds = start.elapsed().as_secs_f64();
+        let warnings = warnings.take();
         match result {
-            Ok(()) => record(job, JobStatus::Ok, seconds, None, outputs),
+            Ok(()) => record(job, JobStatus::Ok, seconds, None, outputs, warnings),
             Err(e) => record(
                 job,
                 JobStatus::Failed,
                 seconds,
                 Some(e.to_string()),
                 outputs,
+                warnings,
             ),
         }
     };
@@ -267,13 +283,20 @@ fn append_report(report: &Mutex<File>, line: &JobReport) {
     }
 }
 
-/// Renders the views `missing` of `job` to their `outputs`.
+/// Renders the views `missing` of `job` to their `outputs`; the warnings of
+/// its files go to `warnings`, and with `strict` the first one fails the job.
 fn run_job(
     job: &Job,
     outputs: &[PathBuf],
     missing: &[u32],
     cache: &MeshCache,
+    warnings: &Warnings,
+    strict: bool,
 ) -> Result<(), JobError> {
+    let refuse_if_strict = |said: &[Warning]| match said.first() {
+        Some(first) if strict => Err(JobError::File(FileError::from(first))),
+        _ => Ok(()),
+    };
     job.overrides.validate().map_err(JobError::Override)?;
     let (JobSource::Scene(input) | JobSource::Mesh { path: input, .. }) = &job.source;
     if !input.is_file() {
@@ -286,14 +309,24 @@ fn run_job(
     }
     match &job.source {
         JobSource::Scene(path) => {
-            let loader = |p: &Path, crease: f32, materials: bool| cache.load(p, crease, materials);
+            let loader = |p: &Path, crease: f32, materials: bool, w: &Warnings| {
+                cache.load(p, crease, materials, w)
+            };
             let mut scene = io::load_scene_with_meshes(path, &loader)?;
+            warnings.extend(scene.warnings.iter().cloned());
+            refuse_if_strict(&scene.warnings)?;
             job.overrides.apply(&mut scene);
             render_to(&scene, &outputs[0])
         }
         JobSource::Mesh { path, .. } => {
-            let parts = cache.load(path, MESH_CREASE_ANGLE_DEGREES, true)?;
+            let mine = Warnings::new();
+            let parts = cache.load(path, MESH_CREASE_ANGLE_DEGREES, true, &mine);
+            let said = mine.take();
+            warnings.extend(said.iter().cloned());
+            let parts = parts?;
+            refuse_if_strict(&said)?;
             let mut scene = io::mesh_scene(parts, Turntable::STILL);
+            scene.warnings = said;
             job.overrides.apply(&mut scene);
             let count = job.view_count();
             for &index in missing {

@@ -9,7 +9,7 @@
 //! crate does not check (accessor types and bounds, index ranges, NaN) is
 //! checked here, so a malformed file is an error, never a panic.
 
-use super::{ErrorKind, FileError, MeshPart};
+use super::{ErrorKind, FileError, MeshPart, Warnings};
 use crate::math::{Aabb, Rgb};
 use crate::scene::{
     Attenuation, Camera, Light, Material, MeshBuilder, Projection, SpotCone, Texture, TextureMap,
@@ -159,10 +159,14 @@ fn gltf_error(path: &Path, e: gltf::Error) -> FileError {
 /// The `gltf` crate can panic on some malformed files (fuzzing found an index
 /// out of bounds in its mesh validation, gltf-json 1.4.1): such a panic is
 /// caught, silently, and reported as a malformed file.
-pub fn load_gltf(path: &Path, crease_angle_degrees: f32) -> Result<GltfScene, FileError> {
+pub fn load_gltf(
+    path: &Path,
+    crease_angle_degrees: f32,
+    warnings: &Warnings,
+) -> Result<GltfScene, FileError> {
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
-    let result = std::panic::catch_unwind(|| load_gltf_unguarded(path, crease_angle_degrees));
+    let result = std::panic::catch_unwind(|| load_gltf_unguarded(path, crease_angle_degrees, warnings));
     std::panic::set_hook(hook);
     result.unwrap_or_else(|_| {
         Err(FileError::new(
@@ -174,7 +178,12 @@ pub fn load_gltf(path: &Path, crease_angle_degrees: f32) -> Result<GltfScene, Fi
     })
 }
 
-fn load_gltf_unguarded(path: &Path, crease_angle_degrees: f32) -> Result<GltfScene, FileError> {
+fn load_gltf_unguarded(
+    path: &Path,
+    crease_angle_degrees: f32,
+    warnings: &Warnings,
+) -> Result<GltfScene, FileError> {
+    let _ = warnings;
     let bytes = std::fs::read(path).map_err(|e| super::read_error(path, &e))?;
     let text_start = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&bytes);
     let gltf::Gltf { document, blob } =
@@ -957,7 +966,7 @@ mod tests {
     #[test]
     fn hierarchy_camera_and_light_are_in_world_space() {
         let path = write_sample("ok", 4, 2);
-        let g = load_gltf(&path, 60.0).unwrap();
+        let g = load_gltf(&path, 60.0, &Warnings::new()).unwrap();
         assert_eq!(g.parts.len(), 1);
         let m = &g.parts[0].mesh;
         let mut p = m.positions.clone();
@@ -992,22 +1001,22 @@ mod tests {
     #[test]
     fn lines_and_bad_indices_are_refused_clearly() {
         let lines = write_sample("lines", 1, 2);
-        let e = load_gltf(&lines, 60.0).unwrap_err();
+        let e = load_gltf(&lines, 60.0, &Warnings::new()).unwrap_err();
         assert_eq!(e.kind, ErrorKind::Unsupported, "{e}");
         assert!(
             e.message.contains("Lines") && e.message.contains("triangles"),
             "{e}"
         );
         let bad = write_sample("index", 4, 7);
-        let e = load_gltf(&bad, 60.0).unwrap_err();
+        let e = load_gltf(&bad, 60.0, &Warnings::new()).unwrap_err();
         assert_eq!(e.kind, ErrorKind::OutOfRange, "{e}");
         assert!(e.message.contains("index 7"), "{e}");
         // A missing buffer and malformed JSON name the problem.
         std::fs::remove_file(bad.with_file_name("t.bin")).unwrap();
-        let e = load_gltf(&bad, 60.0).unwrap_err();
+        let e = load_gltf(&bad, 60.0, &Warnings::new()).unwrap_err();
         assert_eq!(e.kind, ErrorKind::Unreadable, "{e}");
         std::fs::write(&bad, "{ \"asset\": \n [").unwrap();
-        let e = load_gltf(&bad, 60.0).unwrap_err();
+        let e = load_gltf(&bad, 60.0, &Warnings::new()).unwrap_err();
         assert!(e.line == Some(2) && e.message.contains("malformed"), "{e}");
         for p in [lines, bad] {
             let _ = std::fs::remove_dir_all(p.parent().unwrap());

@@ -9,7 +9,7 @@
 //! bring its own lights and camera; `illume render model.gltf` uses them
 //! (see [`load_mesh_scene`]).
 
-use super::{FileError, MeshPart, load_gltf, load_mesh};
+use super::{FileError, MeshPart, Warning, Warnings, load_gltf, load_mesh};
 use crate::math::{Aabb, Frame, Rgb};
 use crate::scene::{
     Ambient, Camera, ImageSettings, Light, Material, MaterialId, Object, Overrides, RenderSettings,
@@ -49,26 +49,31 @@ pub struct MeshFile {
     pub lights: Vec<Light>,
     /// The file's own camera (glTF), if it has one.
     pub camera: Option<Camera>,
+    /// What was wrong with the file and repaired (SPEC §6).
+    pub warnings: Vec<Warning>,
 }
 
 /// Loads a mesh file with its materials, and for glTF its lights and camera.
 pub fn load_mesh_file(path: &Path) -> Result<MeshFile, FileError> {
+    let warnings = &Warnings::new();
     let gltf = path
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
     if gltf {
-        let g = load_gltf(path, MESH_CREASE_ANGLE_DEGREES)?;
+        let g = load_gltf(path, MESH_CREASE_ANGLE_DEGREES, warnings)?;
         return Ok(MeshFile {
             parts: g.parts,
             lights: g.lights,
             camera: g.camera,
+            warnings: warnings.take(),
         });
     }
     Ok(MeshFile {
-        parts: load_mesh(path, MESH_CREASE_ANGLE_DEGREES, true)?,
+        parts: load_mesh(path, MESH_CREASE_ANGLE_DEGREES, true, warnings)?,
         lights: Vec::new(),
         camera: None,
+        warnings: warnings.take(),
     })
 }
 
@@ -86,6 +91,7 @@ pub fn load_mesh_scene(
     let file = load_mesh_file(path)?;
     let (lights, camera) = (file.lights, file.camera);
     let mut scene = mesh_scene(file.parts, turntable);
+    scene.warnings = file.warnings;
     overrides.apply(&mut scene);
     // Frame for the final image size.
     reframe(&mut scene, turntable);
@@ -136,6 +142,7 @@ pub fn mesh_scene(parts: Vec<MeshPart>, turntable: Turntable) -> Scene {
         lights: Vec::new(),
         materials,
         objects,
+        warnings: Vec::new(),
     };
     reframe(&mut scene, turntable);
     scene
@@ -216,6 +223,7 @@ mod tests {
             Path::new("square.obj"),
             60.0,
             None,
+            &Warnings::new(),
         )
         .unwrap();
         let mut scene = mesh_scene(parts, Turntable::STILL);

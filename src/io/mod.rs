@@ -35,6 +35,7 @@ pub use scene_file::{
     parse_scene_with_meshes, read_scene_from,
 };
 pub use texture::{MAX_TEXTURE_SIZE, decode_texture, load_texture};
+pub use crate::warning::{Warning, Warnings, printable};
 
 use crate::scene::{Material, Mesh};
 use std::fmt;
@@ -105,6 +106,23 @@ impl fmt::Display for FileError {
     }
 }
 
+impl From<&Warning> for FileError {
+    /// The error that `--strict` makes of a warning: the same file, line and
+    /// message, exit 2.
+    fn from(w: &Warning) -> Self {
+        FileError {
+            path: w.path.clone(),
+            line: w.line,
+            kind: ErrorKind::Malformed,
+            message: format!("{} (--strict: warnings are errors)", w.message),
+            fix: format!(
+                "repair the file, or leave out --strict and illume will go on: {}",
+                w.action
+            ),
+        }
+    }
+}
+
 impl FileError {
     /// An error at `line` of `path`, of kind [`ErrorKind::Malformed`] (see [`FileError::kind`]).
     pub fn new(
@@ -143,11 +161,13 @@ pub struct MeshPart {
 /// computing missing normals with the given crease angle in degrees. With
 /// `materials`, an OBJ's MTL files are read too, and a glTF file's materials
 /// are kept (without, its parts have none). A glTF file's lights and cameras
-/// are not part of a mesh: [`load_gltf`] returns them.
+/// are not part of a mesh: [`load_gltf`] returns them. What the file gets
+/// wrong and illume repairs goes to `warnings` (SPEC §6).
 pub fn load_mesh(
     path: &Path,
     crease_angle_degrees: f32,
     materials: bool,
+    warnings: &Warnings,
 ) -> Result<Vec<MeshPart>, FileError> {
     let ext = path
         .extension()
@@ -161,6 +181,7 @@ pub fn load_mesh(
                 path,
                 crease_angle_degrees,
                 materials.then_some(&reader as &obj::MtlReader),
+                warnings,
             )
         }
         "ply" => {
@@ -170,12 +191,12 @@ pub fn load_mesh(
                     .file_stem()
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_default(),
-                mesh: load_ply(&bytes, path, crease_angle_degrees)?,
+                mesh: load_ply(&bytes, path, crease_angle_degrees, warnings)?,
                 material: None,
             }])
         }
         "gltf" | "glb" => {
-            let mut parts = load_gltf(path, crease_angle_degrees)?.parts;
+            let mut parts = load_gltf(path, crease_angle_degrees, warnings)?.parts;
             if !materials {
                 parts.iter_mut().for_each(|p| p.material = None);
             }
@@ -290,7 +311,7 @@ mod tests {
             "bom.obj",
             format!("{BOM}v 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\n").as_bytes(),
         );
-        let parts = load_mesh(&obj, 60.0, false).unwrap();
+        let parts = load_mesh(&obj, 60.0, false, &Warnings::new()).unwrap();
         assert_eq!(parts[0].mesh.triangles.len(), 1);
         // MTL through an OBJ.
         temp("bom.mtl", format!("{BOM}newmtl red\nKd 1 0 0\n").as_bytes());
@@ -298,7 +319,7 @@ mod tests {
             "bom-mtl.obj",
             b"mtllib bom.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\n",
         );
-        let parts = load_mesh(&obj, 60.0, true).unwrap();
+        let parts = load_mesh(&obj, 60.0, true, &Warnings::new()).unwrap();
         assert_eq!(parts[0].material.as_ref().unwrap().kd.x, 1.0);
         // PLY.
         let ply = temp(
@@ -306,7 +327,7 @@ mod tests {
             format!("{BOM}ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").as_bytes(),
         );
         assert_eq!(
-            load_mesh(&ply, 60.0, false).unwrap()[0]
+            load_mesh(&ply, 60.0, false, &Warnings::new()).unwrap()[0]
                 .mesh
                 .triangles
                 .len(),
@@ -334,12 +355,12 @@ mod tests {
             "latin1.obj",
             b"# mod\xE8le export\xE9\nmtllib latin1.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl caf\xE9\nf 1 2 3\n",
         );
-        let parts = load_mesh(&obj, 60.0, true).unwrap();
+        let parts = load_mesh(&obj, 60.0, true, &Warnings::new()).unwrap();
         assert_eq!(parts[0].name, "café");
         assert_eq!(parts[0].material.as_ref().unwrap().kd.y, 1.0);
         // A bad byte where a number must be is still an error, with its line.
         let obj = temp("latin1-bad.obj", b"v 0 0 0\nv 1 \xE9 0\n");
-        let e = load_mesh(&obj, 60.0, false).unwrap_err();
+        let e = load_mesh(&obj, 60.0, false, &Warnings::new()).unwrap_err();
         assert_eq!(e.line, Some(2), "{e}");
         // Scene files stay strict UTF-8 (TOML requires it), with the line.
         let scene = temp("latin1.toml", b"[image]\n# caf\xE9\nwidth = 7\n");

@@ -23,7 +23,7 @@
 //! page faults). The blocks are 8 MB: small enough that two blocks of parsed
 //! pieces in flight cost little memory, large enough for both cores.
 
-use super::{ErrorKind, FileError, MeshPart};
+use super::{ErrorKind, FileError, MeshPart, Warnings};
 use crate::math::Rgb;
 use crate::scene::{
     Material, MaterialMaps, Mesh, MeshBuilder, TextureMap, Wrap, triangulate_polygon,
@@ -50,8 +50,9 @@ pub fn load_obj(
     path: &Path,
     crease_angle_degrees: f32,
     read_mtl: Option<&MtlReader>,
+    warnings: &Warnings,
 ) -> Result<Vec<MeshPart>, FileError> {
-    let mut stitcher = Stitcher::new(path, read_mtl);
+    let mut stitcher = Stitcher::new(path, read_mtl, warnings);
     stitcher.block(strip_bom(text.as_bytes()))?;
     stitcher.finish(crease_angle_degrees)
 }
@@ -61,8 +62,9 @@ pub fn load_obj_file(
     path: &Path,
     crease_angle_degrees: f32,
     read_mtl: Option<&MtlReader>,
+    warnings: &Warnings,
 ) -> Result<Vec<MeshPart>, FileError> {
-    load_obj_blocks(path, crease_angle_degrees, read_mtl, BLOCK)
+    load_obj_blocks(path, crease_angle_degrees, read_mtl, BLOCK, warnings)
 }
 
 fn load_obj_blocks(
@@ -70,9 +72,10 @@ fn load_obj_blocks(
     crease_angle_degrees: f32,
     read_mtl: Option<&MtlReader>,
     block_size: usize,
+    warnings: &Warnings,
 ) -> Result<Vec<MeshPart>, FileError> {
     let mut file = std::fs::File::open(path).map_err(|e| super::read_error(path, &e))?;
-    let mut stitcher = Stitcher::new(path, read_mtl);
+    let mut stitcher = Stitcher::new(path, read_mtl, warnings);
     let mut buffer: Vec<u8> = Vec::new();
     let mut first = true;
     // Block k is stitched (in order, on this thread) while block k + 1 is
@@ -180,6 +183,36 @@ struct Piece {
     events: Vec<(u32, u32, Event)>,
     /// The first error: its line in the piece, message, fix.
     error: Option<(u32, String, String)>,
+    /// What was repaired: the first of each kind in the piece, with a count.
+    notes: Vec<Note>,
+    /// Whether a position has a coordinate that is NaN or infinite (refused
+    /// only where a face uses it).
+    nonfinite: bool,
+}
+
+/// A repair made while parsing a piece, reported as a [`super::Warning`]
+/// when the piece is stitched (then its line is known in the file).
+struct Note {
+    line: u32,
+    kind: &'static str,
+    message: String,
+    action: &'static str,
+    more: usize,
+}
+
+/// Records a repair, once per kind per piece.
+#[cold]
+fn note(notes: &mut Vec<Note>, line: u32, kind: &'static str, message: String, action: &'static str) {
+    match notes.iter_mut().find(|n| n.kind == kind) {
+        Some(n) => n.more += 1,
+        None => notes.push(Note {
+            line,
+            kind,
+            message,
+            action,
+            more: 0,
+        }),
+    }
 }
 
 impl Piece {
@@ -194,6 +227,8 @@ impl Piece {
         self.faces.clear();
         self.events.clear();
         self.error = None;
+        self.notes.clear();
+        self.nonfinite = false;
     }
 }
 
@@ -239,8 +274,30 @@ fn word<'a>(line: &'a [u8], at: &mut usize) -> Option<&'a [u8]> {
     Some(&line[s..i])
 }
 
+/// The smoothing group of `s on` (and of a group that is not a number).
+const SMOOTH_ON: u32 = 1;
+
+/// Why [`floats`] could not fill its numbers.
+enum FloatsError {
+    /// The line ended after this many numbers, fewer than required.
+    Short(usize),
+    /// A word is not a number: the message and the fix.
+    Bad(String, &'static str),
+}
+
+impl FloatsError {
+    fn into_message(self) -> (String, &'static str) {
+        match self {
+            FloatsError::Short(_) => unreachable!("handled by the callers"),
+            FloatsError::Bad(message, fix) => (message, fix),
+        }
+    }
+}
+
 /// Fills `out` with the next numbers of `line` (at least `required` of them;
-/// the rest keep their values if the line ends), or says what is wrong.
+/// the rest keep their values if the line ends), or says what is wrong. A
+/// `v` line may hold `nan` or `inf` (refused only where a face uses the
+/// vertex); elsewhere numbers are finite.
 fn floats(
     line: &[u8],
     at: &mut usize,
@@ -248,7 +305,7 @@ fn floats(
     required: usize,
     what: &str,
     fix: &'static str,
-) -> Result<(), (String, &'static str)> {
+) -> Result<(), FloatsError> {
     for k in 0..out.len() {
         if let Some(v) = super::decimal::plain_f32(line, at) {
             out[k] = v;
@@ -256,15 +313,22 @@ fn floats(
         }
         let Some(w) = word(line, at) else {
             if k < required {
-                return Err((
-                    format!("'{what}' needs {} numbers, found {k}", out.len()),
-                    fix,
-                ));
+                if k == 0 {
+                    return Err(FloatsError::Bad(
+                        format!("'{what}' needs {} numbers, found none", out.len()),
+                        fix,
+                    ));
+                }
+                return Err(FloatsError::Short(k));
             }
             return Ok(());
         };
-        out[k] = number(w).ok_or_else(|| {
-            (
+        let value = match what {
+            "v" => fast_float2::parse::<f32, _>(w).ok(),
+            _ => number(w),
+        };
+        out[k] = value.ok_or_else(|| {
+            FloatsError::Bad(
                 format!("'{}' is not a finite number", text(w)),
                 "write a decimal number such as 0.5",
             )
@@ -326,6 +390,45 @@ fn plain_corner(line: &[u8], at: &mut usize) -> Option<[i64; 3]> {
     }
     *at = i;
     Some(c)
+}
+
+/// The MTL files an `mtllib` statement names: several, separated by spaces
+/// (as the OBJ specification allows), each of which may hold spaces escaped
+/// as `\ ` or, where `exists` says a file of that name is there, unescaped.
+/// At each word the longest run of words that names an existing file is
+/// taken; a word that starts no such run is a name of its own (missing).
+fn mtllib_names(whole: &str, exists: impl Fn(&str) -> bool) -> Vec<String> {
+    let mut words: Vec<String> = Vec::new();
+    let mut current = String::new();
+    let mut chars = whole.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' if chars.peek().is_some_and(|n| n.is_whitespace()) => {
+                current.push(chars.next().unwrap_or(' '));
+            }
+            c if c.is_whitespace() => {
+                if !current.is_empty() {
+                    words.push(std::mem::take(&mut current));
+                }
+            }
+            c => current.push(c),
+        }
+    }
+    if !current.is_empty() {
+        words.push(current);
+    }
+    let mut names = Vec::new();
+    let mut i = 0;
+    while i < words.len() {
+        let longest = (i + 1..=words.len())
+            .rev()
+            .find(|&j| j == i + 1 || exists(&words[i..j].join(" ")))
+            .unwrap_or(i + 1);
+        let joined = words[i..longest].join(" ");
+        names.push(joined);
+        i = longest;
+    }
+    names
 }
 
 /// A decimal integer with an optional sign, if `w` is one (and fits).
@@ -397,15 +500,27 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
             b"v" | b"vn" => {
                 let mut xyz = [0.0f32; 3];
                 let what = if keyword == b"v" { "v" } else { "vn" };
-                if let Err((message, fix)) = floats(line, &mut at, &mut xyz, 3, what, "write x y z")
-                {
-                    fail(message, fix);
-                    break;
+                match floats(line, &mut at, &mut xyz, 3, what, "write x y z") {
+                    Ok(()) => {}
+                    // As tinyobjloader reads `v 1 2`: the missing coordinates are 0.
+                    Err(FloatsError::Short(found)) if found > 0 => note(
+                        &mut p.notes,
+                        line_here,
+                        "obj-short-vertex",
+                        format!("'{what}' has {found} of its 3 coordinates"),
+                        "the missing ones are 0",
+                    ),
+                    Err(e) => {
+                        let (message, fix) = e.into_message();
+                        fail(message, fix);
+                        break;
+                    }
                 }
                 if keyword == b"vn" {
                     p.normals.push(Vec3::from(xyz));
                     continue;
                 }
+                p.nonfinite |= !Vec3::from(xyz).is_finite();
                 p.positions.push(Vec3::from(xyz));
                 // `v x y z r g b`: a vertex colour (a fourth number alone is a weight w).
                 let mut rest: [&[u8]; 3] = [b""; 3];
@@ -417,27 +532,26 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
                     }
                     found += 1;
                 }
-                let mut bad = false;
+                let mut rgb = [1.0f32; 3];
                 if found == 3 {
-                    let mut rgb = [0.0f32; 3];
                     for (c, w) in rgb.iter_mut().zip(&rest) {
                         match number(w).filter(|v| *v >= 0.0) {
                             Some(v) => *c = v,
                             None => {
-                                fail(
+                                note(
+                                    &mut p.notes,
+                                    line_here,
+                                    "obj-bad-vertex-colour",
                                     format!(
                                         "vertex colour '{}' is not a finite number ≥ 0",
                                         text(w)
                                     ),
-                                    "write 'v x y z r g b' with colours between 0 and 1",
+                                    "the vertex is white",
                                 );
-                                bad = true;
+                                rgb = [1.0; 3];
                                 break;
                             }
                         }
-                    }
-                    if bad {
-                        break;
                     }
                     if p.colors.is_empty() {
                         p.colors = vec![Rgb::ONE; p.positions.len() - 1];
@@ -450,8 +564,8 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
             b"vt" => {
                 // 'vt u' alone: v = 0.
                 let mut uv = [0.0f32; 2];
-                if let Err((message, fix)) = floats(line, &mut at, &mut uv, 1, "vt", "write vt u v")
-                {
+                if let Err(e) = floats(line, &mut at, &mut uv, 1, "vt", "write vt u v") {
+                    let (message, fix) = e.into_message();
                     fail(message, fix);
                     break;
                 }
@@ -504,11 +618,16 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
                 }
                 let count = p.corners.len() - first;
                 if count < 3 {
-                    fail(
-                        format!("a face needs at least 3 vertices, this one has {count}"),
-                        "remove the line or add the missing vertices",
+                    // What Blender and tinyobjloader do with it: nothing to draw.
+                    note(
+                        &mut p.notes,
+                        line_here,
+                        "obj-short-face",
+                        format!("a face has {count} vertices, fewer than 3"),
+                        "it is left out",
                     );
-                    break;
+                    p.corners.truncate(first);
+                    continue;
                 }
                 p.faces.push(FaceRecord {
                     corners_end: p.corners.len() as u32,
@@ -520,19 +639,23 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
             }
             b"s" => {
                 let w = word(line, &mut at).unwrap_or(b"off");
-                let group = if w == b"off" {
-                    0
-                } else {
-                    match std::str::from_utf8(w).ok().and_then(|w| w.parse().ok()) {
+                // As Blender reads it: `off` and 0 are flat, anything else smooth.
+                let group = match w {
+                    b"off" => 0,
+                    b"on" => SMOOTH_ON,
+                    _ => match std::str::from_utf8(w).ok().and_then(|w| w.parse().ok()) {
                         Some(g) => g,
                         None => {
-                            fail(
+                            note(
+                                &mut p.notes,
+                                line_here,
+                                "obj-bad-smoothing-group",
                                 format!("smoothing group '{}' is not a number", text(w)),
-                                "write 's N' or 's off'",
+                                "read as 's on' (smooth)",
                             );
-                            break;
+                            SMOOTH_ON
                         }
-                    }
+                    },
                 };
                 p.events
                     .push((p.faces.len() as u32, line_here, Event::Smoothing(group)));
@@ -546,7 +669,30 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
                 };
                 p.events.push((p.faces.len() as u32, line_here, event));
             }
-            _ => {} // o, g, l, p, vp, curves and vendor extensions carry nothing we draw
+            b"l" | b"p" => note(
+                &mut p.notes,
+                line_here,
+                "obj-lines-points",
+                format!(
+                    "'{}' elements (polylines and points) have no surface to shade",
+                    text(keyword)
+                ),
+                "they are left out",
+            ),
+            b"vp" | b"cstype" | b"deg" | b"bmat" | b"step" | b"curv" | b"curv2" | b"surf"
+            | b"parm" | b"trim" | b"hole" | b"scrv" | b"sp" | b"con" => note(
+                &mut p.notes,
+                line_here,
+                "obj-free-form",
+                format!(
+                    "free-form geometry ('{}': curves and surfaces) is not drawn",
+                    text(keyword)
+                ),
+                "it is left out; export it as polygons to draw it",
+            ),
+            // o, g, mg, t (crease tags), end, bevel, lod, maplib, usemap and
+            // vendor extensions carry nothing the model draws.
+            _ => {}
         }
     }
     // Line ends: the lines read, less an unfinished last one.
@@ -620,6 +766,8 @@ impl PartTriangles {
 
 /// The state carried from piece to piece.
 struct Stitcher<'a> {
+    /// Where what the file gets wrong and illume repairs is reported.
+    warnings: &'a Warnings,
     path: &'a Path,
     read_mtl: Option<&'a MtlReader<'a>>,
     /// Lines before the current piece.
@@ -636,6 +784,8 @@ struct Stitcher<'a> {
     vertex: Vec<[u32; 3]>,
     materials: HashMap<String, Material>,
     mtl_loaded: bool,
+    /// Whether some position is not finite (then faces check theirs).
+    nonfinite: bool,
     part_names: Vec<String>,
     part_of: HashMap<String, usize>,
     parts: Vec<PartTriangles>,
@@ -650,10 +800,11 @@ struct Stitcher<'a> {
 }
 
 impl<'a> Stitcher<'a> {
-    fn new(path: &'a Path, read_mtl: Option<&'a MtlReader<'a>>) -> Self {
+    fn new(path: &'a Path, read_mtl: Option<&'a MtlReader<'a>>, warnings: &'a Warnings) -> Self {
         Stitcher {
             path,
             read_mtl,
+            warnings,
             line_base: 0,
             positions: Vec::new(),
             colors: Vec::new(),
@@ -665,6 +816,7 @@ impl<'a> Stitcher<'a> {
             vertex: Vec::new(),
             materials: HashMap::new(),
             mtl_loaded: false,
+            nonfinite: false,
             part_names: vec![String::new()],
             part_of: HashMap::from([(String::new(), 0)]),
             parts: vec![PartTriangles::default()],
@@ -716,6 +868,17 @@ impl<'a> Stitcher<'a> {
             }
         }
         self.positions.extend_from_slice(&p.positions);
+        self.nonfinite |= p.nonfinite;
+        for n in &p.notes {
+            self.warnings.add(super::Warning {
+                path: self.path.to_path_buf(),
+                line: Some(self.line_base + n.line as usize + 1),
+                kind: n.kind,
+                message: n.message.clone(),
+                action: n.action.to_string(),
+                more: n.more,
+            });
+        }
         self.normals.extend_from_slice(&p.normals);
         self.texcoords.extend_from_slice(&p.texcoords);
         self.head.resize(self.positions.len(), NONE);
@@ -769,42 +932,33 @@ impl<'a> Stitcher<'a> {
                     next
                 });
                 if self.mtl_loaded && !self.materials.contains_key(name) {
-                    return Err(self.err(
-                        line,
+                    self.warnings.warn(
+                        self.path,
+                        Some(line),
+                        "obj-undefined-material",
                         format!("material '{name}' is not defined in the mtllib files"),
-                        "add it to the MTL file or fix the name",
-                    ));
+                        "its faces get the default material",
+                    );
                 }
             }
             Event::Mtllib(whole) => {
                 let Some(read_mtl) = self.read_mtl else {
                     return Ok(());
                 };
-                // One file name (which may hold spaces), or several separated by spaces.
                 let dir = self.path.parent().unwrap_or(Path::new(""));
-                let texts = match read_mtl(&dir.join(whole)) {
-                    Ok(text) => vec![(whole.to_string(), text)],
-                    Err(first) => {
-                        let names: Vec<&str> = whole.split_ascii_whitespace().collect();
-                        let each: Result<Vec<_>, FileError> = if names.len() > 1 {
-                            names
-                                .iter()
-                                .map(|n| read_mtl(&dir.join(n)).map(|t| (n.to_string(), t)))
-                                .collect()
-                        } else {
-                            Err(first)
-                        };
-                        each.map_err(|e| {
-                            self.err(
-                                line,
-                                format!("mtllib '{whole}': {}: {}", e.path.display(), e.message),
-                                "put the MTL file beside the OBJ, or give the object a `material` in the scene",
-                            )
-                        })?
+                for name in mtllib_names(whole, |n| dir.join(n).is_file()) {
+                    match read_mtl(&dir.join(&name)) {
+                        Ok(text) => {
+                            parse_mtl(&text, &dir.join(&name), &mut self.materials, self.warnings)
+                        }
+                        Err(e) => self.warnings.warn(
+                            self.path,
+                            Some(line),
+                            "obj-missing-mtl",
+                            format!("mtllib '{name}': {}", e.message),
+                            "its materials get the default material",
+                        ),
                     }
-                };
-                for (name, text) in texts {
-                    parse_mtl(&text, &dir.join(name), &mut self.materials)?;
                 }
                 self.mtl_loaded = true;
             }
@@ -823,6 +977,65 @@ impl<'a> Stitcher<'a> {
             return Err(self.out_of_range(raw, len, what, line));
         }
         Ok(resolved as u32)
+    }
+
+    /// Resolves a texture-coordinate or normal index as [`Self::resolve`]
+    /// does; one that points nowhere (most often: the file has no `vt` or
+    /// `vn` lines at all) is dropped with a warning, as tinyobjloader and
+    /// Blender drop it, and the corner has none (normals are then computed).
+    #[inline(always)]
+    fn resolve_attribute(&self, raw: i64, len: usize, what: &'static str, line: usize) -> u32 {
+        match self.resolve(raw, len, what, line) {
+            Ok(i) => i,
+            Err(_) => self.dropped_attribute(raw, len, what, line),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn dropped_attribute(&self, raw: i64, len: usize, what: &'static str, line: usize) -> u32 {
+        let (kind, statement, action) = match what {
+            "normal" => (
+                "obj-bad-normal-index",
+                "vn",
+                "the index is ignored and the normal computed",
+            ),
+            _ => (
+                "obj-bad-texcoord-index",
+                "vt",
+                "the index is ignored (no texture coordinate there)",
+            ),
+        };
+        let shown = if raw == i64::MIN { 0 } else { raw };
+        let message = match len {
+            0 => format!("{what} index {shown}, but the file has no '{statement}' lines before it"),
+            _ => format!(
+                "{what} index {shown} is out of range: {len} {} defined before this line",
+                plural(len, what)
+            ),
+        };
+        self.warnings
+            .warn(self.path, Some(line), kind, message, action);
+        NONE
+    }
+
+    /// The error for a face that uses a position that is not finite.
+    #[cold]
+    #[inline(never)]
+    fn nonfinite_vertex(&self, p: u32, line: usize) -> FileError {
+        let v = self.positions[p as usize];
+        self.err(
+            line,
+            format!(
+                "the face uses vertex {} at ({}, {}, {}), which is not a finite point",
+                p + 1,
+                v.x,
+                v.y,
+                v.z
+            ),
+            "fix the vertex's coordinates, or remove the faces that use it",
+        )
+        .kind(ErrorKind::OutOfRange)
     }
 
     #[cold]
@@ -849,8 +1062,11 @@ impl<'a> Stitcher<'a> {
         self.ids.clear();
         for c in corners {
             let p = self.resolve(c[0], before[0], "vertex", line)?;
-            let t = self.resolve(c[1], before[1], "texture coordinate", line)?;
-            let n = self.resolve(c[2], before[2], "normal", line)?;
+            if self.nonfinite && !self.positions[p as usize].is_finite() {
+                return Err(self.nonfinite_vertex(p, line));
+            }
+            let t = self.resolve_attribute(c[1], before[1], "texture coordinate", line);
+            let n = self.resolve_attribute(c[2], before[2], "normal", line);
             // The vertex for (p, n, t): follow p's chain.
             let mut v = self.head[p as usize];
             while v != NONE && self.vertex[v as usize] != [p, n, t] {
@@ -1082,28 +1298,22 @@ fn plural(n: usize, what: &str) -> String {
     }
 }
 
-/// Why `w` is not a usable MTL number, if it is not.
-fn bad_number(w: &str) -> Option<String> {
-    match w.parse::<f64>() {
-        Err(_) => Some(format!("'{w}' is not a number")),
-        Ok(v) if v.is_nan() => Some(format!("'{w}' is not a number (NaN)")),
-        Ok(v) if !(v as f32).is_finite() => Some(format!(
-            "'{w}' is too large (the largest allowed is about 3.4e38)"
-        )),
-        Ok(_) => None,
-    }
-}
-
 /// Parses MTL text into `materials`, mapping Ka/Kd/Ks/Ke/Ns/illum to the model.
 ///
 /// `illum 0` is colour only (the surface shows Kd, unlit); `1` has no
 /// highlight; `2` has one; `3` to `7` add mirror reflection with k_r = Ks.
 /// A missing Ka is 0.2 · Kd. Ke is the emission k_e (≥ 0, may exceed 1).
+///
+/// MTL files come from other tools and are read as tinyobjloader reads them:
+/// nothing in one refuses the model. Values out of range are clamped, a
+/// statement that cannot be read is ignored, a texture that is missing is
+/// left out — each with a warning naming the line.
 fn parse_mtl(
     text: &str,
     path: &Path,
     materials: &mut HashMap<String, Material>,
-) -> Result<(), FileError> {
+    warnings: &Warnings,
+) {
     struct Raw {
         name: String,
         ka: Option<Rgb>,
@@ -1138,7 +1348,9 @@ fn parse_mtl(
     let mut current: Option<Raw> = None;
     for (index, raw) in text.lines().enumerate() {
         let line_no = index + 1;
-        let err = |message: String, fix: &str| FileError::new(path, Some(line_no), message, fix);
+        let warn = |kind: &'static str, message: String, action: &str| {
+            warnings.warn(path, Some(line_no), kind, message, action)
+        };
         let line = raw.split('#').next().unwrap_or("").trim();
         let mut words = line.split_ascii_whitespace();
         let Some(keyword) = words.next() else {
@@ -1161,161 +1373,218 @@ fn parse_mtl(
             continue;
         }
         let Some(m) = current.as_mut() else {
-            if matches!(keyword, "Ka" | "Kd" | "Ks" | "Ns" | "illum") {
-                return Err(err(
+            if matches!(keyword, "Ka" | "Kd" | "Ks" | "Ke" | "Ns" | "illum") || keyword.starts_with("map_") {
+                warn(
+                    "mtl-before-newmtl",
                     format!("'{keyword}' comes before any 'newmtl'"),
-                    "start the material with 'newmtl NAME'",
-                ));
+                    "it is ignored",
+                );
             }
             continue;
         };
         match keyword {
-            "Ka" | "Kd" | "Ks" => {
+            "Ka" | "Kd" | "Ks" | "Ke" => {
                 let words: Vec<&str> = words.collect();
-                if let Some(why) = words.iter().take(3).find_map(|w| bad_number(w)) {
-                    return Err(err(
-                        format!("{keyword}: {why}"),
-                        "write 1 or 3 numbers between 0 and 1, e.g. 'Kd 0.8 0.2 0.2'",
-                    )
-                    .kind(ErrorKind::OutOfRange));
-                }
-                let values: Vec<f32> = words.into_iter().map_while(parse_float).collect();
-                let c = match values.as_slice() {
-                    [v] => Rgb::splat(*v),
-                    [r, g, b, ..] => Rgb::new(*r, *g, *b),
-                    _ => {
-                        return Err(err(
-                            format!("'{keyword}' needs 1 or 3 numbers"),
-                            "write e.g. 'Kd 0.8 0.2 0.2'",
-                        ));
-                    }
+                let Some(c) = mtl_colour(keyword, &words, &warn) else {
+                    continue;
                 };
-                if c.min_element() < 0.0 || c.max_element() > 1.0 {
-                    return Err(err(
-                        format!("{keyword} {} {} {} is outside [0, 1]", c.x, c.y, c.z),
-                        "reflection coefficients must lie between 0 and 1",
-                    ));
+                // Coefficients beyond [0, 1] (a Cornell box's `Ka 20 20 20`
+                // marks its light) are clamped; emission only below.
+                let high = if keyword == "Ke" { f32::INFINITY } else { 1.0 };
+                let clamped = c.clamp(Rgb::ZERO, Rgb::splat(high));
+                if clamped != c {
+                    warn(
+                        "mtl-value-out-of-range",
+                        format!(
+                            "{keyword} {} {} {} is outside {}",
+                            c.x,
+                            c.y,
+                            c.z,
+                            if keyword == "Ke" { "[0, ∞)" } else { "[0, 1]" }
+                        ),
+                        &format!(
+                            "clamped to {} {} {}",
+                            clamped.x, clamped.y, clamped.z
+                        ),
+                    );
                 }
                 match keyword {
-                    "Ka" => m.ka = Some(c),
-                    "Kd" => m.kd = Some(c),
-                    _ => m.ks = Some(c),
+                    "Ka" => m.ka = Some(clamped),
+                    "Kd" => m.kd = Some(clamped),
+                    "Ks" => m.ks = Some(clamped),
+                    _ => m.ke = Some(clamped),
                 }
-            }
-            "Ke" => {
-                let values: Vec<f32> = words.map_while(parse_float).collect();
-                let c = match values.as_slice() {
-                    [v] => Rgb::splat(*v),
-                    [r, g, b, ..] => Rgb::new(*r, *g, *b),
-                    _ => {
-                        return Err(err(
-                            "'Ke' needs 1 or 3 numbers".into(),
-                            "write e.g. 'Ke 1 0.9 0.8'",
-                        ));
-                    }
-                };
-                if c.min_element() < 0.0 {
-                    return Err(err(
-                        format!("Ke {} {} {} is negative", c.x, c.y, c.z),
-                        "emission must be ≥ 0",
-                    ));
-                }
-                m.ke = Some(c);
             }
             "Ns" => {
                 let w = words.next().unwrap_or("");
-                if let Some(why) = bad_number(w).filter(|_| !w.is_empty()) {
-                    return Err(err(
-                        format!("Ns: {why}"),
-                        "write the shininess as a number ≥ 0, e.g. 'Ns 32' (up to about 1000 is usual)",
-                    )
-                    .kind(ErrorKind::OutOfRange));
+                match parse_float(w) {
+                    Some(v) if v >= 0.0 => m.ns = Some(v),
+                    Some(v) => {
+                        warn(
+                            "mtl-value-out-of-range",
+                            format!("Ns {v} is negative"),
+                            "clamped to 0",
+                        );
+                        m.ns = Some(0.0);
+                    }
+                    None => warn(
+                        "mtl-bad-number",
+                        format!("Ns '{w}' is not a finite number"),
+                        "the statement is ignored (shininess 32)",
+                    ),
                 }
-                let v = parse_float(w).filter(|v| *v >= 0.0);
-                m.ns =
-                    Some(v.ok_or_else(|| {
-                        err("'Ns' needs a number ≥ 0".into(), "write e.g. 'Ns 32'")
-                    })?);
             }
             "illum" => {
-                let v = words
-                    .next()
-                    .and_then(|w| w.parse::<u32>().ok())
-                    .filter(|v| *v <= 10);
-                m.illum = v.ok_or_else(|| {
-                    err(
-                        "'illum' needs an integer 0 to 10".into(),
-                        "write e.g. 'illum 2'",
-                    )
-                })?;
+                let w = words.next().unwrap_or("");
+                match w.parse::<u32>() {
+                    Ok(v) if v <= 10 => m.illum = v,
+                    _ => warn(
+                        "mtl-bad-illum",
+                        format!("illum '{w}' is not an illumination model 0 to 10"),
+                        "the statement is ignored (illum 2)",
+                    ),
+                }
             }
             "map_Kd" | "map_Ka" | "map_Ks" => {
                 let rest = line[keyword.len()..].trim();
-                let map = texture_statement(rest, path)
-                    .map_err(|(message, fix)| err(format!("{keyword}: {message}"), &fix))?;
+                let map = texture_statement(rest, path, line_no, warnings);
                 match keyword {
-                    "map_Kd" => m.maps.diffuse = Some(map),
-                    "map_Ka" => m.maps.ambient = Some(map),
-                    _ => m.maps.specular = Some(map),
+                    "map_Kd" => m.maps.diffuse = map,
+                    "map_Ka" => m.maps.ambient = map,
+                    _ => m.maps.specular = map,
                 }
             }
-            _ => {} // Ni, d, Tr, Tf, bump and other maps: not part of this model
+            // Ni, d, Tr, Tf, the PBR extension (Pr, Pm, Ps, Pc, Pcr, aniso,
+            // anisor, norm, map_Pr, …), bump, disp, decal, refl and the other
+            // maps: not part of this model (docs/scene-format.md).
+            _ => {}
         }
     }
     if let Some(done) = current.take() {
         materials.insert(done.name.clone(), finish(done));
     }
-    Ok(())
+}
+
+/// The colour of a `Ka`, `Kd`, `Ks` or `Ke` statement: `r g b`, one number
+/// for all three, or `xyz x y z` (CIE XYZ, converted to linear sRGB, the
+/// primaries illume works in); `spectral file.rfl [factor]`, a word that is
+/// not a number, or no number at all is warned of and ignored (`None`).
+fn mtl_colour(
+    keyword: &str,
+    words: &[&str],
+    warn: &dyn Fn(&'static str, String, &str),
+) -> Option<Rgb> {
+    let (xyz, numbers) = match words.first() {
+        Some(&"xyz") => (true, &words[1..]),
+        Some(&"spectral") => {
+            warn(
+                "mtl-spectral",
+                format!("{keyword} spectral: a reflectance curve file"),
+                "the statement is ignored (illume has no spectral colours)",
+            );
+            return None;
+        }
+        _ => (false, words),
+    };
+    let values: Vec<f32> = numbers.iter().take(3).map_while(|w| parse_float(w)).collect();
+    if values.len() < numbers.len().min(3) || values.is_empty() {
+        let shown = numbers.iter().take(3).copied().collect::<Vec<_>>().join(" ");
+        warn(
+            "mtl-bad-number",
+            format!("{keyword} '{shown}' is not 1 or 3 finite numbers"),
+            "the statement is ignored",
+        );
+        return None;
+    }
+    let c = match values.as_slice() {
+        [v] => Rgb::splat(*v),
+        [r, g, b, ..] => Rgb::new(*r, *g, *b),
+        [a, _] => Rgb::splat(*a),
+        [] => unreachable!("checked above"),
+    };
+    if !xyz {
+        return Some(c);
+    }
+    // CIE XYZ (D65) to linear sRGB (IEC 61966-2-1).
+    Some(Rgb::new(
+        3.2406 * c.x - 1.5372 * c.y - 0.4986 * c.z,
+        -0.9689 * c.x + 1.8758 * c.y + 0.0415 * c.z,
+        0.0557 * c.x - 0.2040 * c.y + 1.0570 * c.z,
+    ))
 }
 
 /// A `map_K?` statement's options and file: `-clamp on|off` sets the wrap
 /// mode, `-s u v` and `-o u v` scale and offset the texture coordinates; the
-/// other options of the format (`-blendu`, `-blendv`, `-bm`, `-boost`,
-/// `-cc`, `-imfchan`, `-mm`, `-t`, `-texres`) are read and have no effect.
-/// The file is relative to the MTL file and is read at once.
-fn texture_statement(rest: &str, mtl: &Path) -> Result<TextureMap, (String, String)> {
+/// other options of the format and its common extensions (`-blendu`,
+/// `-blendv`, `-bm`, `-boost`, `-cc`, `-colorspace`, `-imfchan`, `-mm`,
+/// `-t`, `-texres`, `-type`) are read and have no effect. The file is
+/// relative to the MTL file and is read at once. What a loader would skip —
+/// an unknown option, a bad option value, no file name, a texture that is
+/// missing or cannot be decoded — is warned of: the option or the map is
+/// left out (`None`: the material's colour alone).
+fn texture_statement(
+    rest: &str,
+    mtl: &Path,
+    line: usize,
+    warnings: &Warnings,
+) -> Option<TextureMap> {
+    let warn = |kind: &'static str, message: String, action: &str| {
+        warnings.warn(mtl, Some(line), kind, message, action)
+    };
     let words: Vec<&str> = rest.split_ascii_whitespace().collect();
     let mut i = 0;
     let mut wrap = Wrap::Repeat;
     let mut scale = Vec2::ONE;
     let mut offset = Vec2::ZERO;
+    // The numbers after an option, at most `most`, never the last word (the file).
     let numbers = |i: &mut usize, most: usize| -> Vec<f32> {
         let mut out = Vec::new();
         while out.len() < most
-            && let Some(v) = words.get(*i).and_then(|w| parse_float(w))
+            && *i + 1 < words.len()
+            && let Some(v) = parse_float(words[*i])
         {
             out.push(v);
             *i += 1;
         }
         out
     };
-    while i < words.len() && words[i].starts_with('-') && words[i].len() > 1 {
+    // Words that take one argument, whatever it is (never the last word).
+    let skip = |i: &mut usize, n: usize| *i = (*i + n).min(words.len().saturating_sub(1));
+    while i + 1 < words.len() && words[i].starts_with('-') && words[i].len() > 1 {
         let option = words[i];
         i += 1;
         match option {
             "-clamp" => {
-                wrap = match words.get(i) {
-                    Some(&"on") => Wrap::Clamp,
-                    Some(&"off") => Wrap::Repeat,
-                    _ => {
-                        return Err((
-                            "-clamp needs 'on' or 'off'".into(),
-                            "write e.g. 'map_Kd -clamp on wood.png'".into(),
-                        ));
-                    }
-                };
-                i += 1;
+                // Its value, never the last word (the file).
+                let value = (i + 1 < words.len()).then(|| words[i]);
+                match value {
+                    Some("on") => wrap = Wrap::Clamp,
+                    Some("off") => wrap = Wrap::Repeat,
+                    other => warn(
+                        "mtl-bad-texture-option",
+                        format!(
+                            "-clamp '{}' is neither 'on' nor 'off'",
+                            other.unwrap_or_default()
+                        ),
+                        "the option is ignored (the texture repeats)",
+                    ),
+                }
+                i += value.is_some() as usize;
             }
-            "-blendu" | "-blendv" | "-cc" => i += 1,
-            "-bm" | "-boost" | "-texres" | "-imfchan" => i += 1,
-            "-mm" => i += 2,
+            "-blendu" | "-blendv" | "-cc" | "-bm" | "-boost" | "-texres" | "-imfchan"
+            | "-colorspace" | "-type" => skip(&mut i, 1),
+            "-mm" => {
+                numbers(&mut i, 2);
+            }
             "-s" | "-o" => {
                 let v = numbers(&mut i, 3);
                 if v.is_empty() {
-                    return Err((
-                        format!("{option} needs 1 to 3 numbers"),
-                        format!("write e.g. 'map_Kd {option} 2 2 wood.png'"),
-                    ));
+                    warn(
+                        "mtl-bad-texture-option",
+                        format!("{option} has no numbers"),
+                        "the option is ignored",
+                    );
+                    continue;
                 }
                 let uv = Vec2::new(
                     v[0],
@@ -1331,31 +1600,49 @@ fn texture_statement(rest: &str, mtl: &Path) -> Result<TextureMap, (String, Stri
                 numbers(&mut i, 3);
             }
             _ => {
-                return Err((
-                    format!("unknown option '{option}'"),
-                    "use -clamp, -s, -o (or -blendu, -blendv, -bm, -boost, -cc, -imfchan, -mm, -t, -texres)".into(),
-                ));
+                // Unknown: its values, if numbers or on/off, go with it.
+                while i + 1 < words.len()
+                    && (parse_float(words[i]).is_some() || matches!(words[i], "on" | "off"))
+                {
+                    i += 1;
+                }
+                warn(
+                    "mtl-unknown-texture-option",
+                    format!("unknown texture option '{option}'"),
+                    "it is ignored",
+                );
             }
         }
     }
     let name = words.get(i..).map(|w| w.join(" ")).unwrap_or_default();
     if name.is_empty() {
-        return Err((
-            "no texture file is named".into(),
-            "write e.g. 'map_Kd wood.png'".into(),
-        ));
+        warn(
+            "mtl-bad-texture-option",
+            "the statement names no texture file".into(),
+            "it is ignored",
+        );
+        return None;
     }
     let file = mtl
         .parent()
         .unwrap_or(Path::new(""))
         .join(name.replace('\\', "/"));
-    let texture = super::load_texture(&file).map_err(|e| {
-        (
-            format!("texture {}: {}", file.display(), e.message),
-            "put the texture beside the MTL file, remove the line, or give the object a `material` in the scene (which replaces the file's)".to_string(),
-        )
-    })?;
-    Ok(TextureMap {
+    let texture = match super::load_texture(&file) {
+        Ok(t) => t,
+        Err(e) => {
+            let (kind, why) = match file.is_file() {
+                true => ("mtl-bad-texture", e.message),
+                false => ("mtl-missing-texture", "the file does not exist".to_string()),
+            };
+            warn(
+                kind,
+                format!("texture {}: {why}", file.display()),
+                "the material is drawn with its colour alone",
+            );
+            return None;
+        }
+    };
+    Some(TextureMap {
         texture,
         wrap: [wrap; 2],
         source: file.display().to_string(),
@@ -1368,6 +1655,34 @@ fn texture_statement(rest: &str, mtl: &Path) -> Result<TextureMap, (String, Stri
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The loaders as most tests call them, their warnings dropped; the tests
+    // of warnings call `super::` with a collector.
+    fn load_obj(
+        text: &str,
+        path: &Path,
+        crease: f32,
+        read_mtl: Option<&MtlReader>,
+    ) -> Result<Vec<MeshPart>, FileError> {
+        super::load_obj(text, path, crease, read_mtl, &Warnings::new())
+    }
+
+    fn load_obj_file(
+        path: &Path,
+        crease: f32,
+        read_mtl: Option<&MtlReader>,
+    ) -> Result<Vec<MeshPart>, FileError> {
+        super::load_obj_file(path, crease, read_mtl, &Warnings::new())
+    }
+
+    fn load_obj_blocks(
+        path: &Path,
+        crease: f32,
+        read_mtl: Option<&MtlReader>,
+        block: usize,
+    ) -> Result<Vec<MeshPart>, FileError> {
+        super::load_obj_blocks(path, crease, read_mtl, block, &Warnings::new())
+    }
 
     /// What the general path of [`parse_piece`] records for one corner.
     fn general_corner(w: &[u8]) -> Option<[i64; 3]> {
@@ -1391,10 +1706,11 @@ mod tests {
 
     #[test]
     fn a_mesh_used_as_read_is_the_general_paths_mesh() {
+        static NO_WARNINGS: std::sync::LazyLock<Warnings> = std::sync::LazyLock::new(Warnings::new);
         let path = Path::new("m.obj");
         let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvn 0 0 2\nvn 0 0 1\nvn 0 1 1\nvn 1 0 1\n";
         let stitched = |faces: &str| {
-            let mut s = Stitcher::new(path, None);
+            let mut s = Stitcher::new(path, None, &NO_WARNINGS);
             s.block(format!("{text}{faces}").as_bytes()).unwrap();
             let part = std::mem::take(&mut s.parts[0]);
             (s, part)
@@ -1546,21 +1862,32 @@ mod tests {
         }
         std::fs::write(dir.join("t.png"), &png).unwrap();
         let mtl = dir.join("m.mtl");
-        let map = texture_statement("-s 2 2 -o 0.5 0 -bm 1 -clamp on t.png", &mtl).unwrap();
+        let w = Warnings::new();
+        let map = texture_statement("-s 2 2 -o 0.5 0 -bm 1 -clamp on t.png", &mtl, 1, &w).unwrap();
         assert_eq!(map.wrap, [Wrap::Clamp; 2]);
         // OBJ's u' = 2u + 0.5, v' = 2v; rows count down: v_img' = 1 − 2·(1 − v_img).
         assert_eq!(
             map.transform,
             Some((Vec2::new(2.0, 2.0), Vec2::new(0.5, -1.0)))
         );
-        let plain = texture_statement("t.png", &mtl).unwrap();
+        let plain = texture_statement("t.png", &mtl, 2, &w).unwrap();
         assert_eq!((plain.wrap, plain.transform), ([Wrap::Repeat; 2], None));
-        let (message, fix) = texture_statement("-zz t.png", &mtl).unwrap_err();
-        assert!(message.contains("unknown option '-zz'") && fix.contains("-clamp"));
-        let (message, _) = texture_statement("-clamp t.png", &mtl).unwrap_err();
-        assert!(message.contains("'on' or 'off'"), "{message}");
-        let (message, _) = texture_statement("-clamp on", &mtl).unwrap_err();
-        assert!(message.contains("no texture file"), "{message}");
+        // Options of other tools are read and have no effect.
+        let other = texture_statement("-colorspace sRGB -type sphere -texres 512 t.png", &mtl, 3, &w);
+        assert_eq!(other.unwrap().transform, None);
+        assert!(w.is_empty(), "{:?}", w.take());
+        // Unknown options and bad values are skipped with a warning; the map stays.
+        let map = texture_statement("-zz 1 2 t.png", &mtl, 4, &w).unwrap();
+        assert_eq!(map.wrap, [Wrap::Repeat; 2]);
+        let said = w.take();
+        assert_eq!((said[0].kind, said[0].line), ("mtl-unknown-texture-option", Some(4)));
+        assert!(said[0].message.contains("'-zz'"), "{}", said[0]);
+        assert!(texture_statement("-clamp maybe t.png", &mtl, 5, &w).is_some());
+        assert!(w.take()[0].message.contains("'on' nor 'off'"));
+        // A missing texture: the material keeps its colour.
+        assert!(texture_statement("-clamp on gone.png", &mtl, 6, &w).is_none());
+        let said = w.take();
+        assert_eq!((said[0].kind, said[0].line), ("mtl-missing-texture", Some(6)));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -9,7 +9,7 @@
 //! `face` (`vertex_indices` or `vertex_index`) are used; every other element
 //! and property is read past.
 
-use super::FileError;
+use super::{FileError, Warnings};
 use crate::math::Rgb;
 use crate::scene::{Mesh, MeshBuilder};
 use glam::{Vec2, Vec3};
@@ -87,8 +87,13 @@ enum Format {
 
 /// Parses a PLY file's bytes into a mesh, computing normals with the crease
 /// angle (degrees) when the file has none.
-pub fn load_ply(bytes: &[u8], path: &Path, crease_angle_degrees: f32) -> Result<Mesh, FileError> {
-    load_ply_with(bytes, path, crease_angle_degrees, Some(ASCII_PIECE))
+pub fn load_ply(
+    bytes: &[u8],
+    path: &Path,
+    crease_angle_degrees: f32,
+    warnings: &Warnings,
+) -> Result<Mesh, FileError> {
+    load_ply_with(bytes, path, crease_angle_degrees, Some(ASCII_PIECE), warnings)
 }
 
 /// The size (bytes, rounded up to a line end) of the pieces of an ASCII
@@ -102,6 +107,7 @@ fn load_ply_with(
     path: &Path,
     crease_angle_degrees: f32,
     ascii_piece: Option<usize>,
+    warnings: &Warnings,
 ) -> Result<Mesh, FileError> {
     // A UTF-8 byte-order mark before `ply` is accepted (SPEC §6).
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
@@ -244,13 +250,6 @@ fn load_ply_with(
                 "give a PLY mesh with faces (a point cloud cannot be drawn)",
             )
         })?;
-    if face < vertex {
-        return Err(err(
-            Some(elements[face].line),
-            "the face element comes before the vertex element".into(),
-            "declare (and write) the vertex element first, as PLY writers do",
-        ));
-    }
     let find = |e: usize, name: &str| {
         elements[e]
             .properties
@@ -350,6 +349,39 @@ fn load_ply_with(
     };
     let mut values: Vec<f64> = Vec::new();
     let mut list: Vec<f64> = Vec::new();
+    // Faces read before the vertices (a face element declared first, which
+    // other PLY readers accept) wait here, each its corners and its record's
+    // location, until the vertices are known.
+    let mut early_faces: Vec<(Vec<u32>, (Option<usize>, String))> = Vec::new();
+    // Positions that are not finite: refused only where a face uses one.
+    let mut nonfinite: Vec<bool> = Vec::new();
+    let mut corners: Vec<u32> = Vec::new();
+    let (with_normals, with_uvs) = (normal_props.is_some(), uv_props.is_some());
+    let add_face = |builder: &mut MeshBuilder,
+                    corners: &[u32],
+                    nonfinite: &[bool],
+                    here: &(Option<usize>, String)| {
+        if let Some(bad) = corners
+            .iter()
+            .find(|&&i| nonfinite.get(i as usize) == Some(&true))
+        {
+            return Err(err(
+                here.0,
+                format!(
+                    "{}: the face uses vertex {bad}, whose position is not finite",
+                    here.1
+                ),
+                "fix the vertex's coordinates, or remove the faces that use it",
+            ));
+        }
+        builder.add_textured_polygon(
+            corners
+                .iter()
+                .map(|&i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
+            0,
+        );
+        Ok(())
+    };
     for (ei, element) in elements.iter().enumerate() {
         // A binary element without properties takes no bytes, whatever its count
         // (found by fuzzing: a count of 10¹⁴ spun for hours reading nothing).
@@ -418,22 +450,24 @@ fn load_ply_with(
             if ei == vertex {
                 let p = Vec3::new(values[px] as f32, values[py] as f32, values[pz] as f32);
                 if !p.is_finite() {
-                    return Err(err(
-                        here.0,
-                        format!("{}: the position is not finite", here.1),
-                        "replace NaN or infinite coordinates",
-                    ));
+                    nonfinite.resize(builder.positions.len(), false);
+                    nonfinite.push(true);
                 }
                 builder.positions.push(p);
                 if let Some(k) = colour_props {
                     let c = Rgb::from(k.map(|(i, scale)| (values[i] * scale) as f32));
-                    if !(c.is_finite() && c.min_element() >= 0.0) {
-                        return Err(err(
+                    let c = if c.is_finite() && c.min_element() >= 0.0 {
+                        c
+                    } else {
+                        warnings.warn(
+                            path,
                             here.0,
+                            "ply-bad-colour",
                             format!("{}: the colour is negative or not finite", here.1),
-                            "give colours between 0 and 255 (integers) or 0 and 1 (floats)",
-                        ));
-                    }
+                            "the vertex is white",
+                        );
+                        Rgb::ONE
+                    };
                     builder.colors.push(c);
                 }
                 if let Some([u, v]) = uv_props {
@@ -451,15 +485,18 @@ fn load_ply_with(
                 }
             } else if ei == face {
                 if list.len() < 3 {
-                    return Err(err(
+                    warnings.warn(
+                        path,
                         here.0,
+                        "ply-short-face",
                         format!(
-                            "{}: a face needs at least 3 vertices, this one has {}",
+                            "{}: a face has {} vertices, fewer than 3",
                             here.1,
                             list.len()
                         ),
-                        "remove the face",
-                    ));
+                        "it is left out",
+                    );
+                    continue;
                 }
                 for &i in &list {
                     if i < 0.0 || i as usize >= n_vertices || i.fract() != 0.0 {
@@ -473,17 +510,19 @@ fn load_ply_with(
                         ));
                     }
                 }
-                let with_normals = normal_props.is_some();
-                let with_uvs = uv_props.is_some();
-                builder.add_textured_polygon(
-                    list.iter().map(|&i| {
-                        let i = i as u32;
-                        (i, with_normals.then_some(i), with_uvs.then_some(i))
-                    }),
-                    0,
-                );
+                corners.clear();
+                corners.extend(list.iter().map(|&i| i as u32));
+                let here = (here.0, here.1.to_string());
+                if face < vertex {
+                    early_faces.push((corners.clone(), here));
+                    continue;
+                }
+                add_face(&mut builder, &corners, &nonfinite, &here)?;
             }
         }
+    }
+    for (corners, here) in &early_faces {
+        add_face(&mut builder, corners, &nonfinite, here)?;
     }
     if builder.polygon_count() == 0 {
         return Err(err(
@@ -1024,7 +1063,7 @@ mod tests {
             property ushort red\nproperty ushort green\nproperty ushort blue\nproperty float s\nproperty float t\n\
             element face 1\nproperty list uchar int vertex_indices\nend_header\n\
             0 0 0 65535 0 0 0 0\n1 0 0 0 65535 0 1 0\n0 1 0 0 0 32768 0 1\n3 0 1 2\n";
-        let m = load_ply(text.as_bytes(), Path::new("c.ply"), 60.0).unwrap();
+        let m = load_ply(text.as_bytes(), Path::new("c.ply"), 60.0, &Warnings::new()).unwrap();
         let at = |p: Vec3| m.positions.iter().position(|q| *q == p).unwrap();
         assert_eq!(m.colors[at(Vec3::ZERO)], Rgb::new(1.0, 0.0, 0.0));
         assert!((m.colors[at(Vec3::Y)].z - 32768.0 / 65535.0).abs() < 1e-6);
@@ -1034,7 +1073,7 @@ mod tests {
         let bad = text
             .replace("0 0 0 65535 0 0 0 0", "0 0 0 -1 0 0 0 0")
             .replace("ushort red", "float red");
-        let e = load_ply(bad.as_bytes(), Path::new("c.ply"), 60.0).unwrap_err();
+        let e = load_ply(bad.as_bytes(), Path::new("c.ply"), 60.0, &Warnings::new()).unwrap_err();
         assert!(e.message.contains("colour"), "{e}");
     }
 
@@ -1070,8 +1109,8 @@ mod tests {
         let mut records = header("property uchar flags\n").into_bytes();
         records.extend_from_slice(&body);
         records.push(7);
-        let a = load_ply(&bulk, Path::new("a.ply"), 60.0).unwrap();
-        let b = load_ply(&records, Path::new("b.ply"), 60.0).unwrap();
+        let a = load_ply(&bulk, Path::new("a.ply"), 60.0, &Warnings::new()).unwrap();
+        let b = load_ply(&records, Path::new("b.ply"), 60.0, &Warnings::new()).unwrap();
         assert_eq!(a.triangles.len(), 2);
         assert_eq!(
             (&a.positions, &a.normals, &a.colors, &a.triangles),
@@ -1079,7 +1118,7 @@ mod tests {
         );
         assert!((a.colors[3].x - 9.0 / 255.0).abs() < 1e-7);
         // A cut-short file is still reported at the header's count.
-        let e = load_ply(&bulk[..bulk.len() - 3], Path::new("a.ply"), 60.0).unwrap_err();
+        let e = load_ply(&bulk[..bulk.len() - 3], Path::new("a.ply"), 60.0, &Warnings::new()).unwrap_err();
         assert!(e.message.contains("ends"), "{e}");
     }
 
@@ -1087,13 +1126,13 @@ mod tests {
     /// reader; checks that the pieces were used and the meshes are equal.
     fn both_readers_agree(text: &str, piece: usize) -> Mesh {
         let before = BULK_ASCII_READS.with(|n| n.get());
-        let a = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, Some(piece)).unwrap();
+        let a = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, Some(piece), &Warnings::new()).unwrap();
         assert_eq!(
             BULK_ASCII_READS.with(|n| n.get()),
             before + 1,
             "not read in pieces"
         );
-        let b = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, None).unwrap();
+        let b = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, None, &Warnings::new()).unwrap();
         let bits = |m: &Mesh| {
             let f = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             (
@@ -1247,15 +1286,15 @@ mod tests {
         ];
         for (text, at, message) in &cases {
             let e =
-                load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, Some(512)).unwrap_err();
-            let r = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, None).unwrap_err();
+                load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, Some(512), &Warnings::new()).unwrap_err();
+            let r = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, None, &Warnings::new()).unwrap_err();
             assert_eq!(e.line, Some(at + 1), "{e}");
             assert!(e.message.contains(message), "{e}");
             assert_eq!((e.line, &e.message), (r.line, &r.message));
         }
         // The last face missing: the header's count is blamed.
         let short = lines[..last_face].join("\n");
-        let e = load_ply_with(short.as_bytes(), Path::new("a.ply"), 60.0, Some(512)).unwrap_err();
+        let e = load_ply_with(short.as_bytes(), Path::new("a.ply"), 60.0, Some(512), &Warnings::new()).unwrap_err();
         let count_line = lines
             .iter()
             .position(|l| l.starts_with("element face"))
@@ -1270,7 +1309,7 @@ mod tests {
         let text = "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\n\
             element vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n\
             3 0 1 2\n0 0 0\n1 0 0\n0 1 0\n";
-        let e = load_ply(text.as_bytes(), Path::new("f.ply"), 60.0).unwrap_err();
+        let e = load_ply(text.as_bytes(), Path::new("f.ply"), 60.0, &Warnings::new()).unwrap_err();
         assert_eq!(e.line, Some(3));
         assert!(e.message.contains("comes before the vertex element"), "{e}");
     }
@@ -1278,7 +1317,7 @@ mod tests {
     #[test]
     fn ascii_quad() {
         let text = format!("{HEADER}0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n3 0 1 2\n3 0 2 3\n");
-        let m = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap();
+        let m = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0, &Warnings::new()).unwrap();
         assert_eq!(m.triangles.len(), 2);
         assert!(m.normals.iter().all(|n| n.distance(Vec3::Z) < 1e-6));
     }
@@ -1317,7 +1356,7 @@ mod tests {
                     i.to_be_bytes()
                 });
             }
-            let m = load_ply(&bytes, Path::new("b.ply"), 60.0).unwrap();
+            let m = load_ply(&bytes, Path::new("b.ply"), 60.0, &Warnings::new()).unwrap();
             assert_eq!(m.triangles.len(), 1);
             assert_eq!(m.positions[1], Vec3::X);
         }
@@ -1326,14 +1365,14 @@ mod tests {
     #[test]
     fn errors_name_the_line() {
         let text = format!("{HEADER}0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n3 0 1 2\n3 0 2 9\n");
-        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap_err();
+        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0, &Warnings::new()).unwrap_err();
         assert_eq!(e.line, Some(17));
         assert!(e.message.contains("out of range"), "{e}");
         let text = format!("{HEADER}0 0 0 1\n1 0 nan 1\n");
-        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap_err();
+        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0, &Warnings::new()).unwrap_err();
         assert_eq!(e.line, Some(13));
         let text = format!("{HEADER}0 0 0 1\n");
-        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap_err();
+        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0, &Warnings::new()).unwrap_err();
         assert!(e.message.contains("ends"), "{e}");
     }
 
@@ -1352,7 +1391,7 @@ mod tests {
             file.extend(i.to_le_bytes());
         }
         let start = std::time::Instant::now();
-        let mesh = load_ply(&file, Path::new("junk.ply"), 60.0).unwrap();
+        let mesh = load_ply(&file, Path::new("junk.ply"), 60.0, &Warnings::new()).unwrap();
         assert_eq!(mesh.triangles.len(), 1);
         assert!(start.elapsed().as_secs() < 1);
     }
@@ -1361,13 +1400,13 @@ mod tests {
     fn a_count_larger_than_the_file_blames_the_header() {
         // Two faces declared on line 9, one given.
         let text = format!("{HEADER}0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n3 0 1 2\n");
-        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0).unwrap_err();
+        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0, &Warnings::new()).unwrap_err();
         assert_eq!(e.line, Some(9), "{e}");
         assert!(e.message.contains("declares 2 face records"), "{e}");
         // Binary: the vertices run out (line 3 declares 5, the bytes hold 1).
         let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar uint vertex_indices\nend_header\n".to_vec();
         bytes.extend([0u8; 12]);
-        let e = load_ply(&bytes, Path::new("b.ply"), 60.0).unwrap_err();
+        let e = load_ply(&bytes, Path::new("b.ply"), 60.0, &Warnings::new()).unwrap_err();
         assert_eq!(e.line, Some(3), "{e}");
         assert!(e.message.contains("ends after 1"), "{e}");
     }

@@ -51,6 +51,10 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// What is drawn.
     pub objects: Vec<Object>,
+    /// What the mesh, material and texture files made by other tools got
+    /// wrong and the loaders repaired (SPEC §6), for the front ends to print,
+    /// record, or refuse under `--strict`. Empty for a hand-built scene.
+    pub warnings: Vec<crate::warning::Warning>,
 }
 
 impl Scene {

@@ -83,7 +83,7 @@ pub struct Served {
     pub name: String,
     /// The controls and the TOML they edit.
     pub controls: Controls,
-    meshes: Mutex<HashMap<(PathBuf, u32, bool), Vec<MeshPart>>>,
+    meshes: Mutex<HashMap<(PathBuf, u32, bool), (Vec<MeshPart>, Vec<io::Warning>)>>,
 }
 
 impl Served {
@@ -155,13 +155,17 @@ impl Served {
         let scene = match &self.path {
             Some(path) => {
                 let dir = path.parent().unwrap_or(Path::new(""));
-                let loader = |p: &Path, crease: f32, materials: bool| {
+                let loader = |p: &Path, crease: f32, materials: bool, warnings: &io::Warnings| {
                     let key = (p.to_path_buf(), crease.to_bits(), materials);
-                    if let Some(parts) = self.lock_meshes().get(&key) {
+                    if let Some((parts, said)) = self.lock_meshes().get(&key) {
+                        warnings.extend(said.iter().cloned());
                         return Ok(parts.clone());
                     }
-                    let parts = io::load_mesh(p, crease, materials)?;
-                    self.lock_meshes().insert(key, parts.clone());
+                    let mine = io::Warnings::new();
+                    let parts = io::load_mesh(p, crease, materials, &mine)?;
+                    let said = mine.take();
+                    warnings.extend(said.iter().cloned());
+                    self.lock_meshes().insert(key, (parts.clone(), said));
                     Ok(parts)
                 };
                 io::parse_scene_with_meshes(text, name, dir, &loader)
@@ -180,7 +184,7 @@ impl Served {
 
     fn lock_meshes(
         &self,
-    ) -> std::sync::MutexGuard<'_, HashMap<(PathBuf, u32, bool), Vec<MeshPart>>> {
+    ) -> std::sync::MutexGuard<'_, HashMap<(PathBuf, u32, bool), (Vec<MeshPart>, Vec<io::Warning>)>> {
         self.meshes.lock().unwrap_or_else(|e| e.into_inner())
     }
 }

@@ -1271,6 +1271,7 @@ mod tests {
                     material: 0,
                 })
                 .collect(),
+            warnings: Vec::new(),
         }
     }
 

@@ -26,7 +26,7 @@ fn each_crasher(target: &str, run: impl Fn(&[u8])) {
 #[test]
 fn ply_crashers_are_handled() {
     each_crasher("ply", |b| {
-        let _ = illume::io::load_ply(b, Path::new("crasher.ply"), 60.0);
+        let _ = illume::io::load_ply(b, Path::new("crasher.ply"), 60.0, &illume::Warnings::new());
     });
 }
 
@@ -43,7 +43,7 @@ fn scene_crashers_are_handled() {
 fn obj_crashers_are_handled() {
     each_crasher("obj", |b| {
         let text = String::from_utf8_lossy(b);
-        let _ = illume::io::load_obj(&text, Path::new("crasher.obj"), 60.0, None);
+        let _ = illume::io::load_obj(&text, Path::new("crasher.obj"), 60.0, None, &illume::Warnings::new());
     });
 }
 
@@ -57,7 +57,7 @@ fn gltf_crashers_are_handled() {
             "c.gltf"
         };
         std::fs::write(dir.join(name), b).unwrap();
-        let r = illume::io::load_mesh(&dir.join(name), 60.0, true);
+        let r = illume::io::load_mesh(&dir.join(name), 60.0, true, &illume::Warnings::new());
         assert!(r.is_err(), "a malformed glTF is refused");
     });
 }

@@ -165,8 +165,8 @@ proptest! {
         let _ = illume::io::parse_scene(&scene_text, Path::new("fuzz.toml"), None);
         let obj = String::from_utf8_lossy(&mutate(OBJ, &edits)).into_owned();
         let mtl = |_: &Path| Ok("newmtl a\nKd 0.5 0.5 0.5\nNs 10\nillum 3\n".to_string());
-        let _ = illume::io::load_obj(&obj, Path::new("fuzz.obj"), 60.0, Some(&mtl));
-        let _ = illume::io::load_ply(&mutate(PLY, &edits), Path::new("fuzz.ply"), 60.0);
+        let _ = illume::io::load_obj(&obj, Path::new("fuzz.obj"), 60.0, Some(&mtl), &illume::Warnings::new());
+        let _ = illume::io::load_ply(&mutate(PLY, &edits), Path::new("fuzz.ply"), 60.0, &illume::Warnings::new());
     }
 
     /// Binary PLY bodies of any bytes give errors, never panics.
@@ -174,7 +174,7 @@ proptest! {
     fn random_binary_ply_bodies_never_panic(body in proptest::collection::vec(0u8..=255, 0..200)) {
         let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
         bytes.extend(body);
-        let _ = illume::io::load_ply(&bytes, Path::new("fuzz.ply"), 60.0);
+        let _ = illume::io::load_ply(&bytes, Path::new("fuzz.ply"), 60.0, &illume::Warnings::new());
     }
 }
 

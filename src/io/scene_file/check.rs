@@ -11,6 +11,8 @@ use std::path::Path;
 pub(super) struct Ctx<'a> {
     pub(super) text: &'a str,
     pub(super) path: &'a Path,
+    /// Where the warnings of the mesh files the scene reads go.
+    pub(super) warnings: &'a crate::io::Warnings,
 }
 
 impl Ctx<'_> {

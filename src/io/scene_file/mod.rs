@@ -46,7 +46,9 @@ impl MeshSource<'_> {
 
 /// Loads the mesh file at a path with a crease angle in degrees, and with or
 /// without its materials, as [`super::load_mesh`] does; a batch passes a cache.
-pub type MeshLoader<'a> = dyn Fn(&Path, f32, bool) -> Result<Vec<super::MeshPart>, FileError> + 'a;
+/// What the file gets wrong and illume repairs goes to the [`super::Warnings`].
+pub type MeshLoader<'a> =
+    dyn Fn(&Path, f32, bool, &super::Warnings) -> Result<Vec<super::MeshPart>, FileError> + 'a;
 
 /// [`load_scene`], with every mesh file read through `meshes`.
 pub fn load_scene_with_meshes(path: &Path, meshes: &MeshLoader) -> Result<Scene, FileError> {
@@ -106,7 +108,12 @@ pub fn parse_scene(text: &str, name: &Path, dir: Option<&Path>) -> Result<Scene,
 }
 
 fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError> {
-    let ctx = Ctx { text, path };
+    let warnings = super::Warnings::new();
+    let ctx = Ctx {
+        text,
+        path,
+        warnings: &warnings,
+    };
     let raw: RawScene = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| ctx.line(&s));
         let message = e.message().trim().to_string();
@@ -134,18 +141,25 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
         MeshSource::Dir(dir) => shared_meshes(&raw, dir),
         _ => Vec::new(),
     };
-    type Cache = std::collections::HashMap<(std::path::PathBuf, u32, bool), Vec<super::MeshPart>>;
+    type Cache = std::collections::HashMap<
+        (std::path::PathBuf, u32, bool),
+        (Vec<super::MeshPart>, Vec<super::Warning>),
+    >;
     let cache: std::cell::RefCell<Cache> = Default::default();
-    let cached = |file: &Path, crease: f32, materials: bool| {
+    let cached = |file: &Path, crease: f32, materials: bool, warnings: &super::Warnings| {
         if !shared.iter().any(|s| s == file) {
-            return super::load_mesh(file, crease, materials);
+            return super::load_mesh(file, crease, materials, warnings);
         }
         let key = (file.to_path_buf(), crease.to_bits(), materials);
-        if let Some(parts) = cache.borrow().get(&key) {
+        if let Some((parts, said)) = cache.borrow().get(&key) {
+            warnings.extend(said.iter().cloned());
             return Ok(parts.clone());
         }
-        let parts = super::load_mesh(file, crease, materials)?;
-        cache.borrow_mut().insert(key, parts.clone());
+        let mine = super::Warnings::new();
+        let parts = super::load_mesh(file, crease, materials, &mine)?;
+        let said = mine.take();
+        warnings.extend(said.iter().cloned());
+        cache.borrow_mut().insert(key, (parts.clone(), said));
         Ok(parts)
     };
     let meshes = match meshes {
@@ -171,6 +185,7 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
         lights,
         materials,
         objects,
+        warnings: warnings.take(),
     })
 }
 
@@ -270,7 +285,8 @@ mod tests {
         let e = load_scene(&dir.join("s.toml")).unwrap_err();
         assert_eq!(e.line, Some(2), "{e}");
         assert!(e.message.contains("is a folder"), "{e}");
-        let e = super::super::load_mesh(&dir.join("m.obj"), 60.0, false).unwrap_err();
+        let e = super::super::load_mesh(&dir.join("m.obj"), 60.0, false, &crate::Warnings::new())
+            .unwrap_err();
         assert!(e.message.contains("is a folder"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }

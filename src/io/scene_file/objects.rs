@@ -4,7 +4,7 @@
 use super::check::Ctx;
 use super::raw::{RawCoef, RawObject, S};
 use super::{MeshSource, TEAPOT_OBJ};
-use crate::io::{ErrorKind, FileError, MeshPart, load_mesh, load_obj};
+use crate::io::{ErrorKind, FileError, MeshPart, Warnings, load_mesh, load_obj};
 use crate::math::Transform;
 use crate::scene::{Material, MaterialId, Object, Shape};
 use glam::Vec3;
@@ -235,14 +235,26 @@ fn load_object_mesh(
                     "check the path; it is relative to the scene file",
                 ));
             }
-            match source {
-                MeshSource::Loader(_, load) => load(&full, crease, materials).map_err(wrap),
-                _ => load_mesh(&full, crease, materials).map_err(wrap),
-            }
+            // Each load reports to a collector of its own, merged into the
+            // scene's: a file read twice (another crease angle) is said once.
+            let mine = Warnings::new();
+            let parts = match source {
+                MeshSource::Loader(_, load) => load(&full, crease, materials, &mine),
+                _ => load_mesh(&full, crease, materials, &mine),
+            };
+            ctx.warnings.extend(mine.take());
+            parts.map_err(wrap)
         }
         MeshSource::Embedded => {
             if rel.file_name().and_then(|n| n.to_str()) == Some("teapot.obj") {
-                load_obj(TEAPOT_OBJ, Path::new("<embedded teapot.obj>"), crease, None).map_err(wrap)
+                load_obj(
+                    TEAPOT_OBJ,
+                    Path::new("<embedded teapot.obj>"),
+                    crease,
+                    None,
+                    ctx.warnings,
+                )
+                .map_err(wrap)
             } else {
                 Err(ctx.err(
                     ErrorKind::Undefined,

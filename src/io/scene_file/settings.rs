@@ -201,7 +201,10 @@ fn gltf_camera(
         ));
     };
     let path = dir.join(file.get_ref());
-    let g = crate::io::load_gltf(&path, 60.0).map_err(|e| {
+    let mine = crate::io::Warnings::new();
+    let g = crate::io::load_gltf(&path, 60.0, &mine);
+    ctx.warnings.extend(mine.take());
+    let g = g.map_err(|e| {
         ctx.err(
             e.kind,
             &file.span(),
