@@ -1803,7 +1803,7 @@ mod tests {
                 "f 1 2 999999999\n",
                 "vertex index 999999999 is out of range",
             ),
-            ("f 1 2\n", "a face needs at least 3 vertices"),
+            ("f 1 0 2\n", "vertex index 0 is out of range"),
         ] {
             let e =
                 load_obj(&format!("{text}{bad}"), Path::new("big.obj"), 60.0, None).unwrap_err();
@@ -1902,9 +1902,13 @@ mod tests {
         assert_eq!(m.colors[at(Vec3::Y)], Rgb::ONE);
         assert_eq!(m.uvs[at(Vec3::Y)], Vec2::new(0.0, 0.0));
         assert_eq!(m.uvs[at(Vec3::ZERO)], Vec2::new(0.0, 1.0));
-        let e = load_obj("v 0 0 0 1 x 0\n", Path::new("c.obj"), 60.0, None).unwrap_err();
-        assert_eq!(e.line, Some(1));
-        assert!(e.message.contains("vertex colour 'x'"), "{e}");
+        let w = Warnings::new();
+        let text = "v 0 0 0 1 x 0\nv 1 0 0 0 1 0\nv 0 1 0\nf 1 2 3\n";
+        let parts = super::load_obj(text, Path::new("c.obj"), 60.0, None, &w).unwrap();
+        assert_eq!(parts[0].mesh.colors[0], Rgb::ONE);
+        let said = w.take();
+        assert_eq!((said[0].kind, said[0].line), ("obj-bad-vertex-colour", Some(1)));
+        assert!(said[0].message.contains("vertex colour 'x'"), "{}", said[0]);
     }
 
     #[test]
@@ -2001,15 +2005,44 @@ mod tests {
             parts[0].material.as_ref().unwrap().kd,
             Rgb::new(0.0, 1.0, 0.0)
         );
-        let e = load_obj(
-            "mtllib a.mtl c.mtl\n",
-            Path::new("m.obj"),
-            60.0,
-            Some(&read),
-        )
-        .unwrap_err();
-        assert!(e.message.contains("c.mtl") && e.line == Some(1), "{e}");
+        // A missing one is a warning; the faces of its materials get the default.
+        let (parts, said) = warned(
+            "mtllib a.mtl b.mtl c.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl b\nf 1 2 3\nusemtl c1\nf 1 3 2\n",
+            &read,
+        );
+        let parts = parts.unwrap();
+        assert_eq!(parts[0].material.as_ref().unwrap().kd, Rgb::new(0.0, 1.0, 0.0));
+        assert!(parts[1].material.is_none());
+        let kinds: Vec<_> = said.iter().map(|w| (w.kind, w.line)).collect();
+        assert_eq!(
+            kinds,
+            [("obj-missing-mtl", Some(1)), ("obj-undefined-material", Some(7))]
+        );
+        assert!(said[0].message.contains("c.mtl"), "{}", said[0]);
     }
+
+    #[test]
+    fn mtllib_names_split_at_spaces_unless_a_file_has_them() {
+        let files = ["my file.mtl", "b.mtl", "odd name.mtl"];
+        let exists = |n: &str| files.contains(&n);
+        assert_eq!(mtllib_names("a.mtl b.mtl", exists), ["a.mtl", "b.mtl"]);
+        assert_eq!(mtllib_names("my file.mtl b.mtl", exists), ["my file.mtl", "b.mtl"]);
+        assert_eq!(mtllib_names("odd\\ name.mtl", exists), ["odd name.mtl"]);
+        assert_eq!(mtllib_names("  x.mtl\ty.mtl ", exists), ["x.mtl", "y.mtl"]);
+        assert!(mtllib_names("", exists).is_empty());
+    }
+
+    /// The OBJ text loaded with MTL files from `read`, and its warnings.
+    fn warned(
+        text: &str,
+        read: &MtlReader,
+    ) -> (Result<Vec<MeshPart>, FileError>, Vec<crate::io::Warning>) {
+        let w = Warnings::new();
+        let parts = super::load_obj(text, Path::new("m.obj"), 60.0, Some(read), &w);
+        (parts, w.take())
+    }
+
+    const TRIANGLE_A: &str = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n";
 
     #[test]
     fn counts_and_mtl_numbers_are_worded_right() {
@@ -2023,43 +2056,64 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.message.contains("2 vertices are defined"), "{e}");
+        // MTL numbers that cannot be read: the statement is ignored, with its line.
         let mtl = |text: &'static str| move |_: &Path| Ok(text.to_string());
-        let e = load_obj(
-            "mtllib m.mtl\n",
-            Path::new("m.obj"),
-            60.0,
-            Some(&mtl("newmtl a\nKs nan 0 0\n")),
-        )
-        .unwrap_err();
-        assert!(e.message.contains("'nan' is not a number (NaN)"), "{e}");
-        assert_eq!((e.line, e.kind), (Some(2), ErrorKind::OutOfRange));
-        let e = load_obj(
-            "mtllib m.mtl\n",
-            Path::new("m.obj"),
-            60.0,
-            Some(&mtl("newmtl a\nNs 1e39\n")),
-        )
-        .unwrap_err();
-        assert!(e.message.contains("'1e39' is too large"), "{e}");
-        assert_eq!(e.line, Some(2));
+        let (parts, said) = warned(TRIANGLE_A, &mtl("newmtl a\nKs nan 0 0\nKd 0.5\n"));
+        assert_eq!(parts.unwrap()[0].material.as_ref().unwrap().ks, Rgb::ZERO);
+        assert_eq!((said[0].kind, said[0].line), ("mtl-bad-number", Some(2)));
+        assert!(said[0].message.contains("'nan 0 0'"), "{}", said[0]);
+        let (parts, said) = warned(TRIANGLE_A, &mtl("newmtl a\nNs 1e39\n"));
+        assert_eq!(parts.unwrap()[0].material.as_ref().unwrap().shininess, 32.0);
+        assert_eq!((said[0].kind, said[0].line), ("mtl-bad-number", Some(2)));
     }
 
     #[test]
-    fn unknown_material_and_bad_numbers_are_errors() {
-        let read = |_: &Path| Ok("newmtl a\nKd 1 1 1\n".to_string());
-        let e = load_obj(
-            "mtllib m.mtl\nusemtl b\n",
-            Path::new("m.obj"),
-            60.0,
-            Some(&read),
-        )
-        .unwrap_err();
-        assert_eq!(e.line, Some(2));
-        let e = load_obj("v 0 nan 0\n", Path::new("m.obj"), 60.0, None).unwrap_err();
-        assert_eq!(e.line, Some(1));
-        let bad_mtl = |_: &Path| Ok("newmtl a\nKd 1.5 1 1\n".to_string());
-        let e = load_obj("mtllib m.mtl\n", Path::new("m.obj"), 60.0, Some(&bad_mtl)).unwrap_err();
-        assert!(e.message.contains("outside [0, 1]"), "{e}");
+    fn out_of_range_coefficients_are_clamped_and_unused_nan_is_harmless() {
+        // A Cornell box's light: `Ka 20 20 20`.
+        let read = |_: &Path| Ok("newmtl a\nKa 20 20 20\nKd 1.5 -1 0.5\nKs 2\n".to_string());
+        let (parts, said) = warned(TRIANGLE_A, &read);
+        let m = parts.unwrap()[0].material.clone().unwrap();
+        assert_eq!((m.ka, m.kd, m.ks), (Rgb::ONE, Rgb::new(1.0, 0.0, 0.5), Rgb::ONE));
+        assert_eq!(said.len(), 1, "{said:?}");
+        assert_eq!((said[0].kind, said[0].line, said[0].more), ("mtl-value-out-of-range", Some(2), 2));
+        assert!(said[0].message.contains("Ka 20 20 20 is outside [0, 1]"), "{}", said[0]);
+        assert!(said[0].action.contains("clamped to 1 1 1"), "{}", said[0]);
+        // A non-finite position no face uses is harmless; one a face uses is refused.
+        let parts = load_obj("v 0 nan 0\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 2 3 4\n", Path::new("m.obj"), 60.0, None);
+        assert_eq!(parts.unwrap()[0].mesh.triangles.len(), 1);
+        let e = load_obj("v 0 inf 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", Path::new("m.obj"), 60.0, None)
+            .unwrap_err();
+        assert_eq!((e.line, e.kind), (Some(4), ErrorKind::OutOfRange), "{e}");
+        assert!(e.message.contains("vertex 1"), "{e}");
+    }
+
+    #[test]
+    fn what_peers_skip_is_skipped_with_a_warning() {
+        let none = |_: &Path| Err(FileError::new(Path::new("x"), None, "no", ""));
+        let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1\n\
+                    l 1 2\np 3\nvp 0.5 0.5\ncstype bspline\n\
+                    s on\nf 1/1/1 2/2/2 3/3/3\nf 1 2\ns smooth\nf 2 4 3\nf 1/9 2/9 3/9\n";
+        let (parts, said) = warned(text, &none);
+        let parts = parts.unwrap();
+        assert_eq!(parts[0].mesh.triangles.len(), 3);
+        // `v 1 1`: z = 0; no vn lines, so the normals are computed (unit length).
+        assert_eq!(parts[0].mesh.positions.len(), 4);
+        assert!(parts[0].mesh.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-5));
+        let kinds: Vec<_> = said.iter().map(|w| (w.line.unwrap(), w.kind, w.more)).collect();
+        assert_eq!(
+            kinds,
+            [
+                (4, "obj-short-vertex", 0),
+                (5, "obj-lines-points", 1),
+                (7, "obj-free-form", 1),
+                (10, "obj-bad-texcoord-index", 5),
+                (10, "obj-bad-normal-index", 2),
+                (11, "obj-short-face", 0),
+                (12, "obj-bad-smoothing-group", 0),
+            ]
+        );
+        assert!(said[3].message.contains("no 'vt' lines"), "{}", said[3]);
+        assert!(said[4].action.contains("normal computed"), "{}", said[4]);
     }
 
     #[test]
@@ -2076,16 +2130,14 @@ mod tests {
             emission,
             [Rgb::new(17.0, 12.0, 4.0), Rgb::splat(0.25), Rgb::ZERO]
         );
-        for (bad, needle) in [("Ke -1 0 0", "negative"), ("Ke", "1 or 3 numbers")] {
+        for (bad, kind, emission) in [
+            ("Ke -1 0.5 0", "mtl-value-out-of-range", Rgb::new(0.0, 0.5, 0.0)),
+            ("Ke", "mtl-bad-number", Rgb::ZERO),
+        ] {
             let read = |_: &Path| Ok(format!("newmtl a\n{bad}\n"));
-            let e = load_obj(
-                "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n",
-                Path::new("m.obj"),
-                60.0,
-                Some(&read),
-            )
-            .unwrap_err();
-            assert!(e.to_string().contains(needle) && e.line == Some(2), "{e}");
+            let (parts, said) = warned(TRIANGLE_A, &read);
+            assert_eq!(parts.unwrap()[0].material.as_ref().unwrap().emission, emission);
+            assert_eq!((said[0].kind, said[0].line), (kind, Some(2)), "{bad}");
         }
     }
 }

@@ -1032,12 +1032,9 @@ impl Reader<'_> {
                 }
                 let bytes = &self.bytes[start..self.pos];
                 let word = || String::from_utf8_lossy(bytes);
-                let v: f64 = fast_float2::parse(bytes)
-                    .map_err(|_| format!("'{}' is not a number", word()))?;
-                if !v.is_finite() {
-                    return Err(format!("'{}' is not a finite number", word()));
-                }
-                Ok(v)
+                // `nan` and `inf` as a binary file may hold them: a position
+                // that is not finite is refused only where a face uses it.
+                fast_float2::parse(bytes).map_err(|_| format!("'{}' is not a number", word()))
             }
             _ => {
                 let n = t.size();
@@ -1073,8 +1070,11 @@ mod tests {
         let bad = text
             .replace("0 0 0 65535 0 0 0 0", "0 0 0 -1 0 0 0 0")
             .replace("ushort red", "float red");
-        let e = load_ply(bad.as_bytes(), Path::new("c.ply"), 60.0, &Warnings::new()).unwrap_err();
-        assert!(e.message.contains("colour"), "{e}");
+        let w = Warnings::new();
+        let m = load_ply(bad.as_bytes(), Path::new("c.ply"), 60.0, &w).unwrap();
+        assert_eq!(m.colors[at(Vec3::ZERO)], Rgb::ONE);
+        let said = w.take();
+        assert_eq!((said[0].kind, said[0].line), ("ply-bad-colour", Some(15)));
     }
 
     #[test]
@@ -1263,21 +1263,13 @@ mod tests {
                 vertex,
                 "fewer values",
             ),
-            (
-                edit(vertex + 3, &|l| l.replacen(" 0.6 0.8 ", " 0.6 0.8 -", 1)),
-                vertex + 3,
-                "colour",
-            ),
+
             (
                 edit(face, &|_| "3 0 1 1600".to_string()),
                 face,
                 "out of range",
             ),
-            (
-                edit(face, &|_| "2 0 1".to_string()),
-                face,
-                "at least 3 vertices",
-            ),
+
             (
                 edit(face, &|_| "3 0 1 2.5".to_string()),
                 face,
@@ -1305,13 +1297,28 @@ mod tests {
     }
 
     #[test]
-    fn faces_before_vertices_are_refused() {
-        let text = "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\n\
-            element vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n\
-            3 0 1 2\n0 0 0\n1 0 0\n0 1 0\n";
-        let e = load_ply(text.as_bytes(), Path::new("f.ply"), 60.0, &Warnings::new()).unwrap_err();
-        assert_eq!(e.line, Some(3));
-        assert!(e.message.contains("comes before the vertex element"), "{e}");
+    fn faces_before_vertices_are_read_as_other_readers_read_them() {
+        let text = "ply\nformat ascii 1.0\nelement face 3\nproperty list uchar int vertex_indices\n\
+            element vertex 4\nproperty float x\nproperty float y\nproperty float z\nend_header\n\
+            3 0 1 2\n2 0 1\n3 0 2 3\n0 0 0\n1 0 0\n1 1 0\nnan 0 0\n";
+        let w = Warnings::new();
+        let e = load_ply(text.as_bytes(), Path::new("f.ply"), 60.0, &w).unwrap_err();
+        // The third face uses the non-finite vertex 3: refused at its line.
+        assert_eq!(e.line, Some(12), "{e}");
+        assert!(e.message.contains("vertex 3"), "{e}");
+        let text = text.replace("nan 0 0", "0 1 0");
+        let m = load_ply(text.as_bytes(), Path::new("f.ply"), 60.0, &w).unwrap();
+        assert_eq!(m.triangles.len(), 2);
+        assert_eq!(m.positions.len(), 4);
+        assert!(m.normals.iter().all(|n| n.distance(Vec3::Z) < 1e-6));
+        let said = w.take();
+        assert_eq!((said[0].kind, said[0].line), ("ply-short-face", Some(11)));
+        // The same file with the vertices first: the same mesh.
+        let first = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n\
+            element face 2\nproperty list uchar int vertex_indices\nend_header\n\
+            0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n";
+        let same = load_ply(first.as_bytes(), Path::new("f.ply"), 60.0, &w).unwrap();
+        assert_eq!((same.positions, same.triangles), (m.positions, m.triangles));
     }
 
     #[test]
@@ -1368,7 +1375,12 @@ mod tests {
         let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0, &Warnings::new()).unwrap_err();
         assert_eq!(e.line, Some(17));
         assert!(e.message.contains("out of range"), "{e}");
-        let text = format!("{HEADER}0 0 0 1\n1 0 nan 1\n");
+        // A NaN coordinate is refused at the face that uses it.
+        let text = format!("{HEADER}0 0 0 1\n1 0 nan 1\n1 1 0 1\n0 1 0 1\n3 0 2 3\n3 0 1 2\n");
+        let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0, &Warnings::new()).unwrap_err();
+        assert_eq!(e.line, Some(17), "{e}");
+        assert!(e.message.contains("vertex 1"), "{e}");
+        let text = format!("{HEADER}0 0 0 1\n1 0 x 1\n");
         let e = load_ply(text.as_bytes(), Path::new("q.ply"), 60.0, &Warnings::new()).unwrap_err();
         assert_eq!(e.line, Some(13));
         let text = format!("{HEADER}0 0 0 1\n");
