@@ -935,9 +935,13 @@ fn serve(args: ServeArgs) -> Result<()> {
     let options = Options {
         scene: args.scene,
         addr: std::net::SocketAddr::new(args.host, args.port),
+        strict: STRICT.load(Ordering::Relaxed),
     };
-    let stop = illume::serve::run(&options, |addr| {
+    let stop = illume::serve::run(&options, |addr, warnings| {
         use std::io::Write as _;
+        for w in warnings {
+            eprintln!("{}", say_warning(w));
+        }
         let host = match addr.ip() {
             std::net::IpAddr::V6(ip) => format!("[{ip}]"),
             ip => ip.to_string(),

@@ -376,6 +376,18 @@ async function savePng() {
   }
 }
 
+// What the scene's mesh, material and texture files got wrong and the loader
+// repaired (SPEC §6), as `illume render` prints them on stderr.
+function showWarnings(warnings) {
+  const list = $("warnings");
+  list.replaceChildren(...warnings.map((w) => {
+    const item = document.createElement("li");
+    item.textContent = `warning: ${w.text}`;
+    return item;
+  }));
+  list.hidden = warnings.length === 0;
+}
+
 // ---- start -----------------------------------------------------------------
 
 async function start() {
@@ -387,6 +399,7 @@ async function start() {
     return;
   }
   $("scene-name").textContent = `— ${state.scene.name}`;
+  showWarnings(state.scene.warnings || []);
   document.title = `illume serve — ${state.scene.name}`;
   const select = $("image-select");
   for (const name of state.scene.images) select.add(new Option(name === "image" ? "the image" : `term: ${name}`, name));

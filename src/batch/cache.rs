@@ -87,14 +87,23 @@ mod tests {
         std::fs::write(&path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
         let cache = MeshCache::new();
         let a = cache.load(&path, 60.0, true, &Warnings::new()).unwrap();
-        let b = cache.load(&dir.join(".").join("tri.obj"), 60.0, true, &Warnings::new())
+        let b = cache
+            .load(&dir.join(".").join("tri.obj"), 60.0, true, &Warnings::new())
             .unwrap();
         assert_eq!(cache.loads(), 1, "the same file through another path");
         assert_eq!(a[0].mesh.positions, b[0].mesh.positions);
         cache.load(&path, 30.0, true, &Warnings::new()).unwrap();
         assert_eq!(cache.loads(), 2, "another crease angle is another mesh");
-        assert!(cache.load(&dir.join("missing.obj"), 60.0, true, &Warnings::new()).is_err());
-        assert!(cache.load(&dir.join("missing.obj"), 60.0, true, &Warnings::new()).is_err());
+        assert!(
+            cache
+                .load(&dir.join("missing.obj"), 60.0, true, &Warnings::new())
+                .is_err()
+        );
+        assert!(
+            cache
+                .load(&dir.join("missing.obj"), 60.0, true, &Warnings::new())
+                .is_err()
+        );
         assert_eq!(cache.loads(), 3, "a failure is kept");
         // Threads asking at once share one load.
         let cache = MeshCache::new();

@@ -166,7 +166,8 @@ pub fn load_gltf(
 ) -> Result<GltfScene, FileError> {
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
-    let result = std::panic::catch_unwind(|| load_gltf_unguarded(path, crease_angle_degrees, warnings));
+    let result =
+        std::panic::catch_unwind(|| load_gltf_unguarded(path, crease_angle_degrees, warnings));
     std::panic::set_hook(hook);
     result.unwrap_or_else(|_| {
         Err(FileError::new(

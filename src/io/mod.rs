@@ -18,6 +18,7 @@ pub use self::gltf::{
     GLTF_SHININESS_RANGE, GltfScene, load_gltf, material_from_metallic_roughness,
     specular_extension,
 };
+pub use crate::warning::{Warning, Warnings, printable};
 pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
 pub use image_out::{
     ImageFormat, OutputFile, aov_for_8bit, aov_path, encode_image, png_bytes, read_png,
@@ -35,7 +36,6 @@ pub use scene_file::{
     parse_scene_with_meshes, read_scene_from,
 };
 pub use texture::{MAX_TEXTURE_SIZE, decode_texture, load_texture};
-pub use crate::warning::{Warning, Warnings, printable};
 
 use crate::scene::{Material, Mesh};
 use std::fmt;

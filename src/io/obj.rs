@@ -202,7 +202,13 @@ struct Note {
 
 /// Records a repair, once per kind per piece.
 #[cold]
-fn note(notes: &mut Vec<Note>, line: u32, kind: &'static str, message: String, action: &'static str) {
+fn note(
+    notes: &mut Vec<Note>,
+    line: u32,
+    kind: &'static str,
+    message: String,
+    action: &'static str,
+) {
     match notes.iter_mut().find(|n| n.kind == kind) {
         Some(n) => n.more += 1,
         None => notes.push(Note {
@@ -1373,7 +1379,9 @@ fn parse_mtl(
             continue;
         }
         let Some(m) = current.as_mut() else {
-            if matches!(keyword, "Ka" | "Kd" | "Ks" | "Ke" | "Ns" | "illum") || keyword.starts_with("map_") {
+            if matches!(keyword, "Ka" | "Kd" | "Ks" | "Ke" | "Ns" | "illum")
+                || keyword.starts_with("map_")
+            {
                 warn(
                     "mtl-before-newmtl",
                     format!("'{keyword}' comes before any 'newmtl'"),
@@ -1400,12 +1408,13 @@ fn parse_mtl(
                             c.x,
                             c.y,
                             c.z,
-                            if keyword == "Ke" { "[0, ∞)" } else { "[0, 1]" }
+                            if keyword == "Ke" {
+                                "[0, ∞)"
+                            } else {
+                                "[0, 1]"
+                            }
                         ),
-                        &format!(
-                            "clamped to {} {} {}",
-                            clamped.x, clamped.y, clamped.z
-                        ),
+                        &format!("clamped to {} {} {}", clamped.x, clamped.y, clamped.z),
                     );
                 }
                 match keyword {
@@ -1486,9 +1495,18 @@ fn mtl_colour(
         }
         _ => (false, words),
     };
-    let values: Vec<f32> = numbers.iter().take(3).map_while(|w| parse_float(w)).collect();
+    let values: Vec<f32> = numbers
+        .iter()
+        .take(3)
+        .map_while(|w| parse_float(w))
+        .collect();
     if values.len() < numbers.len().min(3) || values.is_empty() {
-        let shown = numbers.iter().take(3).copied().collect::<Vec<_>>().join(" ");
+        let shown = numbers
+            .iter()
+            .take(3)
+            .copied()
+            .collect::<Vec<_>>()
+            .join(" ");
         warn(
             "mtl-bad-number",
             format!("{keyword} '{shown}' is not 1 or 3 finite numbers"),
@@ -1873,21 +1891,32 @@ mod tests {
         let plain = texture_statement("t.png", &mtl, 2, &w).unwrap();
         assert_eq!((plain.wrap, plain.transform), ([Wrap::Repeat; 2], None));
         // Options of other tools are read and have no effect.
-        let other = texture_statement("-colorspace sRGB -type sphere -texres 512 t.png", &mtl, 3, &w);
+        let other = texture_statement(
+            "-colorspace sRGB -type sphere -texres 512 t.png",
+            &mtl,
+            3,
+            &w,
+        );
         assert_eq!(other.unwrap().transform, None);
         assert!(w.is_empty(), "{:?}", w.take());
         // Unknown options and bad values are skipped with a warning; the map stays.
         let map = texture_statement("-zz 1 2 t.png", &mtl, 4, &w).unwrap();
         assert_eq!(map.wrap, [Wrap::Repeat; 2]);
         let said = w.take();
-        assert_eq!((said[0].kind, said[0].line), ("mtl-unknown-texture-option", Some(4)));
+        assert_eq!(
+            (said[0].kind, said[0].line),
+            ("mtl-unknown-texture-option", Some(4))
+        );
         assert!(said[0].message.contains("'-zz'"), "{}", said[0]);
         assert!(texture_statement("-clamp maybe t.png", &mtl, 5, &w).is_some());
         assert!(w.take()[0].message.contains("'on' nor 'off'"));
         // A missing texture: the material keeps its colour.
         assert!(texture_statement("-clamp on gone.png", &mtl, 6, &w).is_none());
         let said = w.take();
-        assert_eq!((said[0].kind, said[0].line), ("mtl-missing-texture", Some(6)));
+        assert_eq!(
+            (said[0].kind, said[0].line),
+            ("mtl-missing-texture", Some(6))
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -1907,7 +1936,10 @@ mod tests {
         let parts = super::load_obj(text, Path::new("c.obj"), 60.0, None, &w).unwrap();
         assert_eq!(parts[0].mesh.colors[0], Rgb::ONE);
         let said = w.take();
-        assert_eq!((said[0].kind, said[0].line), ("obj-bad-vertex-colour", Some(1)));
+        assert_eq!(
+            (said[0].kind, said[0].line),
+            ("obj-bad-vertex-colour", Some(1))
+        );
         assert!(said[0].message.contains("vertex colour 'x'"), "{}", said[0]);
     }
 
@@ -2011,12 +2043,18 @@ mod tests {
             &read,
         );
         let parts = parts.unwrap();
-        assert_eq!(parts[0].material.as_ref().unwrap().kd, Rgb::new(0.0, 1.0, 0.0));
+        assert_eq!(
+            parts[0].material.as_ref().unwrap().kd,
+            Rgb::new(0.0, 1.0, 0.0)
+        );
         assert!(parts[1].material.is_none());
         let kinds: Vec<_> = said.iter().map(|w| (w.kind, w.line)).collect();
         assert_eq!(
             kinds,
-            [("obj-missing-mtl", Some(1)), ("obj-undefined-material", Some(7))]
+            [
+                ("obj-missing-mtl", Some(1)),
+                ("obj-undefined-material", Some(7))
+            ]
         );
         assert!(said[0].message.contains("c.mtl"), "{}", said[0]);
     }
@@ -2026,7 +2064,10 @@ mod tests {
         let files = ["my file.mtl", "b.mtl", "odd name.mtl"];
         let exists = |n: &str| files.contains(&n);
         assert_eq!(mtllib_names("a.mtl b.mtl", exists), ["a.mtl", "b.mtl"]);
-        assert_eq!(mtllib_names("my file.mtl b.mtl", exists), ["my file.mtl", "b.mtl"]);
+        assert_eq!(
+            mtllib_names("my file.mtl b.mtl", exists),
+            ["my file.mtl", "b.mtl"]
+        );
         assert_eq!(mtllib_names("odd\\ name.mtl", exists), ["odd name.mtl"]);
         assert_eq!(mtllib_names("  x.mtl\ty.mtl ", exists), ["x.mtl", "y.mtl"]);
         assert!(mtllib_names("", exists).is_empty());
@@ -2073,16 +2114,36 @@ mod tests {
         let read = |_: &Path| Ok("newmtl a\nKa 20 20 20\nKd 1.5 -1 0.5\nKs 2\n".to_string());
         let (parts, said) = warned(TRIANGLE_A, &read);
         let m = parts.unwrap()[0].material.clone().unwrap();
-        assert_eq!((m.ka, m.kd, m.ks), (Rgb::ONE, Rgb::new(1.0, 0.0, 0.5), Rgb::ONE));
+        assert_eq!(
+            (m.ka, m.kd, m.ks),
+            (Rgb::ONE, Rgb::new(1.0, 0.0, 0.5), Rgb::ONE)
+        );
         assert_eq!(said.len(), 1, "{said:?}");
-        assert_eq!((said[0].kind, said[0].line, said[0].more), ("mtl-value-out-of-range", Some(2), 2));
-        assert!(said[0].message.contains("Ka 20 20 20 is outside [0, 1]"), "{}", said[0]);
+        assert_eq!(
+            (said[0].kind, said[0].line, said[0].more),
+            ("mtl-value-out-of-range", Some(2), 2)
+        );
+        assert!(
+            said[0].message.contains("Ka 20 20 20 is outside [0, 1]"),
+            "{}",
+            said[0]
+        );
         assert!(said[0].action.contains("clamped to 1 1 1"), "{}", said[0]);
         // A non-finite position no face uses is harmless; one a face uses is refused.
-        let parts = load_obj("v 0 nan 0\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 2 3 4\n", Path::new("m.obj"), 60.0, None);
+        let parts = load_obj(
+            "v 0 nan 0\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 2 3 4\n",
+            Path::new("m.obj"),
+            60.0,
+            None,
+        );
         assert_eq!(parts.unwrap()[0].mesh.triangles.len(), 1);
-        let e = load_obj("v 0 inf 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", Path::new("m.obj"), 60.0, None)
-            .unwrap_err();
+        let e = load_obj(
+            "v 0 inf 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            Path::new("m.obj"),
+            60.0,
+            None,
+        )
+        .unwrap_err();
         assert_eq!((e.line, e.kind), (Some(4), ErrorKind::OutOfRange), "{e}");
         assert!(e.message.contains("vertex 1"), "{e}");
     }
@@ -2098,8 +2159,17 @@ mod tests {
         assert_eq!(parts[0].mesh.triangles.len(), 3);
         // `v 1 1`: z = 0; no vn lines, so the normals are computed (unit length).
         assert_eq!(parts[0].mesh.positions.len(), 4);
-        assert!(parts[0].mesh.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-5));
-        let kinds: Vec<_> = said.iter().map(|w| (w.line.unwrap(), w.kind, w.more)).collect();
+        assert!(
+            parts[0]
+                .mesh
+                .normals
+                .iter()
+                .all(|n| (n.length() - 1.0).abs() < 1e-5)
+        );
+        let kinds: Vec<_> = said
+            .iter()
+            .map(|w| (w.line.unwrap(), w.kind, w.more))
+            .collect();
         assert_eq!(
             kinds,
             [
@@ -2131,12 +2201,19 @@ mod tests {
             [Rgb::new(17.0, 12.0, 4.0), Rgb::splat(0.25), Rgb::ZERO]
         );
         for (bad, kind, emission) in [
-            ("Ke -1 0.5 0", "mtl-value-out-of-range", Rgb::new(0.0, 0.5, 0.0)),
+            (
+                "Ke -1 0.5 0",
+                "mtl-value-out-of-range",
+                Rgb::new(0.0, 0.5, 0.0),
+            ),
             ("Ke", "mtl-bad-number", Rgb::ZERO),
         ] {
             let read = |_: &Path| Ok(format!("newmtl a\n{bad}\n"));
             let (parts, said) = warned(TRIANGLE_A, &read);
-            assert_eq!(parts.unwrap()[0].material.as_ref().unwrap().emission, emission);
+            assert_eq!(
+                parts.unwrap()[0].material.as_ref().unwrap().emission,
+                emission
+            );
             assert_eq!((said[0].kind, said[0].line), (kind, Some(2)), "{bad}");
         }
     }

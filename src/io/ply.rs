@@ -93,7 +93,13 @@ pub fn load_ply(
     crease_angle_degrees: f32,
     warnings: &Warnings,
 ) -> Result<Mesh, FileError> {
-    load_ply_with(bytes, path, crease_angle_degrees, Some(ASCII_PIECE), warnings)
+    load_ply_with(
+        bytes,
+        path,
+        crease_angle_degrees,
+        Some(ASCII_PIECE),
+        warnings,
+    )
 }
 
 /// The size (bytes, rounded up to a line end) of the pieces of an ASCII
@@ -1118,7 +1124,13 @@ mod tests {
         );
         assert!((a.colors[3].x - 9.0 / 255.0).abs() < 1e-7);
         // A cut-short file is still reported at the header's count.
-        let e = load_ply(&bulk[..bulk.len() - 3], Path::new("a.ply"), 60.0, &Warnings::new()).unwrap_err();
+        let e = load_ply(
+            &bulk[..bulk.len() - 3],
+            Path::new("a.ply"),
+            60.0,
+            &Warnings::new(),
+        )
+        .unwrap_err();
         assert!(e.message.contains("ends"), "{e}");
     }
 
@@ -1126,13 +1138,27 @@ mod tests {
     /// reader; checks that the pieces were used and the meshes are equal.
     fn both_readers_agree(text: &str, piece: usize) -> Mesh {
         let before = BULK_ASCII_READS.with(|n| n.get());
-        let a = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, Some(piece), &Warnings::new()).unwrap();
+        let a = load_ply_with(
+            text.as_bytes(),
+            Path::new("a.ply"),
+            60.0,
+            Some(piece),
+            &Warnings::new(),
+        )
+        .unwrap();
         assert_eq!(
             BULK_ASCII_READS.with(|n| n.get()),
             before + 1,
             "not read in pieces"
         );
-        let b = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, None, &Warnings::new()).unwrap();
+        let b = load_ply_with(
+            text.as_bytes(),
+            Path::new("a.ply"),
+            60.0,
+            None,
+            &Warnings::new(),
+        )
+        .unwrap();
         let bits = |m: &Mesh| {
             let f = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             (
@@ -1263,13 +1289,11 @@ mod tests {
                 vertex,
                 "fewer values",
             ),
-
             (
                 edit(face, &|_| "3 0 1 1600".to_string()),
                 face,
                 "out of range",
             ),
-
             (
                 edit(face, &|_| "3 0 1 2.5".to_string()),
                 face,
@@ -1277,16 +1301,36 @@ mod tests {
             ),
         ];
         for (text, at, message) in &cases {
-            let e =
-                load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, Some(512), &Warnings::new()).unwrap_err();
-            let r = load_ply_with(text.as_bytes(), Path::new("a.ply"), 60.0, None, &Warnings::new()).unwrap_err();
+            let e = load_ply_with(
+                text.as_bytes(),
+                Path::new("a.ply"),
+                60.0,
+                Some(512),
+                &Warnings::new(),
+            )
+            .unwrap_err();
+            let r = load_ply_with(
+                text.as_bytes(),
+                Path::new("a.ply"),
+                60.0,
+                None,
+                &Warnings::new(),
+            )
+            .unwrap_err();
             assert_eq!(e.line, Some(at + 1), "{e}");
             assert!(e.message.contains(message), "{e}");
             assert_eq!((e.line, &e.message), (r.line, &r.message));
         }
         // The last face missing: the header's count is blamed.
         let short = lines[..last_face].join("\n");
-        let e = load_ply_with(short.as_bytes(), Path::new("a.ply"), 60.0, Some(512), &Warnings::new()).unwrap_err();
+        let e = load_ply_with(
+            short.as_bytes(),
+            Path::new("a.ply"),
+            60.0,
+            Some(512),
+            &Warnings::new(),
+        )
+        .unwrap_err();
         let count_line = lines
             .iter()
             .position(|l| l.starts_with("element face"))

@@ -83,6 +83,8 @@ pub struct Served {
     pub name: String,
     /// The controls and the TOML they edit.
     pub controls: Controls,
+    /// What the loaders repaired in the scene's files (shown on the page).
+    pub warnings: Vec<io::Warning>,
     meshes: Mutex<HashMap<(PathBuf, u32, bool), (Vec<MeshPart>, Vec<io::Warning>)>>,
 }
 
@@ -117,6 +119,7 @@ impl Served {
             path: path.map(Path::to_path_buf),
             name,
             controls: Controls::from_toml(table),
+            warnings: Vec::new(),
             meshes: Mutex::new(HashMap::new()),
         };
         // The scene as it loads, to refuse it now rather than on every request.
@@ -132,6 +135,10 @@ impl Served {
                 "the image is {w} × {h}; the server renders at most {MAX_SERVE_SIZE} × {MAX_SERVE_SIZE}\n  fix: make [image] width and height smaller"
             )));
         }
+        let served = Served {
+            warnings: scene.warnings,
+            ..served
+        };
         served
             .scene(&Default::default())
             .map_err(ServeError::Unsupported)?;
@@ -184,7 +191,8 @@ impl Served {
 
     fn lock_meshes(
         &self,
-    ) -> std::sync::MutexGuard<'_, HashMap<(PathBuf, u32, bool), (Vec<MeshPart>, Vec<io::Warning>)>> {
+    ) -> std::sync::MutexGuard<'_, HashMap<(PathBuf, u32, bool), (Vec<MeshPart>, Vec<io::Warning>)>>
+    {
         self.meshes.lock().unwrap_or_else(|e| e.into_inner())
     }
 }
@@ -267,12 +275,24 @@ async fn scene_info(State(app): State<Shared>) -> Response {
     let images: Vec<&str> = std::iter::once("image")
         .chain(Aov::ALL.iter().map(|a| a.name()))
         .collect();
+    // What the loaders repaired in the scene's files, each as --json-errors
+    // prints it, with the text `illume render` prints.
+    let warnings: Vec<Json> = scene
+        .iter()
+        .flat_map(|s| &s.warnings)
+        .map(|w| {
+            let mut j = w.to_json();
+            j["text"] = Json::String(w.to_string());
+            j
+        })
+        .collect();
     axum::Json(json!({
         "name": s.name,
         "width": w,
         "height": h,
         "images": images,
         "controls": s.controls.list,
+        "warnings": warnings,
     }))
     .into_response()
 }
@@ -531,12 +551,23 @@ pub struct Options {
     pub scene: Option<PathBuf>,
     /// The address to listen on.
     pub addr: SocketAddr,
+    /// Refuse a scene whose files have warnings (`--strict`).
+    pub strict: bool,
 }
 
 /// Serves until Ctrl-C or SIGTERM; `on_ready` gets the bound address (the
-/// port is chosen by the system when it is 0).
-pub fn run(options: &Options, on_ready: impl FnOnce(SocketAddr)) -> Result<Stop, ServeError> {
+/// port is chosen by the system when it is 0) and the warnings of the
+/// scene's files, which the page shows too.
+pub fn run(
+    options: &Options,
+    on_ready: impl FnOnce(SocketAddr, &[io::Warning]),
+) -> Result<Stop, ServeError> {
     let served = Served::load(options.scene.as_deref())?;
+    if options.strict
+        && let Some(first) = served.warnings.first()
+    {
+        return Err(ServeError::Scene(FileError::from(first)));
+    }
     let app = Arc::new(App {
         served,
         lanes: lanes::Lanes::default(),
@@ -550,7 +581,7 @@ pub fn run(options: &Options, on_ready: impl FnOnce(SocketAddr)) -> Result<Stop,
         // The handlers are in place before the URL is printed, so that a
         // signal sent as soon as it appears still stops the server cleanly.
         let signals = Signals::install()?;
-        on_ready(listener.local_addr()?);
+        on_ready(listener.local_addr()?, &app.served.warnings);
         let (tx, rx) = tokio::sync::oneshot::channel();
         let signal = async move {
             let _ = tx.send(signals.wait().await);

@@ -43,7 +43,13 @@ fn scene_crashers_are_handled() {
 fn obj_crashers_are_handled() {
     each_crasher("obj", |b| {
         let text = String::from_utf8_lossy(b);
-        let _ = illume::io::load_obj(&text, Path::new("crasher.obj"), 60.0, None, &illume::Warnings::new());
+        let _ = illume::io::load_obj(
+            &text,
+            Path::new("crasher.obj"),
+            60.0,
+            None,
+            &illume::Warnings::new(),
+        );
     });
 }
 

@@ -108,7 +108,8 @@ fn gltf_box_textured_in_three_containers_gives_one_image() {
 #[test]
 fn gltf_box_has_its_hierarchy_and_material() {
     let Some(dir) = shared_models() else { return };
-    let parts = illume::io::load_mesh(&dir.join(SAMPLES[0]), 60.0, true, &illume::Warnings::new()).unwrap();
+    let parts =
+        illume::io::load_mesh(&dir.join(SAMPLES[0]), 60.0, true, &illume::Warnings::new()).unwrap();
     assert_eq!(parts.len(), 1);
     let mesh = &parts[0].mesh;
     assert_eq!(mesh.triangles.len(), 12);
@@ -129,7 +130,8 @@ fn gltf_box_has_its_hierarchy_and_material() {
     assert!((m.ks - Vec3::new(0.8, 0.0, 0.0)).abs().max_element() < 1e-6);
     assert_eq!(m.shininess, illume::io::GLTF_SHININESS_RANGE.0);
     // Without materials the parts have none (a scene's material applies).
-    let bare = illume::io::load_mesh(&dir.join(SAMPLES[0]), 60.0, false, &illume::Warnings::new()).unwrap();
+    let bare = illume::io::load_mesh(&dir.join(SAMPLES[0]), 60.0, false, &illume::Warnings::new())
+        .unwrap();
     assert!(bare[0].material.is_none());
 }
 

@@ -82,7 +82,8 @@ fn cornell_boxes_load_with_their_materials() {
         if path.extension().and_then(|e| e.to_str()) != Some("obj") {
             continue;
         }
-        let parts = illume::io::load_mesh(&path, 60.0, true, &illume::Warnings::new()).unwrap_or_else(|e| panic!("{e}"));
+        let parts = illume::io::load_mesh(&path, 60.0, true, &illume::Warnings::new())
+            .unwrap_or_else(|e| panic!("{e}"));
         assert!(
             parts.len() >= 5,
             "{}: {} parts",
@@ -122,8 +123,13 @@ fn cornell_box_shows_its_mtl_colours() {
 #[test]
 fn spot_with_uvs_and_polygons_loads() {
     let Some(dir) = shared_models() else { return };
-    let parts =
-        illume::io::load_mesh(&dir.join("spot/spot_control_mesh.obj"), 60.0, false, &illume::Warnings::new()).unwrap();
+    let parts = illume::io::load_mesh(
+        &dir.join("spot/spot_control_mesh.obj"),
+        60.0,
+        false,
+        &illume::Warnings::new(),
+    )
+    .unwrap();
     let tris: usize = parts.iter().map(|p| p.mesh.triangles.len()).sum();
     assert_eq!(tris, 372);
 }
