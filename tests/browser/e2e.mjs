@@ -144,6 +144,19 @@ try {
   const bytes = readFileSync(await png.path());
   check(bytes.subarray(1, 4).toString() === "PNG" && png.suggestedFilename() === "illume.diffuse.png", `Save image downloads the PNG shown (${png.suggestedFilename()})`);
 
+  // The default scene's files need no repair: no warnings shown.
+  check(await page.locator("#warnings").isHidden(), "no warnings for the default scene");
+  // A scene whose MTL file the loader repaired (WARNED_URL, a second server):
+  // the page lists the warnings as `illume render` prints them.
+  if (process.env.WARNED_URL) {
+    await page.goto(process.env.WARNED_URL);
+    await page.waitForSelector("#warnings:not([hidden])", { timeout: 30000 });
+    const text = await page.textContent("#warnings");
+    check(/warning: .*cornell-light\.mtl:7: Ka 20 20 20 is outside \[0, 1\]; clamped to 1 1 1/.test(text), `the page shows the file's warnings (${text})`);
+    await fullImageAfter(page, 0);
+    if (shots) await page.screenshot({ path: join(shots, "warnings.png") });
+  }
+
   check(foreign.length === 0, `no request left the server (${foreign.join(", ") || "none"})`);
   check(errors.length === 0, `no script errors (${errors.join("; ") || "none"})`);
 } catch (error) {

@@ -379,6 +379,57 @@ fn a_failing_job_is_reported_and_the_others_go_on() {
 }
 
 #[test]
+fn each_jobs_warnings_are_in_its_report_line_and_strict_fails_the_job() {
+    let dir = temp_dir("warnings");
+    let wild = repo().join("tests/assets/wild/obj");
+    let cornell = wild.join("cornell-light.obj").display().to_string();
+    let clean = wild.join("whitespace.obj").display().to_string();
+    // The warned mesh twice (the second from the mesh cache), and a clean one.
+    let lines = [
+        format!(r#"{{"mesh": "{cornell}", "width": 24, "height": 16}}"#),
+        format!(r#"{{"mesh": "{clean}", "width": 24, "height": 16}}"#),
+        format!(r#"{{"mesh": "{cornell}", "width": 20, "height": 16}}"#),
+    ];
+    let manifest = dir.join("jobs.jsonl");
+    std::fs::write(&manifest, lines.join("\n") + "\n").unwrap();
+    let out = batch(&manifest, &dir.join("out"), &["-q"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    // -q does not hide them: once per job whose files have them.
+    assert_eq!(stderr.matches("cornell-light.mtl:7: Ka 20 20 20").count(), 2, "{stderr}");
+    let mut lines = report(&dir.join("out"));
+    lines.sort_by_key(|l| l["line"].as_u64());
+    let kinds: Vec<Vec<&str>> = lines
+        .iter()
+        .map(|l| {
+            l["warnings"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|w| w["kind"].as_str().unwrap())
+                .collect()
+        })
+        .collect();
+    assert_eq!(
+        kinds,
+        [vec!["mtl-value-out-of-range"], vec![], vec!["mtl-value-out-of-range"]]
+    );
+    assert_eq!(lines[0]["warnings"][0]["line"], 7);
+    assert_eq!(lines[0]["warnings"][0]["level"], "warning");
+    // --strict: the warned jobs fail with the warning's line, the clean one renders.
+    let out = batch(&manifest, &dir.join("strict"), &["-q", "--strict"]);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut lines = report(&dir.join("strict"));
+    lines.sort_by_key(|l| l["line"].as_u64());
+    let statuses: Vec<&str> = lines.iter().map(|l| l["status"].as_str().unwrap()).collect();
+    assert_eq!(statuses, ["failed", "ok", "failed"]);
+    let error = lines[0]["error"].as_str().unwrap();
+    assert!(error.contains("cornell-light.mtl:7:") && error.contains("--strict"), "{error}");
+    assert!(!dir.join("strict/0.png").exists());
+    assert!(dir.join("strict/1.png").exists());
+}
+
+#[test]
 fn a_malformed_manifest_stops_before_any_render() {
     let scene = repo().join("scenes/spheres.toml").display().to_string();
     let good = format!("{{\"scene\": \"{scene}\", \"width\": 16, \"height\": 16}}");

@@ -202,17 +202,30 @@ fn bad_meshes_are_reported_with_file_line_and_fix() {
         "[[objects]]\nmesh = \"m.ply\"\n",
         &[("m.ply", ply_nan)],
     );
-    assert!(stderr.contains("m.ply:11"), "{stderr}");
-    let (stderr, _) = bad_scene(
-        "mtl_missing",
-        "[[objects]]\nmesh = \"m.obj\"\n",
-        &[(
-            "m.obj",
-            b"mtllib gone.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
-        )],
-    );
+    // A position that is not finite is refused at the face that uses it.
     assert!(
-        stderr.contains("m.obj:1") && stderr.contains("gone.mtl"),
+        stderr.contains("m.ply:13") && stderr.contains("not finite"),
+        "{stderr}"
+    );
+    // A missing MTL file (made by another tool) is a warning, not a refusal.
+    let dir = temp_dir("mtl_missing");
+    std::fs::write(
+        dir.join("m.obj"),
+        "mtllib gone.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("scene.toml"), "[[objects]]\nmesh = \"m.obj\"\n").unwrap();
+    let out = illume()
+        .arg("render")
+        .arg(dir.join("scene.toml"))
+        .arg("-o")
+        .arg(dir.join("out.png"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("warning: ") && stderr.contains("m.obj:1: mtllib 'gone.mtl'"),
         "{stderr}"
     );
     // Degenerate triangles are handled, not fatal.

@@ -16,8 +16,11 @@ struct Server {
 
 impl Server {
     fn start(scene: Option<&Path>, extra: &[&str]) -> Server {
+        // One log per server: tests run in parallel.
+        static SERVERS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = SERVERS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let dir = temp_dir("serve-log");
-        let stderr = dir.join(format!("stderr-{}.txt", std::process::id()));
+        let stderr = dir.join(format!("stderr-{}-{n}.txt", std::process::id()));
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_illume"));
         cmd.arg("serve");
         if let Some(s) = scene {
@@ -633,6 +636,51 @@ fn serve_stops_cleanly_and_warns_off_loopback() {
 /// The page in Debian's Chromium (tests/browser/e2e.mjs): skipped, saying
 /// so, only when chromium, node or playwright-core is missing (`.ci/run`
 /// installs them).
+/// A scene naming the corpus's Cornell-box OBJ, whose MTL the loader repairs.
+fn warned_scene(name: &str) -> PathBuf {
+    let dir = temp_dir(&format!("serve-warned-{name}"));
+    let mesh = super::repo().join("tests/assets/wild/obj/cornell-light.obj");
+    let scene = dir.join("warned.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "[image]\nwidth = 64\nheight = 48\n[camera]\neye = [0.0, 3.0, 4.0]\ntarget = [0.0, 0.5, 0.0]\n[[lights]]\nposition = [0.0, 4.0, 2.0]\nintensity = [1.0, 1.0, 1.0]\n[[objects]]\nmesh = {:?}\n",
+            mesh.display().to_string()
+        ),
+    )
+    .unwrap();
+    scene
+}
+
+#[test]
+fn serve_shows_the_warnings_of_the_scenes_files() {
+    let scene = warned_scene("api");
+    let s = Server::start(Some(&scene), &[]);
+    let info = get(&s, "/api/scene").json();
+    let warnings = info["warnings"].as_array().unwrap();
+    assert_eq!(warnings.len(), 1, "{info}");
+    assert_eq!(warnings[0]["level"], "warning");
+    assert_eq!(warnings[0]["kind"], "mtl-value-out-of-range");
+    assert_eq!(warnings[0]["line"], 7);
+    let text = warnings[0]["text"].as_str().unwrap();
+    assert!(text.contains("cornell-light.mtl:7: Ka 20 20 20"), "{text}");
+    let log = std::fs::read_to_string(&s.stderr).unwrap();
+    assert!(log.contains("warning: ") && log.contains("cornell-light.mtl:7:"), "{log}");
+    // The default scene has none.
+    let plain = Server::start(None, &[]);
+    assert_eq!(get(&plain, "/api/scene").json()["warnings"], serde_json::json!([]));
+    // --strict refuses to serve it.
+    let out = Command::new(env!("CARGO_BIN_EXE_illume"))
+        .args(["--strict", "serve"])
+        .arg(&scene)
+        .args(["--port", "0"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("cornell-light.mtl:7:") && stderr.contains("--strict"), "{stderr}");
+}
+
 #[test]
 fn serve_page_works_in_chromium() {
     let browser_dir = super::repo().join("tests/browser");
@@ -650,8 +698,10 @@ fn serve_page_works_in_chromium() {
         return;
     }
     let s = Server::start(None, &[]);
+    let warned = Server::start(Some(&warned_scene("browser")), &[]);
     let mut cmd = Command::new("node");
     cmd.arg(browser_dir.join("e2e.mjs")).arg(&s.url);
+    cmd.env("WARNED_URL", &warned.url);
     if let Ok(dir) = std::env::var("ILLUME_SCREENSHOTS") {
         cmd.arg(dir);
     }

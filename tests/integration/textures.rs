@@ -247,12 +247,14 @@ fn map_kd_in_an_mtl_file_textures_the_obj_and_clamp_is_honoured() {
             assert_eq!(pixel8(&film, 17, 5), [0, 0, 255], "{backend:?} '{option}'");
         }
     }
-    // A missing texture is an error that names the MTL line and the fix.
+    // A missing texture is left out with a warning that names the MTL line:
+    // the material's colour alone.
     std::fs::write(dir.join("wide.mtl"), "newmtl t\nmap_Kd gone.png\n").unwrap();
-    let e = illume::io::load_scene(&dir.join("scene.toml")).unwrap_err();
-    let text = e.to_string();
-    assert!(text.contains("wide.mtl:2"), "{text}");
-    assert!(text.contains("gone.png") && text.contains("fix:"), "{text}");
+    let s = illume::io::load_scene(&dir.join("scene.toml")).unwrap();
+    let text = s.warnings[0].to_string();
+    assert!(text.contains("wide.mtl:2") && text.contains("gone.png"), "{text}");
+    assert!(text.contains("colour alone"), "{text}");
+    assert!(s.materials.iter().all(|m| m.maps.diffuse.is_none()));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
