@@ -106,6 +106,12 @@ struct BatchArgs {
     #[arg(long)]
     force: bool,
 
+    /// Let a job's `output` be an absolute path or climb out of the output
+    /// folder with `..` (refused by default: a manifest from someone else
+    /// must not overwrite your files).
+    #[arg(long)]
+    allow_outside_out: bool,
+
     /// No progress bar and no summary.
     #[arg(short, long)]
     quiet: bool,
@@ -1047,6 +1053,7 @@ fn batch(args: BatchArgs) -> i32 {
         shard,
         force: args.force,
         strict: STRICT.load(Ordering::Relaxed),
+        allow_outside_out: args.allow_outside_out,
     };
     let total = batch::shard_jobs(&manifest, shard).len() as u64;
     let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
@@ -1102,6 +1109,12 @@ fn batch(args: BatchArgs) -> i32 {
                     s.mesh_loads,
                     options.out_dir.join(batch::REPORT_FILE).display()
                 );
+                if s.partials_removed > 0 {
+                    eprintln!(
+                        "removed {} temporary files that killed runs left beside the outputs",
+                        s.partials_removed
+                    );
+                }
             }
             i32::from(s.failed > 0)
         }

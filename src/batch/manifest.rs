@@ -52,7 +52,8 @@ pub struct Job {
     pub line: usize,
     /// The scene or mesh.
     pub source: JobSource,
-    /// The `output` given on the line, resolved against the manifest's folder.
+    /// The `output` given on the line, as written: relative to the output
+    /// folder (see [`Job::outputs`]).
     pub output: Option<PathBuf>,
     /// The remaining keys of the line.
     pub overrides: Overrides,
@@ -111,6 +112,14 @@ pub enum ManifestErrorKind {
     /// An output whose extension is not an image format.
     #[error("cannot tell the image format of output '{0}'")]
     OutputFormat(String),
+    /// An output outside the output folder: absolute, or climbing out with `..`.
+    #[error("output '{0}' lies outside the output folder")]
+    OutsideOut(String),
+    /// An output name longer than a file system takes.
+    #[error(
+        "output name is {0} bytes long; file systems take at most 255 bytes a name and 4096 a path"
+    )]
+    OutputTooLong(usize),
     /// Two jobs would write the same file.
     #[error("output '{path}' is also written by the job on line {first_line}")]
     DuplicateOutput {
@@ -145,6 +154,8 @@ impl ManifestErrorKind {
             }
             Self::OutputFormat(_) => "name the output .png (8-bit) or .pfm (HDR floats)".into(),
             Self::DuplicateOutput { .. } => "give each job its own \"output\"".into(),
+            Self::OutsideOut(_) => "name the output relative to the output folder (--out), without '..'; or, if you trust the manifest, pass --allow-outside-out".into(),
+            Self::OutputTooLong(_) => "give the job a shorter \"output\"".into(),
         }
     }
 }
@@ -206,10 +217,25 @@ impl Manifest {
     }
 
     /// Refuses two jobs that would write the same file into `out_dir` (a
-    /// sharded run could then not give the images of one run).
-    pub fn check_outputs(&self, out_dir: &Path) -> Result<(), ManifestError> {
+    /// sharded run could then not give the images of one run), and, unless
+    /// `allow_outside` (`--allow-outside-out`), an `output` that is absolute
+    /// or climbs out of `out_dir` with `..`: a manifest from someone else
+    /// must not overwrite the user's files.
+    pub fn check_outputs(&self, out_dir: &Path, allow_outside: bool) -> Result<(), ManifestError> {
         let mut seen: HashMap<PathBuf, usize> = HashMap::new();
         for job in &self.jobs {
+            if let Some(output) = &job.output
+                && !allow_outside
+                && escapes(output)
+            {
+                return Err(ManifestError {
+                    path: self.path.clone(),
+                    line: Some(job.line),
+                    kind: ManifestErrorKind::OutsideOut(
+                        crate::io::printable(&output.display().to_string()).into_owned(),
+                    ),
+                });
+            }
             for out in job.outputs(out_dir) {
                 let key = normalize(&out);
                 if let Some(&first_line) = seen.get(&key) {
@@ -227,6 +253,19 @@ impl Manifest {
         }
         Ok(())
     }
+}
+
+/// Whether a relative output names a place outside its folder: absolute (or
+/// with a drive or root), or with a `..` anywhere (even one that comes back
+/// in, `a/../b`, which a symbolic link `a` would make leave).
+fn escapes(output: &Path) -> bool {
+    use std::path::Component;
+    output.components().any(|c| {
+        matches!(
+            c,
+            Component::ParentDir | Component::RootDir | Component::Prefix(_)
+        )
+    })
 }
 
 /// The path with `.` removed and `..` folded lexically, for comparing outputs.
@@ -256,21 +295,18 @@ impl Job {
         }
     }
 
-    /// The files the job writes, one per view: its `output`, or
+    /// The files the job writes, one per view: `out_dir/<output>`, or
     /// `out_dir/<k>.png`; for a turntable `out_dir/<k>-<view>.png`, or the
     /// `output` with `{view}` replaced by the view's number (or, without
     /// `{view}`, `-<view>` put before the extension).
     pub fn outputs(&self, out_dir: &Path) -> Vec<PathBuf> {
         let turntable = matches!(self.source, JobSource::Mesh { views: Some(_), .. });
+        let output = self.output.as_ref().map(|o| out_dir.join(o));
         if !turntable {
-            return vec![
-                self.output
-                    .clone()
-                    .unwrap_or_else(|| out_dir.join(format!("{}.png", self.index))),
-            ];
+            return vec![output.unwrap_or_else(|| out_dir.join(format!("{}.png", self.index)))];
         }
         (0..self.view_count())
-            .map(|v| match &self.output {
+            .map(|v| match &output {
                 None => out_dir.join(format!("{}-{v}.png", self.index)),
                 Some(p) => {
                     let s = p.to_string_lossy();
@@ -329,10 +365,20 @@ fn parse_job(raw: &str, dir: &Path, index: usize, line: usize) -> Result<Job, Ma
             views,
         },
     };
-    if let Some(o) = &output
-        && ImageFormat::from_path(Path::new(&o.replace("{view}", "0"))).is_none()
-    {
-        return Err(ManifestErrorKind::OutputFormat(o.clone()));
+    if let Some(o) = &output {
+        let longest = Path::new(o)
+            .components()
+            .map(|c| c.as_os_str().len())
+            .max()
+            .unwrap_or(0);
+        if longest > 255 || o.len() > 4096 {
+            return Err(ManifestErrorKind::OutputTooLong(o.len()));
+        }
+        if ImageFormat::from_path(Path::new(&o.replace("{view}", "0"))).is_none() {
+            return Err(ManifestErrorKind::OutputFormat(
+                crate::io::printable(o).into_owned(),
+            ));
+        }
     }
     let overrides: Overrides = serde_json::from_value(Value::Object(map))
         .map_err(|e| ManifestErrorKind::Override(e.to_string()))?;
@@ -340,7 +386,7 @@ fn parse_job(raw: &str, dir: &Path, index: usize, line: usize) -> Result<Job, Ma
         index,
         line,
         source,
-        output: output.map(|o| dir.join(o)),
+        output: output.map(PathBuf::from),
         overrides,
     })
 }
@@ -393,7 +439,7 @@ mod tests {
         );
         let outs = m.jobs[1].outputs(Path::new("out"));
         assert_eq!(outs.len(), 8);
-        assert_eq!(outs[3], PathBuf::from("jobs/t/3.png"));
+        assert_eq!(outs[3], PathBuf::from("out/t/3.png"));
         assert_eq!(
             m.jobs[0].outputs(Path::new("out")),
             [PathBuf::from("out/0.png")]
@@ -410,10 +456,51 @@ mod tests {
         );
         assert_eq!(
             o(1),
-            [PathBuf::from("jobs/x-0.png"), PathBuf::from("jobs/x-1.png")]
+            [PathBuf::from("d/x-0.png"), PathBuf::from("d/x-1.png")]
         );
         assert_eq!(o(2), [PathBuf::from("d/2.png")]);
-        m.check_outputs(Path::new("d")).unwrap();
+        m.check_outputs(Path::new("d"), false).unwrap();
+    }
+
+    #[test]
+    fn outputs_stay_inside_the_output_folder_unless_allowed() {
+        for (output, outside) in [
+            ("a/b.png", false),
+            ("./c.png", false),
+            ("../x.png", true),
+            ("a/../../x.png", true),
+            ("a/../b.png", true),
+            ("/tmp/x.png", true),
+        ] {
+            let m = parse(&format!(
+                "{{\"scene\": \"a\"}}\n{{\"scene\": \"b\", \"output\": \"{output}\"}}"
+            ))
+            .unwrap();
+            let e = m.check_outputs(Path::new("out"), false);
+            match outside {
+                false => assert!(e.is_ok(), "{output}"),
+                true => {
+                    let e = e.unwrap_err();
+                    assert_eq!(e.line, Some(2), "{output}");
+                    assert!(
+                        matches!(e.kind, ManifestErrorKind::OutsideOut(_)),
+                        "{output}"
+                    );
+                    assert!(e.to_string().contains("--allow-outside-out"), "{e}");
+                    m.check_outputs(Path::new("out"), true).unwrap();
+                }
+            }
+        }
+        // An absolute output, allowed, is that path.
+        let m = parse("{\"scene\": \"a\", \"output\": \"/tmp/x.png\"}").unwrap();
+        assert_eq!(
+            m.jobs[0].outputs(Path::new("out")),
+            [PathBuf::from("/tmp/x.png")]
+        );
+        // A name too long for a file system is refused at once, with its line.
+        let long = "x".repeat(300);
+        let (line, k) = kind(&format!("{{\"scene\": \"a\", \"output\": \"{long}.png\"}}"));
+        assert_eq!((line, k), (Some(1), ManifestErrorKind::OutputTooLong(304)));
     }
 
     #[test]
@@ -454,7 +541,7 @@ mod tests {
         ));
         let e = parse("{\"scene\": \"a\"}\n{\"scene\": \"b\", \"output\": \"./out/0.png\"}")
             .unwrap()
-            .check_outputs(Path::new("jobs/out"))
+            .check_outputs(Path::new("out"), false)
             .unwrap_err();
         assert_eq!(e.line, Some(2));
         assert!(matches!(e.kind, K::DuplicateOutput { first_line: 1, .. }));

@@ -45,6 +45,8 @@ pub struct RunOptions {
     pub force: bool,
     /// Fail a job whose files have warnings (`--strict`).
     pub strict: bool,
+    /// Let `output`s be absolute or climb out of `out_dir` (`--allow-outside-out`).
+    pub allow_outside_out: bool,
 }
 
 /// How a job ended.
@@ -91,7 +93,7 @@ pub enum JobError {
     #[error("bad override: {0}\n  fix: change the value on this line of the manifest")]
     Override(String),
     /// The image cannot be written.
-    #[error("cannot write '{}': {source}\n  fix: check that the output folder is writable", path.display())]
+    #[error("cannot write '{}': {source}\n  fix: {}", crate::io::printable(&path.display().to_string()), write_fix(source))]
     Write {
         /// The output.
         path: PathBuf,
@@ -101,6 +103,36 @@ pub enum JobError {
     /// A bug: the renderer panicked on this job.
     #[error("internal error: the renderer panicked ({0})\n  fix: please report this job as a bug")]
     Panic(String),
+}
+
+/// What to do about an output that cannot be written, by its cause.
+fn write_fix(e: &std::io::Error) -> &'static str {
+    use std::io::ErrorKind as K;
+    match e.kind() {
+        K::PermissionDenied | K::ReadOnlyFilesystem => {
+            "make the output folder writable, or give another one with --out"
+        }
+        K::StorageFull | K::QuotaExceeded => "free some space, or give another folder with --out",
+        K::InvalidFilename => "give the job a shorter \"output\" (at most 255 bytes a name)",
+        K::NotADirectory => "a part of the output's path is a file, not a folder: rename it",
+        _ => "check the output's path and the folder's permissions and free space",
+    }
+}
+
+/// The longest error message a report line repeats.
+const MAX_REPORTED_ERROR: usize = 2000;
+
+/// `text` cut to at most `MAX_REPORTED_ERROR` bytes (at a character), with
+/// how much was left out.
+fn capped(text: String) -> String {
+    if text.len() <= MAX_REPORTED_ERROR {
+        return text;
+    }
+    let mut end = MAX_REPORTED_ERROR;
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}… ({} more bytes)", &text[..end], text.len() - end)
 }
 
 /// Why a run could not start.
@@ -134,6 +166,8 @@ pub struct Summary {
     pub failed: usize,
     /// Mesh files read and parsed (each once per process).
     pub mesh_loads: usize,
+    /// Temporary files of killed runs removed before rendering.
+    pub partials_removed: usize,
 }
 
 /// The jobs of `manifest` that `shard` owns.
@@ -153,7 +187,7 @@ pub fn run(
     options: &RunOptions,
     on_job: &(dyn Fn(&Job, &JobReport) + Sync),
 ) -> Result<Summary, BatchError> {
-    manifest.check_outputs(&options.out_dir)?;
+    manifest.check_outputs(&options.out_dir, options.allow_outside_out)?;
     std::fs::create_dir_all(&options.out_dir).map_err(|source| BatchError::Io {
         what: "create the output folder",
         path: options.out_dir.clone(),
@@ -182,7 +216,7 @@ pub fn run(
             manifest_line: job.line,
             status,
             seconds,
-            error,
+            error: error.map(capped),
             warnings,
             outputs: outputs.iter().map(|p| p.display().to_string()).collect(),
             shard: shard.to_string(),
@@ -197,6 +231,10 @@ pub fn run(
     for job in shard_jobs(manifest, shard) {
         summary.jobs += 1;
         let outputs = job.outputs(&options.out_dir);
+        // What a killed run of this shard left beside its outputs.
+        for output in &outputs {
+            summary.partials_removed += io::remove_stale_partials(output).len();
+        }
         let missing: Vec<u32> = (0..outputs.len() as u32)
             .filter(|&v| options.force || !outputs[v as usize].exists())
             .collect();

@@ -207,20 +207,81 @@ fn temporary_path(path: &Path) -> PathBuf {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .map(|h| {
-            h.trim()
-                .chars()
-                .filter(|c| c.is_ascii_alphanumeric() || *c == '-')
-                .collect::<String>()
-        })
-        .unwrap_or_default();
+    let host = host_name();
     let pid = std::process::id();
     if host.is_empty() {
         path.with_file_name(format!(".{name}.{pid}.partial"))
     } else {
         path.with_file_name(format!(".{name}.{host}.{pid}.partial"))
     }
+}
+
+/// This machine's name as temporary files carry it (letters, digits, `-`).
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| {
+            h.trim()
+                .chars()
+                .filter(|c| c.is_ascii_alphanumeric() || *c == '-')
+                .collect::<String>()
+        })
+        .unwrap_or_default()
+}
+
+/// A temporary file of another host is taken for abandoned after this long
+/// (its process cannot be asked about): longer than any render of a batch job.
+pub const STALE_PARTIAL_AGE: std::time::Duration = std::time::Duration::from_secs(24 * 3600);
+
+/// Removes the temporary files (`.NAME[.HOST].PID.partial`) that a killed
+/// process left beside `target`: those of this host whose process is gone,
+/// and those of any host older than [`STALE_PARTIAL_AGE`]. A running
+/// process's own file is never touched. Returns the files removed.
+pub fn remove_stale_partials(target: &Path) -> Vec<PathBuf> {
+    let Some(name) = target.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+        return Vec::new();
+    };
+    let dir = match target.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let prefix = format!(".{name}.");
+    let host = host_name();
+    let mut removed = Vec::new();
+    for entry in entries.flatten() {
+        let file = entry.file_name().to_string_lossy().into_owned();
+        let Some(middle) = file
+            .strip_prefix(&prefix)
+            .and_then(|r| r.strip_suffix(".partial"))
+        else {
+            continue;
+        };
+        // HOST.PID or PID (a host has no dots: see `host_name`).
+        let (their_host, pid) = match middle.rsplit_once('.') {
+            Some((h, p)) => (h, p),
+            None => ("", middle),
+        };
+        let Ok(pid) = pid.parse::<u32>() else {
+            continue;
+        };
+        let same_host = their_host == host || their_host.is_empty();
+        let gone =
+            same_host && pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists();
+        let old = entry
+            .metadata()
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| t.elapsed().ok())
+            .is_some_and(|age| age > STALE_PARTIAL_AGE);
+        if (gone || (old && pid != std::process::id()))
+            && std::fs::remove_file(entry.path()).is_ok()
+        {
+            removed.push(entry.path());
+        }
+    }
+    removed
 }
 
 /// Encodes `film` as `format` into `out` (also standard output, `-o -`).

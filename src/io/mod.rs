@@ -21,8 +21,8 @@ pub use self::gltf::{
 pub use crate::warning::{Warning, Warnings, printable};
 pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
 pub use image_out::{
-    ImageFormat, OutputFile, aov_for_8bit, aov_path, encode_image, png_bytes, read_png,
-    remove_partial_files, write_image,
+    ImageFormat, OutputFile, STALE_PARTIAL_AGE, aov_for_8bit, aov_path, encode_image, png_bytes,
+    read_png, remove_partial_files, remove_stale_partials, write_image,
 };
 pub use mesh_scene::{
     FILL_LIGHT_INTENSITY, KEY_LIGHT_INTENSITY, MESH_CREASE_ANGLE_DEGREES, MESH_SCENE_AMBIENT,

@@ -128,21 +128,16 @@ fn reference_run(name: &str) -> (PathBuf, PathBuf, BTreeMap<PathBuf, Vec<u8>>) {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    // `output` is relative to the manifest, so named/ lands beside it.
-    let mut all = images(&dir.join("out"));
-    for (k, v) in images(&dir.join("named")) {
-        all.insert(Path::new("named").join(k), v);
-    }
+    // `output` is relative to the output folder: named/ lands inside it.
+    let all = images(&dir.join("out"));
+    assert!(all.contains_key(Path::new("named/mirror.png")));
     (dir, manifest, all)
 }
 
 /// Asserts a run over `dir` gave exactly the reference images and that its
 /// report has every job rendered ("ok") exactly once.
 fn assert_same_images(dir: &Path, reference: &BTreeMap<PathBuf, Vec<u8>>, what: &str) {
-    let mut all = images(&dir.join("out"));
-    for (k, v) in images(&dir.join("named")) {
-        all.insert(Path::new("named").join(k), v);
-    }
+    let all = images(&dir.join("out"));
     assert_eq!(
         all.keys().collect::<Vec<_>>(),
         reference.keys().collect::<Vec<_>>(),
@@ -188,8 +183,8 @@ fn a_second_run_skips_and_force_renders_again() {
     let before = images(&out_dir);
     assert_eq!(
         before.len(),
-        1 + 1 + 1 + 3 + 1 + 1,
-        "0, 1, 2, 3-0..3-2, 5, 6 .png"
+        1 + 1 + 1 + 3 + 1 + 1 + 1,
+        "0, 1, 2, 3-0..3-2, named/mirror, 5, 6 .png"
     );
     let mtimes: Vec<_> = before
         .keys()
@@ -396,7 +391,11 @@ fn each_jobs_warnings_are_in_its_report_line_and_strict_fails_the_job() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{stderr}");
     // -q does not hide them: once per job whose files have them.
-    assert_eq!(stderr.matches("cornell-light.mtl:7: Ka 20 20 20").count(), 2, "{stderr}");
+    assert_eq!(
+        stderr.matches("cornell-light.mtl:7: Ka 20 20 20").count(),
+        2,
+        "{stderr}"
+    );
     let mut lines = report(&dir.join("out"));
     lines.sort_by_key(|l| l["line"].as_u64());
     let kinds: Vec<Vec<&str>> = lines
@@ -412,21 +411,166 @@ fn each_jobs_warnings_are_in_its_report_line_and_strict_fails_the_job() {
         .collect();
     assert_eq!(
         kinds,
-        [vec!["mtl-value-out-of-range"], vec![], vec!["mtl-value-out-of-range"]]
+        [
+            vec!["mtl-value-out-of-range"],
+            vec![],
+            vec!["mtl-value-out-of-range"]
+        ]
     );
     assert_eq!(lines[0]["warnings"][0]["line"], 7);
     assert_eq!(lines[0]["warnings"][0]["level"], "warning");
     // --strict: the warned jobs fail with the warning's line, the clean one renders.
     let out = batch(&manifest, &dir.join("strict"), &["-q", "--strict"]);
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let mut lines = report(&dir.join("strict"));
     lines.sort_by_key(|l| l["line"].as_u64());
-    let statuses: Vec<&str> = lines.iter().map(|l| l["status"].as_str().unwrap()).collect();
+    let statuses: Vec<&str> = lines
+        .iter()
+        .map(|l| l["status"].as_str().unwrap())
+        .collect();
     assert_eq!(statuses, ["failed", "ok", "failed"]);
     let error = lines[0]["error"].as_str().unwrap();
-    assert!(error.contains("cornell-light.mtl:7:") && error.contains("--strict"), "{error}");
+    assert!(
+        error.contains("cornell-light.mtl:7:") && error.contains("--strict"),
+        "{error}"
+    );
     assert!(!dir.join("strict/0.png").exists());
     assert!(dir.join("strict/1.png").exists());
+}
+
+#[test]
+fn outputs_stay_inside_the_output_folder() {
+    let dir = temp_dir("outside");
+    let teapot = repo().join("assets/teapot.obj").display().to_string();
+    let victim = dir.join("victim.png");
+    std::fs::write(&victim, b"the user's file").unwrap();
+    for output in [
+        "../victim.png",
+        "a/../../victim.png",
+        victim.to_str().unwrap(),
+    ] {
+        let manifest = dir.join("jobs.jsonl");
+        std::fs::write(
+            &manifest,
+            format!(
+                "{{\"mesh\": \"{teapot}\", \"width\": 8, \"height\": 8}}\n{{\"mesh\": \"{teapot}\", \"width\": 8, \"height\": 8, \"output\": {output:?}}}\n"
+            ),
+        )
+        .unwrap();
+        let out = batch(&manifest, &dir.join("out"), &["-q"]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{output}: {stderr}");
+        assert!(
+            stderr.contains("jobs.jsonl:2") && stderr.contains("outside the output folder"),
+            "{stderr}"
+        );
+        assert!(stderr.contains("--allow-outside-out"), "{stderr}");
+        assert_eq!(
+            std::fs::read(&victim).unwrap(),
+            b"the user's file",
+            "{output}"
+        );
+        assert!(!dir.join("out/0.png").exists(), "nothing renders");
+    }
+    // Allowed: the absolute output is written.
+    let out = batch(
+        &dir.join("jobs.jsonl"),
+        &dir.join("out"),
+        &["-q", "--allow-outside-out", "--force"],
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(std::fs::read(&victim).unwrap().starts_with(b"\x89PNG"));
+    // A relative output is inside --out, not beside the manifest.
+    let manifest = dir.join("named.jsonl");
+    std::fs::write(
+        &manifest,
+        format!(
+            "{{\"mesh\": \"{teapot}\", \"width\": 8, \"height\": 8, \"output\": \"sub/t.png\"}}\n"
+        ),
+    )
+    .unwrap();
+    let out = batch(&manifest, &dir.join("elsewhere"), &["-q"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(dir.join("elsewhere/sub/t.png").exists());
+    assert!(!dir.join("sub/t.png").exists());
+    // A name no file system takes: refused at once with its line, not a render
+    // that fails later with a misleading message.
+    let long = "x".repeat(10_000);
+    std::fs::write(
+        &manifest,
+        format!("{{\"mesh\": \"{teapot}\", \"output\": \"{long}.png\"}}\n"),
+    )
+    .unwrap();
+    let out = batch(&manifest, &dir.join("out"), &["-q"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("named.jsonl:1") && stderr.contains("10004 bytes long"),
+        "{}",
+        &stderr[..stderr.len().min(500)]
+    );
+    assert!(
+        stderr.len() < 2000,
+        "the message does not repeat the name: {} bytes",
+        stderr.len()
+    );
+}
+
+#[test]
+fn a_rerun_removes_what_a_killed_run_left() {
+    let dir = temp_dir("partials");
+    let teapot = repo().join("assets/teapot.obj").display().to_string();
+    let manifest = dir.join("jobs.jsonl");
+    std::fs::write(
+        &manifest,
+        format!("{{\"mesh\": \"{teapot}\", \"width\": 8, \"height\": 8}}\n"),
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    std::fs::create_dir_all(&out_dir).unwrap();
+    let host: String = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .unwrap_or_default()
+        .trim()
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric() || *c == '-')
+        .collect();
+    // Process ids above the kernel's largest (2^22) never run.
+    let mine_gone = out_dir.join(format!(".0.png.{host}.4194999.partial"));
+    let mine_running = out_dir.join(format!(".0.png.{host}.{}.partial", std::process::id()));
+    let other_fresh = out_dir.join(".0.png.otherhost.17.partial");
+    let other_old = out_dir.join(".0.png.otherhost.18.partial");
+    for f in [&mine_gone, &mine_running, &other_fresh, &other_old] {
+        std::fs::write(f, vec![0u8; 4096]).unwrap();
+    }
+    let touched = Command::new("touch")
+        .args(["-d", "3 days ago"])
+        .arg(&other_old)
+        .status()
+        .unwrap();
+    assert!(touched.success());
+    let out = batch(&manifest, &out_dir, &[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(stderr.contains("removed 2 temporary files"), "{stderr}");
+    assert!(!mine_gone.exists() && !other_old.exists());
+    assert!(mine_running.exists(), "a running process's file stays");
+    assert!(other_fresh.exists(), "another host's recent file stays");
+    assert!(out_dir.join("0.png").exists());
 }
 
 #[test]

@@ -665,10 +665,16 @@ fn serve_shows_the_warnings_of_the_scenes_files() {
     let text = warnings[0]["text"].as_str().unwrap();
     assert!(text.contains("cornell-light.mtl:7: Ka 20 20 20"), "{text}");
     let log = std::fs::read_to_string(&s.stderr).unwrap();
-    assert!(log.contains("warning: ") && log.contains("cornell-light.mtl:7:"), "{log}");
+    assert!(
+        log.contains("warning: ") && log.contains("cornell-light.mtl:7:"),
+        "{log}"
+    );
     // The default scene has none.
     let plain = Server::start(None, &[]);
-    assert_eq!(get(&plain, "/api/scene").json()["warnings"], serde_json::json!([]));
+    assert_eq!(
+        get(&plain, "/api/scene").json()["warnings"],
+        serde_json::json!([])
+    );
     // --strict refuses to serve it.
     let out = Command::new(env!("CARGO_BIN_EXE_illume"))
         .args(["--strict", "serve"])
@@ -678,7 +684,10 @@ fn serve_shows_the_warnings_of_the_scenes_files() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("cornell-light.mtl:7:") && stderr.contains("--strict"), "{stderr}");
+    assert!(
+        stderr.contains("cornell-light.mtl:7:") && stderr.contains("--strict"),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -252,7 +252,10 @@ fn map_kd_in_an_mtl_file_textures_the_obj_and_clamp_is_honoured() {
     std::fs::write(dir.join("wide.mtl"), "newmtl t\nmap_Kd gone.png\n").unwrap();
     let s = illume::io::load_scene(&dir.join("scene.toml")).unwrap();
     let text = s.warnings[0].to_string();
-    assert!(text.contains("wide.mtl:2") && text.contains("gone.png"), "{text}");
+    assert!(
+        text.contains("wide.mtl:2") && text.contains("gone.png"),
+        "{text}"
+    );
     assert!(text.contains("colour alone"), "{text}");
     assert!(s.materials.iter().all(|m| m.maps.diffuse.is_none()));
     let _ = std::fs::remove_dir_all(&dir);
