@@ -249,8 +249,20 @@ impl MemoryEstimate {
     }
 }
 
+/// A size for messages, in the unit that shows it (`512 bytes`, `1.0 KiB`,
+/// `3.2 GiB`): a small limit must not read "0.0 MiB".
 fn mib(bytes: u64) -> String {
-    format!("{:.1} MiB", bytes as f64 / (1u64 << 20) as f64)
+    const UNITS: [&str; 4] = ["KiB", "MiB", "GiB", "TiB"];
+    if bytes < 1024 {
+        return format!("{bytes} bytes");
+    }
+    let mut v = bytes as f64 / 1024.0;
+    let mut unit = 0;
+    while v >= 1024.0 && unit + 1 < UNITS.len() {
+        v /= 1024.0;
+        unit += 1;
+    }
+    format!("{v:.1} {}", UNITS[unit])
 }
 
 /// What this process could still use: MemAvailable from /proc/meminfo, plus
@@ -1118,7 +1130,7 @@ fn batch(args: BatchArgs) -> i32 {
             }
             i32::from(s.failed > 0)
         }
-        Err(e @ BatchError::Manifest(_)) => {
+        Err(e @ (BatchError::Manifest(_) | BatchError::Setting(_))) => {
             report(&bad_input(e.to_string(), ""));
             2
         }

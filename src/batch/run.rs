@@ -22,13 +22,19 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-/// How many jobs run at once: `ILLUME_BATCH_JOBS`, or four per rayon thread.
-fn job_threads() -> usize {
-    std::env::var("ILLUME_BATCH_JOBS")
-        .ok()
-        .and_then(|v| v.parse::<usize>().ok())
-        .filter(|&n| n > 0)
-        .unwrap_or(4 * rayon::current_num_threads())
+/// How many jobs run at once: `ILLUME_BATCH_JOBS` (a whole number ≥ 1), or
+/// four per rayon thread.
+fn job_threads() -> Result<usize, BatchError> {
+    match std::env::var("ILLUME_BATCH_JOBS") {
+        Err(_) => Ok(4 * rayon::current_num_threads()),
+        Ok(v) => match v.trim().parse::<usize>() {
+            Ok(n) if n > 0 => Ok(n),
+            _ => Err(BatchError::Setting(format!(
+                "ILLUME_BATCH_JOBS={} is not a number of jobs ≥ 1\n  fix: set it to a whole number such as 4, or unset it (four jobs per core)",
+                crate::io::printable(&v)
+            ))),
+        },
+    }
 }
 
 /// The name of the report file in the output folder.
@@ -141,6 +147,9 @@ pub enum BatchError {
     /// The manifest is malformed (exit 2).
     #[error(transparent)]
     Manifest(#[from] ManifestError),
+    /// A setting from the environment is malformed (exit 2).
+    #[error("{0}")]
+    Setting(String),
     /// The output folder or the report cannot be written (exit 1).
     #[error("cannot {what} '{}': {source}\n  fix: check the path given to --out and its permissions", path.display())]
     Io {
@@ -188,6 +197,7 @@ pub fn run(
     on_job: &(dyn Fn(&Job, &JobReport) + Sync),
 ) -> Result<Summary, BatchError> {
     manifest.check_outputs(&options.out_dir, options.allow_outside_out)?;
+    let job_threads = job_threads()?;
     std::fs::create_dir_all(&options.out_dir).map_err(|source| BatchError::Io {
         what: "create the output folder",
         path: options.out_dir.clone(),
@@ -284,7 +294,7 @@ pub fn run(
     // rayon tasks also because a rayon worker waiting inside a render may
     // start another job on its own stack, without bound, and the mesh cache
     // must not wait on such a worker (cache.rs).
-    let workers = job_threads().min(todo.len());
+    let workers = job_threads.min(todo.len());
     let next = AtomicUsize::new(0);
     let statuses = Mutex::new(Vec::with_capacity(todo.len()));
     std::thread::scope(|scope| {

@@ -93,14 +93,17 @@ pub struct FileError {
 }
 
 impl fmt::Display for FileError {
+    /// `FILE:LINE: message` and a `fix:` line. Control characters are escaped
+    /// (a message may repeat a file's bytes, and an ESC sequence must not
+    /// reach the terminal); `--json-errors` escapes them as JSON does.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.path.display())?;
+        write!(f, "{}", printable(&self.path.display().to_string()))?;
         if let Some(line) = self.line {
             write!(f, ":{line}")?;
         }
-        write!(f, ": {}", self.message)?;
+        write!(f, ": {}", printable(&self.message))?;
         if !self.fix.is_empty() {
-            write!(f, "\n  fix: {}", self.fix)?;
+            write!(f, "\n  fix: {}", printable(&self.fix))?;
         }
         Ok(())
     }
@@ -185,6 +188,21 @@ pub fn load_mesh(
             )
         }
         "ply" => {
+            // The magic first: a large file that is not PLY (random bytes named
+            // .ply) is refused after a few bytes, not after reading it whole.
+            let mut head = Vec::with_capacity(8);
+            std::fs::File::open(path)
+                .and_then(|f| std::io::Read::read_to_end(&mut std::io::Read::take(f, 8), &mut head))
+                .map_err(|e| read_error(path, &e))?;
+            let magic = head.strip_prefix(UTF8_BOM).unwrap_or(&head);
+            if !(magic.starts_with(b"ply\n") || magic.starts_with(b"ply\r")) {
+                return Err(FileError::new(
+                    path,
+                    Some(1),
+                    "the file does not start with 'ply'",
+                    "give a PLY file (its first line is 'ply')",
+                ));
+            }
             let bytes = std::fs::read(path).map_err(|e| read_error(path, &e))?;
             Ok(vec![MeshPart {
                 name: path

@@ -628,3 +628,98 @@ fn renders_too_large_for_the_memory_limit_are_refused() {
     );
     assert_eq!(run("12X").status.code(), Some(2));
 }
+
+/// Input that lies (issue 18, item 11): a huge file that is not PLY is
+/// refused from its first bytes, not read whole; what a file says is never
+/// sent to the terminal raw; a number too large for f32 is called that; a
+/// tiny memory limit is printed in its own unit.
+#[test]
+fn input_that_lies_is_refused_for_what_it_is() {
+    let dir = temp_dir("lies");
+    // 600 MB of zeros (a sparse file: no disk), under a 300 MB address-space
+    // limit: reading it whole would fail to allocate and abort.
+    let big = dir.join("big.ply");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(600 << 20)
+        .unwrap();
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 300000 && exec \"$0\" render {} -o {}",
+            big.display(),
+            dir.join("o.png").display()
+        ))
+        .arg(env!("CARGO_BIN_EXE_illume"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("big.ply:1: the file does not start with 'ply'"), "{stderr}");
+
+    // Escape sequences in a file's words reach the terminal escaped.
+    for (text, code, needle) in [
+        (
+            &b"v 0 0 0\nv 1 0 0\nv 0 1 0\ns \x1b[2J\x1b]0;pwned\x07\nf 1 2 3\n"[..],
+            0,
+            "esc.obj:4: smoothing group '\\u{1b}[2J\\u{1b}]0;pwned\\u{7}'",
+        ),
+        (
+            &b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1/\x1b[31m 2 3\n"[..],
+            2,
+            "esc.obj:5: '1/\\u{1b}[31m' is not a valid face vertex",
+        ),
+    ] {
+        let obj = dir.join("esc.obj");
+        std::fs::write(&obj, text).unwrap();
+        let out = illume()
+            .args(["render", obj.to_str().unwrap(), "--width", "8", "--height", "8", "-o"])
+            .arg(dir.join("o.png"))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{stderr}");
+        assert!(!out.stderr.contains(&0x1b) && !out.stderr.contains(&0x07), "{stderr:?}");
+        assert!(stderr.contains(needle), "{stderr}");
+    }
+
+    // 1e300 is finite, too large for f32: said so, with the line.
+    let scene = dir.join("big.toml");
+    std::fs::write(
+        &scene,
+        "[[lights]]\nposition = [0.0, 1.0, 0.0]\nintensity = [1e300, 1.0, 1.0]\n[[objects]]\nsphere = { center = [0.0, 0.0, 0.0], radius = 1.0 }\n",
+    )
+    .unwrap();
+    let out = illume().arg("render").arg(&scene).arg("-o").arg(dir.join("o.png")).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("big.toml:3") && stderr.contains("too large") && !stderr.contains("NaN"), "{stderr}");
+    std::fs::write(&scene, "[[lights]]\nposition = [0.0, 1.0, 0.0]\nintensity = [nan, 1.0, 1.0]\n").unwrap();
+    let out = illume().arg("render").arg(&scene).arg("-o").arg(dir.join("o.png")).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("NaN or infinite"));
+
+    // A limit of 1K is 1.0 KiB, not "0.0 MiB".
+    let out = illume()
+        .args(["render", "--max-memory", "1K", "-o"])
+        .arg(dir.join("o.png"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("1.0 KiB") && !stderr.contains("0.0 MiB"), "{stderr}");
+
+    // ILLUME_BATCH_JOBS must be a number of jobs.
+    let manifest = dir.join("jobs.jsonl");
+    std::fs::write(&manifest, "{\"scene\": \"x.toml\"}\n").unwrap();
+    for bad in ["0", "many"] {
+        let out = illume()
+            .args(["batch", manifest.to_str().unwrap(), "-q"])
+            .env("ILLUME_BATCH_JOBS", bad)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {stderr}");
+        assert!(stderr.contains("ILLUME_BATCH_JOBS"), "{stderr}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -45,15 +45,29 @@ impl Ctx<'_> {
         FileError::new(self.path, Some(self.line(span)), message, fix).kind(kind)
     }
 
+    /// Why a value read as f32 is not finite: written as `nan` or `inf`, or
+    /// a finite number too large for f32 (`1e300`), by the text at `span`.
+    fn not_finite(&self, span: &Range<usize>, what: &str) -> (String, &'static str) {
+        let text = self
+            .text
+            .get(span.clone())
+            .unwrap_or_default()
+            .to_ascii_lowercase();
+        if text.contains("nan") || text.contains("inf") {
+            (format!("{what} is NaN or infinite"), "use finite numbers")
+        } else {
+            (
+                format!("{what} is too large: illume computes in 32-bit floats, which end at about 3.4e38"),
+                "use a smaller number (intensities and coefficients are usually below 100)",
+            )
+        }
+    }
+
     pub(super) fn finite3(&self, v: &S<[f32; 3]>, what: &str) -> Result<Vec3, FileError> {
         let a = Vec3::from(*v.get_ref());
         if !a.is_finite() {
-            return Err(self.err(
-                ErrorKind::OutOfRange,
-                &v.span(),
-                format!("{what} has a NaN or infinite component"),
-                "use finite numbers",
-            ));
+            let (message, fix) = self.not_finite(&v.span(), what);
+            return Err(self.err(ErrorKind::OutOfRange, &v.span(), message, fix));
         }
         Ok(a)
     }
@@ -76,12 +90,8 @@ impl Ctx<'_> {
     ) -> Result<Rgb, FileError> {
         let c = v.get_ref().rgb();
         if !c.is_finite() {
-            return Err(self.err(
-                ErrorKind::OutOfRange,
-                &v.span(),
-                format!("{what} is NaN or infinite"),
-                "use finite numbers",
-            ));
+            let (message, fix) = self.not_finite(&v.span(), what);
+            return Err(self.err(ErrorKind::OutOfRange, &v.span(), message, fix));
         }
         self.check_range(c, &v.span(), what, max)
     }
