@@ -812,8 +812,9 @@ fn the_kubernetes_recipe_is_an_indexed_job_running_illume_batch() {
 #[test]
 fn the_slurm_recipe_runs_an_array_on_a_one_node_cluster() {
     if std::env::var("ILLUME_SLURM_TEST").ok().as_deref() != Some("1") {
-        eprintln!(
-            "skipped: set ILLUME_SLURM_TEST=1 to run the Slurm array on a local one-node cluster (needs root and apt; tests/slurm/cluster.sh)"
+        skip(
+            "the Slurm recipe",
+            "set ILLUME_SLURM_TEST=1 to run the Slurm array on a local one-node cluster (needs root and apt; tests/slurm/cluster.sh)",
         );
         return;
     }
@@ -829,7 +830,10 @@ fn the_slurm_recipe_runs_an_array_on_a_one_node_cluster() {
         .output()
         .unwrap();
     if start.status.code() == Some(77) {
-        eprintln!("skipped: {}", String::from_utf8_lossy(&start.stderr).trim());
+        skip(
+            "the Slurm recipe",
+            String::from_utf8_lossy(&start.stderr).trim(),
+        );
         return;
     }
     // Stop the daemons whatever happens from here.
@@ -850,8 +854,10 @@ fn the_slurm_recipe_runs_an_array_on_a_one_node_cluster() {
         String::from_utf8_lossy(&start.stdout),
         String::from_utf8_lossy(&start.stderr)
     );
-    let submit = Command::new("sbatch")
-        .args(["--wait", "--array=0-3", "--chdir"])
+    // Bounded twice: Slurm ends each task after 10 minutes (--time), and
+    // `timeout` ends the waiting sbatch after 15 whatever the cluster does.
+    let submit = Command::new("timeout")
+        .args(["900", "sbatch", "--wait", "--time=10", "--array=0-3", "--chdir"])
         .arg(&dir)
         .arg("--output")
         .arg(dir.join("slurm-%A_%a.log"))

@@ -86,25 +86,56 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// `../shared/data/models`, or `None` when it is absent: the test then skips,
-/// saying so on the terminal (written to stderr directly, which the test
-/// harness does not capture). In CI (`CI` set), where `../shared` is always
-/// laid beside the clone, its absence is a failure rather than a skip.
+/// `../shared/data/models`, or `None` when it is absent: the test then skips
+/// ([`skip`]). In CI (`CI` set), where `../shared` is always laid beside the
+/// clone, its absence is a failure rather than a skip.
 pub fn shared_models() -> Option<PathBuf> {
     let dir = repo().join("../shared/data/models");
     if dir.is_dir() {
         return Some(dir);
     }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "../shared/data/models is absent in CI; the model tests must run there"
-    );
-    use std::io::Write as _;
-    let _ = writeln!(
-        std::io::stderr(),
-        "skipped: ../shared/data/models is absent (this test needs the shared test models)"
+    skip(
+        "the shared test models",
+        "../shared/data/models is absent (a clone without ../shared)",
     );
     None
+}
+
+/// The tests that skipped, for the count printed after the harness's summary.
+static SKIPPED: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+
+/// Says that a test cannot run here and returns, for the caller to return.
+/// In CI (`CI` set) that is a failure: everything a test needs is installed
+/// by `.ci/run`, so a missing browser, Slurm or `../shared` must not turn
+/// into a green run. Elsewhere the skip is written to the terminal at once
+/// (stderr itself, which the harness does not capture) and counted in a
+/// `N skipped` line after the harness's summary.
+pub fn skip(what: &str, why: &str) {
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "{what} cannot run: {why} (in CI every test must run; .ci/run installs what they need)"
+    );
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr(), "skipped: {what}: {why}");
+    let mut list = SKIPPED.lock().unwrap_or_else(|e| e.into_inner());
+    if list.is_empty() {
+        // SAFETY: registers a plain function with the C library, once.
+        unsafe {
+            libc::atexit(print_skipped);
+        }
+    }
+    list.push(format!("{what} ({why})"));
+}
+
+/// After the harness's `test result:` line: how many tests skipped, and why.
+extern "C" fn print_skipped() {
+    let list = SKIPPED.lock().unwrap_or_else(|e| e.into_inner());
+    use std::io::Write as _;
+    let mut err = std::io::stderr();
+    let _ = writeln!(err, "\nintegration: {} skipped", list.len());
+    for s in list.iter() {
+        let _ = writeln!(err, "  skipped: {s}");
+    }
 }
 
 /// A UV sphere mesh with `slices` around y (the one builder, exact normals).

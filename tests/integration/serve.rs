@@ -700,9 +700,12 @@ fn serve_page_works_in_chromium() {
         .is_ok_and(|o| o.status.success());
     let playwright = browser_dir.join("node_modules/playwright-core").is_dir();
     if !Path::new(&chromium).exists() || !node || !playwright {
-        eprintln!(
-            "skipped: the browser test needs chromium ({chromium}: {}), node ({node}) and playwright-core in tests/browser ({playwright}); .ci/run installs them",
-            Path::new(&chromium).exists()
+        super::skip(
+            "the browser test of illume serve",
+            &format!(
+                "it needs chromium ({chromium}: {}), node ({node}) and playwright-core in tests/browser ({playwright}); .ci/run installs them",
+                Path::new(&chromium).exists()
+            ),
         );
         return;
     }
