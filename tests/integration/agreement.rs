@@ -42,6 +42,11 @@ const MEASURED_DEFAULT_DB: f64 = 61.9;
 const MAX_OFF_DEFAULT: usize = 30;
 const MEASURED_SPHERES_DB: f64 = 43.0;
 const MAX_OFF_SPHERES: usize = 60;
+/// Pixels of the floor-and-sphere images allowed off the equations' image by
+/// more than 2 codes: measured 0 in all 28 images (both backends, every near,
+/// far and fov below); 8 for silhouette and horizon pixels that another
+/// compiler's rounding could tip.
+const EDGE: usize = 8;
 
 #[test]
 fn default_scene_agrees() {
@@ -154,6 +159,114 @@ sphere = {{ center = [0.0, 0.8, 0.0], radius = 0.8 }}
     ))
 }
 
+/// The image [`floor_and_sphere`] must give, from the equations alone, in f64
+/// and without either backend: each pixel's centre ray from the camera's
+/// frame; the nearer of the floor (y = 0) and the sphere whose view depth lies
+/// in [near, far]; I = I_a·k_a + I_p·k_d·max(N·L, 0) with the defaults
+/// (I_a = 0.2, k_a = 0.2, k_d = 0.8, I_p = 1, no highlight), else the
+/// background; 8-bit by the direct mapping.
+fn floor_and_sphere_expected(near: f64, far: f64, fov_degrees: f64) -> Vec<[u8; 3]> {
+    type V = [f64; 3];
+    let sub = |a: V, b: V| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let dot = |a: V, b: V| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let norm = |a: V| {
+        let l = dot(a, a).sqrt();
+        [a[0] / l, a[1] / l, a[2] / l]
+    };
+    let cross = |a: V, b: V| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let (w, h) = (160usize, 120usize);
+    let (eye, target, centre, radius) = ([0.0, 1.0, 5.0], [0.0, 0.8, 0.0], [0.0, 0.8, 0.0], 0.8);
+    let forward = norm(sub(target, eye));
+    let right = norm(cross(forward, [0.0, 1.0, 0.0]));
+    let up = cross(right, forward);
+    let half_h = (0.5 * fov_degrees.to_radians()).tan();
+    let half_w = half_h * w as f64 / h as f64;
+    let to_light = norm([-0.2, 1.0, 0.3]);
+    let code = |v: f64| (v.clamp(0.0, 1.0) * 255.0 + 0.5).floor() as u8;
+    let mut out = Vec::with_capacity(w * h);
+    for y in 0..h {
+        for x in 0..w {
+            let nx = (2.0 * (x as f64 + 0.5) / w as f64 - 1.0) * half_w;
+            let ny = (1.0 - 2.0 * (y as f64 + 0.5) / h as f64) * half_h;
+            let d = norm([
+                forward[0] + nx * right[0] + ny * up[0],
+                forward[1] + nx * right[1] + ny * up[1],
+                forward[2] + nx * right[2] + ny * up[2],
+            ]);
+            let in_range = |t: f64| {
+                let z = t * dot(d, forward);
+                t > 0.0 && z >= near && z <= far
+            };
+            let mut hit: Option<(f64, V)> = None;
+            // The floor, seen from above.
+            if d[1] < 0.0 {
+                let t = -eye[1] / d[1];
+                if in_range(t) {
+                    hit = Some((t, [0.0, 1.0, 0.0]));
+                }
+            }
+            // The sphere: the nearer root whose depth is in range.
+            let oc = sub(eye, centre);
+            let (b, c) = (dot(oc, d), dot(oc, oc) - radius * radius);
+            let disc = b * b - c;
+            if disc >= 0.0 {
+                for t in [-b - disc.sqrt(), -b + disc.sqrt()] {
+                    if in_range(t) && hit.is_none_or(|(th, _)| t < th) {
+                        let p = [eye[0] + t * d[0], eye[1] + t * d[1], eye[2] + t * d[2]];
+                        let n = norm(sub(p, centre));
+                        // Only a face turned towards the eye is drawn (culling).
+                        if dot(n, d) < 0.0 {
+                            hit = Some((t, n));
+                            break;
+                        }
+                    }
+                }
+            }
+            out.push(match hit {
+                None => [code(0.2), code(0.3), code(0.5)],
+                Some((_, n)) => {
+                    let i = 0.2 * 0.2 + 0.8 * dot(n, to_light).max(0.0);
+                    [code(i); 3]
+                }
+            });
+        }
+    }
+    out
+}
+
+/// How many pixels of `film` are more than `tol` codes off `expected`.
+fn off_expected(film: &Film, expected: &[[u8; 3]], tol: u8) -> usize {
+    film.to_rgb8(illume::film::Encoding::Linear)
+        .chunks(3)
+        .zip(expected)
+        .filter(|(p, q)| p.iter().zip(q.iter()).any(|(a, b)| a.abs_diff(*b) > tol))
+        .count()
+}
+
+/// Both backends against [`floor_and_sphere_expected`]: a bug that blanks or
+/// shifts both at once, which their agreement alone would let through, fails
+/// here. At most `edge` pixels (where a pixel's centre lies within rounding
+/// of a silhouette or the horizon) may be more than 2 codes off.
+fn assert_as_expected(near: f64, far: f64, fov: f64, film: &Film, edge: usize, what: &str) {
+    let expected = floor_and_sphere_expected(near, far, fov);
+    let distinct: std::collections::BTreeSet<[u8; 3]> = expected.iter().copied().collect();
+    assert!(
+        distinct.len() > 20,
+        "{what}: the expected image shows the floor and the sphere"
+    );
+    let off = off_expected(film, &expected, 2);
+    assert!(
+        off <= edge,
+        "{what}: {off} pixels differ from the equations' image"
+    );
+}
+
 /// Pixels whose 8-bit codes differ by more than 8 in some channel.
 fn differing(a: &Film, b: &Film) -> usize {
     let (a, b) = (
@@ -178,6 +291,9 @@ fn infinite_planes_with_far_planes_at_any_distance_agree() {
             bad <= 4,
             "far = {far}: {bad} pixels differ between the backends"
         );
+        let f: f64 = far.parse().unwrap();
+        assert_as_expected(0.1, f, 45.0, &r, EDGE, &format!("raster, far = {far}"));
+        assert_as_expected(0.1, f, 45.0, &t, EDGE, &format!("trace, far = {far}"));
     }
 }
 
@@ -188,11 +304,13 @@ fn tiny_near_planes_keep_depth_order() {
         let s = floor_and_sphere(near, "100.0", "45.0");
         let (r, t) = (render(&s, Backend::Raster), render(&s, Backend::Trace));
         let bad = differing(&r, &t);
-        eprintln!("near = {near}: {bad}");
         assert!(
             bad <= 4,
             "near = {near}: {bad} pixels differ between the backends"
         );
+        let n: f64 = near.parse().unwrap();
+        assert_as_expected(n, 100.0, 45.0, &r, EDGE, &format!("raster, near = {near}"));
+        assert_as_expected(n, 100.0, 45.0, &t, EDGE, &format!("trace, near = {near}"));
     }
 }
 
@@ -206,6 +324,9 @@ fn narrow_fields_of_view_agree_or_are_refused() {
             bad <= 4,
             "fov = {fov}: {bad} pixels differ between the backends"
         );
+        let v: f64 = fov.parse().unwrap();
+        assert_as_expected(0.1, 100.0, v, &r, EDGE, &format!("raster, fov = {fov}"));
+        assert_as_expected(0.1, 100.0, v, &t, EDGE, &format!("trace, fov = {fov}"));
     }
     let e = illume::io::parse_scene("[camera]\nfov = 1e-11\n", Path::new("narrow.toml"), None)
         .unwrap_err();

@@ -857,7 +857,14 @@ fn the_slurm_recipe_runs_an_array_on_a_one_node_cluster() {
     // Bounded twice: Slurm ends each task after 10 minutes (--time), and
     // `timeout` ends the waiting sbatch after 15 whatever the cluster does.
     let submit = Command::new("timeout")
-        .args(["900", "sbatch", "--wait", "--time=10", "--array=0-3", "--chdir"])
+        .args([
+            "900",
+            "sbatch",
+            "--wait",
+            "--time=10",
+            "--array=0-3",
+            "--chdir",
+        ])
         .arg(&dir)
         .arg("--output")
         .arg(dir.join("slurm-%A_%a.log"))

@@ -655,7 +655,10 @@ fn input_that_lies_is_refused_for_what_it_is() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("big.ply:1: the file does not start with 'ply'"), "{stderr}");
+    assert!(
+        stderr.contains("big.ply:1: the file does not start with 'ply'"),
+        "{stderr}"
+    );
 
     // Escape sequences in a file's words reach the terminal escaped.
     for (text, code, needle) in [
@@ -673,13 +676,24 @@ fn input_that_lies_is_refused_for_what_it_is() {
         let obj = dir.join("esc.obj");
         std::fs::write(&obj, text).unwrap();
         let out = illume()
-            .args(["render", obj.to_str().unwrap(), "--width", "8", "--height", "8", "-o"])
+            .args([
+                "render",
+                obj.to_str().unwrap(),
+                "--width",
+                "8",
+                "--height",
+                "8",
+                "-o",
+            ])
             .arg(dir.join("o.png"))
             .output()
             .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(code), "{stderr}");
-        assert!(!out.stderr.contains(&0x1b) && !out.stderr.contains(&0x07), "{stderr:?}");
+        assert!(
+            !out.stderr.contains(&0x1b) && !out.stderr.contains(&0x07),
+            "{stderr:?}"
+        );
         assert!(stderr.contains(needle), "{stderr}");
     }
 
@@ -690,12 +704,31 @@ fn input_that_lies_is_refused_for_what_it_is() {
         "[[lights]]\nposition = [0.0, 1.0, 0.0]\nintensity = [1e300, 1.0, 1.0]\n[[objects]]\nsphere = { center = [0.0, 0.0, 0.0], radius = 1.0 }\n",
     )
     .unwrap();
-    let out = illume().arg("render").arg(&scene).arg("-o").arg(dir.join("o.png")).output().unwrap();
+    let out = illume()
+        .arg("render")
+        .arg(&scene)
+        .arg("-o")
+        .arg(dir.join("o.png"))
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("big.toml:3") && stderr.contains("too large") && !stderr.contains("NaN"), "{stderr}");
-    std::fs::write(&scene, "[[lights]]\nposition = [0.0, 1.0, 0.0]\nintensity = [nan, 1.0, 1.0]\n").unwrap();
-    let out = illume().arg("render").arg(&scene).arg("-o").arg(dir.join("o.png")).output().unwrap();
+    assert!(
+        stderr.contains("big.toml:3") && stderr.contains("too large") && !stderr.contains("NaN"),
+        "{stderr}"
+    );
+    std::fs::write(
+        &scene,
+        "[[lights]]\nposition = [0.0, 1.0, 0.0]\nintensity = [nan, 1.0, 1.0]\n",
+    )
+    .unwrap();
+    let out = illume()
+        .arg("render")
+        .arg(&scene)
+        .arg("-o")
+        .arg(dir.join("o.png"))
+        .output()
+        .unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("NaN or infinite"));
 
     // A limit of 1K is 1.0 KiB, not "0.0 MiB".
@@ -706,7 +739,10 @@ fn input_that_lies_is_refused_for_what_it_is() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("1.0 KiB") && !stderr.contains("0.0 MiB"), "{stderr}");
+    assert!(
+        stderr.contains("1.0 KiB") && !stderr.contains("0.0 MiB"),
+        "{stderr}"
+    );
 
     // ILLUME_BATCH_JOBS must be a number of jobs.
     let manifest = dir.join("jobs.jsonl");

@@ -50,10 +50,15 @@ fn scene_crashers_are_handled() {
             Ok(mut scene) => {
                 scene.image.width = 16;
                 scene.image.height = 12;
-                for backend in [illume::scene::Backend::Raster, illume::scene::Backend::Trace] {
+                for backend in [
+                    illume::scene::Backend::Raster,
+                    illume::scene::Backend::Trace,
+                ] {
                     let film = render(&scene, backend);
                     assert!(
-                        film.pixels.iter().all(|p| p.is_finite() && p.min_element() >= 0.0),
+                        film.pixels
+                            .iter()
+                            .all(|p| p.is_finite() && p.min_element() >= 0.0),
                         "{}: {backend:?}",
                         path.display()
                     );
@@ -95,10 +100,20 @@ fn mtl_crashers_are_handled() {
         assert_eq!(parts.len(), 1);
         let m = parts[0].material.clone().unwrap_or_default();
         for c in [m.ka, m.kd, m.ks, m.emission] {
-            assert!(c.is_finite() && c.min_element() >= 0.0, "{}: {m:?}", path.display());
+            assert!(
+                c.is_finite() && c.min_element() >= 0.0,
+                "{}: {m:?}",
+                path.display()
+            );
         }
-        assert!(m.ka.max_element() <= 1.0 && m.kd.max_element() <= 1.0 && m.ks.max_element() <= 1.0);
-        assert!(m.shininess.is_finite() && m.shininess >= 0.0, "{}", path.display());
+        assert!(
+            m.ka.max_element() <= 1.0 && m.kd.max_element() <= 1.0 && m.ks.max_element() <= 1.0
+        );
+        assert!(
+            m.shininess.is_finite() && m.shininess >= 0.0,
+            "{}",
+            path.display()
+        );
         assert!(!w.is_empty(), "{}: the repairs are said", path.display());
     });
     assert!(n >= 2);

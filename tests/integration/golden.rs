@@ -1,9 +1,12 @@
 //! Golden images in `tests/images/`: one per shading method of the
 //! rasterizer, the ray tracer, mirrors with shadows, and supersampling.
 //!
-//! Tolerance: a pixel differs when any channel is more than 2 codes off; at
-//! most 0.5 % of pixels may differ (edges move with floating-point details
-//! across compilers and CPUs, interiors must not). On failure the actual image
+//! Tolerance: a pixel differs when any channel is more than 1 code off; at
+//! most 0.05 % of pixels may differ (9 of a 160 × 120 image). Measured: every
+//! golden is reproduced exactly, 0 pixels off by even 1 code (the renderer's
+//! arithmetic is deterministic, its SIMD paths bit-identical to the scalar
+//! ones); the margin is for edges that a different compiler's floating-point
+//! contraction could move, never interiors. On failure the actual image
 //! and a diff (differing pixels in red) are written under `target/golden/`.
 //!
 //! Changing a golden takes two steps, so that nobody accepts a change unseen:
@@ -17,8 +20,8 @@ use illume::film::Film;
 use illume::io::{ImageFormat, read_png, write_image};
 use illume::scene::Shading;
 
-const CHANNEL_TOLERANCE: u8 = 2;
-const MAX_DIFFERING: f64 = 0.005;
+const CHANNEL_TOLERANCE: u8 = 1;
+const MAX_DIFFERING: f64 = 0.0005;
 
 fn check(name: &str, film: &Film) {
     let golden = repo().join("tests/images").join(format!("{name}.png"));

@@ -57,7 +57,9 @@ impl Ctx<'_> {
             (format!("{what} is NaN or infinite"), "use finite numbers")
         } else {
             (
-                format!("{what} is too large: illume computes in 32-bit floats, which end at about 3.4e38"),
+                format!(
+                    "{what} is too large: illume computes in 32-bit floats, which end at about 3.4e38"
+                ),
                 "use a smaller number (intensities and coefficients are usually below 100)",
             )
         }
