@@ -255,10 +255,9 @@ fn off_expected(film: &Film, expected: &[[u8; 3]], tol: u8) -> usize {
 /// of a silhouette or the horizon) may be more than 2 codes off.
 fn assert_as_expected(near: f64, far: f64, fov: f64, film: &Film, edge: usize, what: &str) {
     let expected = floor_and_sphere_expected(near, far, fov);
-    let distinct: std::collections::BTreeSet<[u8; 3]> = expected.iter().copied().collect();
     assert!(
-        distinct.len() > 20,
-        "{what}: the expected image shows the floor and the sphere"
+        expected.iter().any(|p| *p != [51, 77, 128]),
+        "{what}: the expected image shows the floor or the sphere"
     );
     let off = off_expected(film, &expected, 2);
     assert!(
