@@ -20,6 +20,7 @@ mod scenes;
 mod serve;
 mod textures;
 mod trace;
+mod wild_gltf;
 
 use glam::Vec3;
 use illume::NoProgress;
