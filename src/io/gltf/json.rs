@@ -62,8 +62,8 @@ pub fn fix_for(extension: &str) -> String {
              Blender, leave Compression unchecked in the glTF exporter), or decode it with a \
              Draco-aware tool (glTF-Transform, glTF-Pipeline) and write it uncompressed"
             .into(),
-        "EXT_mesh_gpu_instancing" => "expand the instances into nodes (for example with \
-             glTF-Transform's `uninstance` command) or re-export without GPU instancing"
+        "EXT_mesh_gpu_instancing" => "write the instances out as plain nodes: export again \
+             without GPU instancing (for gltfpack, leave out -mi)"
             .into(),
         _ => format!(
             "convert the file to one that does not require {extension} (glTF-Transform or the \
