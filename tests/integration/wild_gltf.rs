@@ -247,6 +247,27 @@ fn wild_gltf_morph_targets_at_default_weights() {
 }
 
 #[test]
+fn wild_gltf_gpu_instancing() {
+    let (g, w) = load("instancing.gltf");
+    assert!(w.is_empty(), "{w:?}");
+    assert_eq!(triangles(&g), [1, 1]);
+    // World = node · T·R·S: the first instance is the triangle at z = −1;
+    // the second, scaled 2, turned 90° ((x, y) ↦ (−y, x)), moved 2 along x.
+    assert_positions(
+        &g,
+        0,
+        &[[0., 0., -1.], [1., 0., -1.], [0., 1., -1.]],
+        "instance 0",
+    );
+    assert_positions(
+        &g,
+        1,
+        &[[2., 0., -1.], [2., 2., -1.], [0., 0., -1.]],
+        "instance 1",
+    );
+}
+
+#[test]
 fn wild_gltf_points_and_lines_are_left_out() {
     let (g, w) = load("points-lines.gltf");
     assert_eq!(triangles(&g), [1]);
@@ -267,7 +288,7 @@ fn wild_gltf_points_and_lines_are_left_out() {
 /// Every file of the corpus, with what the binary must do: `Ok(warns)` for
 /// a file that renders (and whether it warns), `Err(word)` for one refused
 /// with `word` in its message.
-const CORPUS: [(&str, Result<bool, &str>); 16] = [
+const CORPUS: [(&str, Result<bool, &str>); 17] = [
     ("sparse.gltf", Ok(false)),
     ("float-integers.gltf", Ok(false)),
     ("extras.gltf", Ok(false)),
@@ -280,6 +301,7 @@ const CORPUS: [(&str, Result<bool, &str>); 16] = [
     ("draco-fallback.gltf", Ok(true)),
     ("skin.gltf", Ok(false)),
     ("morph.gltf", Ok(false)),
+    ("instancing.gltf", Ok(false)),
     ("points-lines.gltf", Ok(true)),
     ("draco.gltf", Err("KHR_draco_mesh_compression")),
     ("unknown-required.gltf", Err("EXT_imaginary_geometry")),

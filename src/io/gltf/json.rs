@@ -25,6 +25,7 @@ use std::path::Path;
 ///
 /// KHR_materials_specular is read for its factors (its textures are not).
 pub const IMPLEMENTED_EXTENSIONS: &[&str] = &[
+    "EXT_mesh_gpu_instancing",
     "EXT_meshopt_compression",
     "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
@@ -61,9 +62,6 @@ pub fn fix_for(extension: &str) -> String {
         "KHR_draco_mesh_compression" => "export the model again without Draco compression (in \
              Blender, leave Compression unchecked in the glTF exporter), or decode it with a \
              Draco-aware tool (glTF-Transform, glTF-Pipeline) and write it uncompressed"
-            .into(),
-        "EXT_mesh_gpu_instancing" => "write the instances out as plain nodes: export again \
-             without GPU instancing (for gltfpack, leave out -mi)"
             .into(),
         _ => format!(
             "convert the file to one that does not require {extension} (glTF-Transform or the \

@@ -221,7 +221,14 @@ impl<'a> Loader<'a> {
             .kind(ErrorKind::OutOfRange));
         }
         if let Some(mesh) = self.model.nodes.get(node.index()).and_then(|n| n.mesh) {
-            self.mesh(node.index(), mesh, world)?;
+            match self.instances(node.index())? {
+                None => self.mesh(node.index(), mesh, world)?,
+                Some(instances) => {
+                    for local in instances {
+                        self.mesh(node.index(), mesh, world * local)?;
+                    }
+                }
+            }
         }
         if let Some(light) = node.light() {
             self.out.lights.push(light_from(&light, world));
@@ -236,6 +243,70 @@ impl<'a> Loader<'a> {
         }
         self.depth -= 1;
         Ok(())
+    }
+
+    /// EXT_mesh_gpu_instancing: each instance's transform T·R·S, which the
+    /// node's world transform then places (the extension's order); `None`
+    /// for a node without it.
+    fn instances(&self, node: usize) -> Result<Option<Vec<Mat4>>, FileError> {
+        let Some(attributes) = self
+            .json
+            .get("nodes")
+            .and_then(|n| n.get(node))
+            .and_then(|n| n.get("extensions"))
+            .and_then(|e| e.get("EXT_mesh_gpu_instancing"))
+            .and_then(|e| e.get("attributes"))
+        else {
+            return Ok(None);
+        };
+        let reader = accessor::Reader {
+            path: self.path,
+            model: self.model,
+            buffers: self.buffers,
+        };
+        let read = |name: &str, shape: &str| -> Result<Option<Vec<f32>>, FileError> {
+            let Some(index) = attributes.get(name).and_then(serde_json::Value::as_u64) else {
+                return Ok(None);
+            };
+            let place = format!("nodes[{node}].extensions.EXT_mesh_gpu_instancing.{name}");
+            let f = reader.floats(index as usize, &place)?;
+            if f.shape.name != shape {
+                return Err(json::invalid(
+                    self.path,
+                    format!("{place} is {}, not {shape}", f.shape.name),
+                ));
+            }
+            Ok(Some(f.values))
+        };
+        let t = read("TRANSLATION", "VEC3")?;
+        let r = read("ROTATION", "VEC4")?;
+        let s = read("SCALE", "VEC3")?;
+        let counts = [(&t, 3), (&r, 4), (&s, 3)].map(|(v, n)| v.as_ref().map(|v| v.len() / n));
+        let Some(count) = counts.iter().flatten().copied().next() else {
+            return Ok(None);
+        };
+        if counts.iter().flatten().any(|&c| c != count) {
+            return Err(json::invalid(
+                self.path,
+                format!("nodes[{node}]: the EXT_mesh_gpu_instancing attributes differ in count"),
+            ));
+        }
+        fn at(v: &Option<Vec<f32>>, k: usize, n: usize) -> Option<&[f32]> {
+            v.as_ref().map(|v| &v[k * n..k * n + n])
+        }
+        Ok(Some(
+            (0..count)
+                .map(|k| {
+                    let t = at(&t, k, 3).map_or(Vec3::ZERO, Vec3::from_slice);
+                    let s = at(&s, k, 3).map_or(Vec3::ONE, Vec3::from_slice);
+                    // Quantized rotations are only nearly unit length.
+                    let r = at(&r, k, 4)
+                        .and_then(|q| glam::Vec4::from_slice(q).try_normalize())
+                        .map_or(glam::Quat::IDENTITY, glam::Quat::from_vec4);
+                    Mat4::from_scale_rotation_translation(s, r, t)
+                })
+                .collect(),
+        ))
     }
 
     /// Every node's world transform: its parents' transforms times its own,

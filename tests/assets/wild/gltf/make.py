@@ -376,6 +376,23 @@ def morph():
     write("morph.gltf", g.done())
 
 
+def instancing():
+    """EXT_mesh_gpu_instancing: two instances of a triangle, the second scaled
+    2, turned 90° about z (a normalized SHORT quaternion, KHR_mesh_quantization)
+    and moved 2 along x; the node then moves both to z = −1."""
+    g = triangle_file()
+    t = g.floats("VEC3", [(0, 0, 0), (2, 0, 0)])
+    q = round(math.sqrt(0.5) * 32767)
+    r = g.accessor("VEC4", I16, 2, g.view(struct.pack("<8h", 0, 0, 0, 32767, 0, 0, q, q)), normalized=True)
+    s = g.floats("VEC3", [(1, 1, 1), (2, 2, 2)])
+    g.doc["extensionsUsed"] = ["EXT_mesh_gpu_instancing", "KHR_mesh_quantization"]
+    g.doc["extensionsRequired"] = ["EXT_mesh_gpu_instancing"]
+    g.doc["nodes"][0]["translation"] = [0, 0, -1]
+    g.doc["nodes"][0]["extensions"] = {"EXT_mesh_gpu_instancing": {
+        "attributes": {"TRANSLATION": t, "ROTATION": r, "SCALE": s}}}
+    write("instancing.gltf", g.done())
+
+
 def points_lines():
     """Points, lines, a primitive without POSITION, and one triangle."""
     g = Gltf()
@@ -412,5 +429,6 @@ if __name__ == "__main__":
     draco_fallback()
     skin()
     morph()
+    instancing()
     points_lines()
     lines_only()
