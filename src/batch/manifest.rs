@@ -539,7 +539,7 @@ mod tests {
             kind("{\"scene\": \"a\", \"output\": \"a.jpg\"}"),
             (Some(1), K::OutputFormat(_))
         ));
-        let e = parse("{\"scene\": \"a\"}\n{\"scene\": \"b\", \"output\": \"./out/0.png\"}")
+        let e = parse("{\"scene\": \"a\"}\n{\"scene\": \"b\", \"output\": \"./0.png\"}")
             .unwrap()
             .check_outputs(Path::new("out"), false)
             .unwrap_err();

@@ -69,13 +69,14 @@ try {
   const page = context.pages()[0] || (await context.newPage());
   const errors = [];
   page.on("pageerror", (e) => errors.push(String(e)));
-  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  page.on("console", (m) => { if (m.type() === "error") errors.push(`${m.text()} (${m.location().url})`); });
   // Nothing but the server: any other request is a bug (no CDN, no network).
   const origin = new URL(url).origin;
+  const warnedOrigin = process.env.WARNED_URL ? new URL(process.env.WARNED_URL).origin : origin;
   const foreign = [];
   await page.route("**/*", (route) => {
     const u = route.request().url();
-    if (u.startsWith(origin) || u.startsWith("blob:") || u.startsWith("data:")) return route.continue();
+    if (u.startsWith(origin) || u.startsWith(warnedOrigin) || u.startsWith("blob:") || u.startsWith("data:")) return route.continue();
     foreign.push(u);
     return route.abort();
   });

@@ -21,6 +21,7 @@ mod serve;
 mod textures;
 mod trace;
 mod wild;
+mod wild_gltf;
 
 use glam::Vec3;
 use illume::NoProgress;

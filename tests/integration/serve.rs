@@ -644,7 +644,7 @@ fn warned_scene(name: &str) -> PathBuf {
     std::fs::write(
         &scene,
         format!(
-            "[image]\nwidth = 64\nheight = 48\n[camera]\neye = [0.0, 3.0, 4.0]\ntarget = [0.0, 0.5, 0.0]\n[[lights]]\nposition = [0.0, 4.0, 2.0]\nintensity = [1.0, 1.0, 1.0]\n[[objects]]\nmesh = {:?}\n",
+            "[image]\nwidth = 64\nheight = 48\n[camera]\neye = [0.0, 3.0, 4.0]\ntarget = [0.0, 0.5, 0.0]\n[[lights]]\nposition = [0.0, 4.0, 2.0]\nintensity = [1.0, 1.0, 1.0]\n[depth_cue]\nfront = 2.0\nback = 20.0\n[[objects]]\nmesh = {:?}\n",
             mesh.display().to_string()
         ),
     )
