@@ -70,12 +70,13 @@ try {
   const errors = [];
   page.on("pageerror", (e) => errors.push(String(e)));
   page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
-  // Nothing but the server: any other request is a bug (no CDN, no network).
-  const origin = new URL(url).origin;
+  // Nothing but the servers (this one, and WARNED_URL's below): any other
+  // request is a bug (no CDN, no network).
+  const origins = [url, process.env.WARNED_URL].filter(Boolean).map((u) => new URL(u).origin);
   const foreign = [];
   await page.route("**/*", (route) => {
     const u = route.request().url();
-    if (u.startsWith(origin) || u.startsWith("blob:") || u.startsWith("data:")) return route.continue();
+    if (origins.some((o) => u.startsWith(o)) || u.startsWith("blob:") || u.startsWith("data:")) return route.continue();
     foreign.push(u);
     return route.abort();
   });
