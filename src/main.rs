@@ -936,6 +936,7 @@ fn serve(args: ServeArgs) -> Result<()> {
         scene: args.scene,
         addr: std::net::SocketAddr::new(args.host, args.port),
         strict: STRICT.load(Ordering::Relaxed),
+        limits: illume::serve::Limits::from_env().map_err(anyhow::Error::msg)?,
     };
     let stop = illume::serve::run(&options, |addr, warnings| {
         use std::io::Write as _;

@@ -20,12 +20,20 @@ const state = {
   plotUrls: {},
 };
 
+// 429: the server has as many requests waiting as it allows (other pages or
+// scripts); this one is sent again after Retry-After, a few times.
 async function post(path, body) {
-  const response = await fetch(path, {
-    method: "POST",
-    headers: { "content-type": "application/json" },
-    body: JSON.stringify(body),
-  });
+  let response;
+  for (let attempt = 0; ; attempt++) {
+    response = await fetch(path, {
+      method: "POST",
+      headers: { "content-type": "application/json" },
+      body: JSON.stringify(body),
+    });
+    if (response.status !== 429 || attempt === 3) break;
+    const seconds = Number(response.headers.get("retry-after")) || 1;
+    await new Promise((resolve) => setTimeout(resolve, Math.min(seconds, 5) * 1000));
+  }
   if (!response.ok && response.status !== 204) {
     let message = `${response.status} ${response.statusText}`;
     try { message = (await response.json()).error || message; } catch { /* not JSON */ }
@@ -241,6 +249,11 @@ async function refreshPlots() {
     const imgs = document.querySelectorAll(`img[data-plot="${kind}"]`);
     const links = document.querySelectorAll(`a[data-plot="${kind}"]`);
     if (!imgs.length) continue;
+    // Without depth cueing there is no s_o(z) to plot (the server says 404).
+    if (kind === "depth-cue" && state.values["depth_cue.enabled"] === false) {
+      imgs.forEach((img) => { img.hidden = true; });
+      continue;
+    }
     try {
       const response = await post(`/api/plot/${kind}`, { values: state.values });
       const url = URL.createObjectURL(await response.blob());

@@ -123,7 +123,7 @@ pub fn mesh_scene(parts: Vec<MeshPart>, turntable: Turntable) -> Scene {
         };
         objects.push(Object {
             name: part.name,
-            shape: Shape::Mesh(part.mesh),
+            shape: Shape::Mesh(part.mesh.into()),
             material,
         });
     }

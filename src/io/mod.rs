@@ -32,7 +32,7 @@ pub use mesh_scene::{
 pub use obj::load_obj;
 pub use ply::load_ply;
 pub use scene_file::{
-    DEFAULT_SCENE, MeshLoader, load_scene, load_scene_with_meshes, parse_scene,
+    DEFAULT_SCENE, MAX_COEFFICIENT, MeshLoader, load_scene, load_scene_with_meshes, parse_scene,
     parse_scene_with_meshes, read_scene_from,
 };
 pub use texture::{MAX_TEXTURE_SIZE, decode_texture, load_texture};

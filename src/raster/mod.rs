@@ -188,7 +188,7 @@ fn run(
         let material = &scene.materials[object.material as usize];
         let shape = &object.shape;
         let mesh = match shape {
-            Shape::Mesh(m) => Cow::Borrowed(m),
+            Shape::Mesh(m) => Cow::Borrowed(&**m),
             &Shape::Sphere { center, radius } => {
                 let slices = slices.next().unwrap_or(12);
                 Cow::Owned(tessellate::sphere(center, radius, slices))

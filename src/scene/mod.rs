@@ -544,8 +544,9 @@ pub enum Shape {
         /// Unit normal (the front side).
         normal: Vec3,
     },
-    /// A triangle mesh.
-    Mesh(Mesh),
+    /// A triangle mesh, shared: cloning a scene (as `illume serve` does for
+    /// each request, with only its parameters changed) does not copy it.
+    Mesh(std::sync::Arc<Mesh>),
 }
 
 /// One drawable thing: a shape and its material.

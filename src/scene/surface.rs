@@ -330,7 +330,7 @@ mod tests {
             triangles: vec![[0, 1, 2]],
             ..Default::default()
         };
-        let shape = Shape::Mesh(mesh);
+        let shape = Shape::Mesh(mesh.into());
         let hit = ShapeHit::Triangle {
             index: 0,
             weights: Vec3::new(0.0, 1.0, 0.0),

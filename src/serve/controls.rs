@@ -8,7 +8,14 @@
 //! non-finite numbers are refused here, ranges by the scene file's own checks
 //! when the edited text is parsed. Objects (and so mesh paths) and the
 //! camera are never edited: a request cannot name a file.
+//!
+//! A slider never offers a value the loader refuses: where the scene file
+//! bounds a key ([`io::MAX_COEFFICIENT`], [`scene::MAX_SAMPLES`],
+//! [`scene::MAX_DEPTH`]), the slider ends at that bound (`Top::Limit`);
+//! elsewhere its end is only a convenience, moved up to make room for a
+//! larger value in the file (`Top::Soft`).
 
+use crate::{io, scene};
 use serde::Serialize;
 use serde_json::{Value as Json, json};
 use std::collections::BTreeMap;
@@ -16,6 +23,33 @@ use toml::{Table, Value as Toml};
 
 /// The largest samples-per-pixel count the server renders.
 pub const MAX_SERVE_SAMPLES: u32 = 16;
+/// The deepest mirror recursion the page offers.
+pub const MAX_SERVE_DEPTH: u32 = 16;
+const _: () =
+    assert!(MAX_SERVE_SAMPLES <= scene::MAX_SAMPLES && MAX_SERVE_DEPTH <= scene::MAX_DEPTH);
+
+/// The coefficients' bound, as a slider's end.
+const COEFFICIENT: Top = Top::Limit(io::MAX_COEFFICIENT as f64);
+
+/// A slider's upper end.
+#[derive(Clone, Copy, Debug)]
+enum Top {
+    /// The scene file's bound: the slider ends there.
+    Limit(f64),
+    /// An end for convenience (the file allows more): raised to make room
+    /// above a larger value.
+    Soft(f64),
+}
+
+impl Top {
+    /// The slider's end for a control whose value (or largest component) is `value`.
+    fn end(self, value: f64) -> f64 {
+        match self {
+            Top::Limit(max) => max,
+            Top::Soft(max) => room(max, value),
+        }
+    }
+}
 
 /// What kind of input a control is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -171,7 +205,7 @@ impl Builder {
         label: &str,
         value: f64,
         min: f64,
-        max: f64,
+        max: Top,
         step: f64,
     ) -> &mut Control {
         let c = self.push(
@@ -182,7 +216,7 @@ impl Builder {
             Target::Key(path.to_vec()),
         );
         c.min = Some(min);
-        c.max = Some(room(max, value));
+        c.max = Some(max.end(value));
         c.step = Some(step);
         c
     }
@@ -238,7 +272,7 @@ impl Builder {
         label: &str,
         value: [f64; 3],
         min: f64,
-        max: f64,
+        max: Top,
         step: f64,
     ) -> &mut Control {
         let big = value.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -250,7 +284,7 @@ impl Builder {
             Target::Key(path.to_vec()),
         );
         c.min = Some(if min < 0.0 { -room(-min, big) } else { min });
-        c.max = Some(room(max, big));
+        c.max = Some(max.end(big));
         c.step = Some(step);
         c
     }
@@ -263,7 +297,7 @@ impl Builder {
         path: &[Seg],
         label: &str,
         default: f64,
-        max: f64,
+        max: Top,
     ) -> &mut Control {
         match triple(v) {
             Some(rgb) => self.vec3(path, label, rgb, 0.0, max, 0.01),
@@ -341,9 +375,9 @@ impl Controls {
         b.integer(
             &[k("render"), k("max_depth")],
             "mirror depth (trace)",
-            depth.clamp(0, 16),
+            depth.clamp(0, MAX_SERVE_DEPTH as i64),
             0,
-            16,
+            MAX_SERVE_DEPTH as i64,
         );
         let bg = triple(get(t, &["image", "background"])).unwrap_or([0.0; 3]);
         b.color(&[k("image"), k("background")], "background", bg);
@@ -371,7 +405,7 @@ impl Controls {
                 &[k("ambient"), k("intensity")],
                 "I_a",
                 0.2,
-                1.0,
+                Top::Soft(1.0),
             );
         }
 
@@ -391,10 +425,22 @@ impl Controls {
         let front = cue_num("front", far * 0.1);
         let back = cue_num("back", far * 0.5);
         for (key, label, value, max, step) in [
-            ("front", "z_f (front)", front, far, 0.1),
-            ("back", "z_b (back)", back, far, 0.1),
-            ("front_scale", "s_f", cue_num("front_scale", 1.0), 1.0, 0.01),
-            ("back_scale", "s_b", cue_num("back_scale", 0.0), 1.0, 0.01),
+            ("front", "z_f (front)", front, Top::Soft(far), 0.1),
+            ("back", "z_b (back)", back, Top::Soft(far), 0.1),
+            (
+                "front_scale",
+                "s_f",
+                cue_num("front_scale", 1.0),
+                COEFFICIENT,
+                0.01,
+            ),
+            (
+                "back_scale",
+                "s_b",
+                cue_num("back_scale", 0.0),
+                COEFFICIENT,
+                0.01,
+            ),
         ] {
             b.number(&[k("depth_cue"), k(key)], label, value, 0.0, max, step)
                 .plot = Some("depth-cue");
@@ -418,7 +464,7 @@ impl Controls {
             Target::Steepness,
         );
         c.min = Some(0.5);
-        c.max = Some(room(40.0, steep));
+        c.max = Some(Top::Soft(40.0).end(steep));
         c.step = Some(0.5);
         c.plot = Some("depth-cue");
 
@@ -434,12 +480,32 @@ impl Controls {
             let directional = str_or(l.get("kind"), "point") == "directional";
             if directional {
                 let d = triple(l.get("direction")).unwrap_or([0.0, -1.0, 0.0]);
-                b.vec3(&path("direction"), "direction", d, -1.0, 1.0, 0.01);
+                b.vec3(
+                    &path("direction"),
+                    "direction",
+                    d,
+                    -1.0,
+                    Top::Soft(1.0),
+                    0.01,
+                );
             } else {
                 let p = triple(l.get("position")).unwrap_or([0.0; 3]);
-                b.vec3(&path("position"), "position", p, -10.0, 10.0, 0.05);
+                b.vec3(
+                    &path("position"),
+                    "position",
+                    p,
+                    -10.0,
+                    Top::Soft(10.0),
+                    0.05,
+                );
             }
-            b.coef(l.get("intensity"), &path("intensity"), "I_p", 1.0, 2.0);
+            b.coef(
+                l.get("intensity"),
+                &path("intensity"),
+                "I_p",
+                1.0,
+                Top::Soft(2.0),
+            );
             if directional {
                 continue;
             }
@@ -474,7 +540,7 @@ impl Controls {
                     Target::AttenuationCoef(i, name),
                 );
                 c.min = Some(0.0);
-                c.max = Some(room(max, value));
+                c.max = Some(Top::Soft(max).end(value));
                 c.step = Some(step);
                 c.plot = Some("attenuation");
             }
@@ -493,9 +559,9 @@ impl Controls {
                 "colour O_d",
                 triple(m.get("color")).unwrap_or([1.0; 3]),
             );
-            b.coef(m.get("ka"), &path("ka"), "k_a", 0.2, 1.0);
-            b.coef(m.get("kd"), &path("kd"), "k_d", 0.8, 1.0);
-            b.coef(m.get("ks"), &path("ks"), "k_s", 0.0, 1.0);
+            b.coef(m.get("ka"), &path("ka"), "k_a", 0.2, COEFFICIENT);
+            b.coef(m.get("kd"), &path("kd"), "k_d", 0.8, COEFFICIENT);
+            b.coef(m.get("ks"), &path("ks"), "k_s", 0.0, COEFFICIENT);
             let sc = triple(m.get("specular_color")).unwrap_or([1.0; 3]);
             b.color(&path("specular_color"), "specular colour", sc);
             b.number(
@@ -503,7 +569,7 @@ impl Controls {
                 "n (shininess)",
                 num(m.get("shininess")).unwrap_or(32.0),
                 0.0,
-                200.0,
+                Top::Soft(200.0),
                 1.0,
             );
             b.coef(
@@ -511,7 +577,7 @@ impl Controls {
                 &path("mirror"),
                 "k_r (mirror, trace)",
                 0.0,
-                1.0,
+                COEFFICIENT,
             );
         }
         Controls { base, list: b.list }
@@ -861,6 +927,104 @@ mod tests {
             )])),
         );
         assert_eq!(scene_text(&odd).parse::<Table>().unwrap(), odd);
+    }
+
+    /// Every slider's two ends, each written into the scene alone (with
+    /// what makes its key count: the depth cue on, the sigmoid curve, the
+    /// "safe" attenuation form), load. Where the loader relates two keys
+    /// rather than bounding one (front < back), the partner is moved aside.
+    #[test]
+    fn every_slider_end_loads() {
+        let rich = r#"
+[image]
+width = 64
+height = 48
+[ambient]
+intensity = [0.2, 0.2, 0.3]
+[depth_cue]
+front = 2.0
+back = 8.0
+front_scale = 0.9
+[[lights]]
+position = [1.0, 2.0, 3.0]
+intensity = [1.5, 1.0, 1.0]
+attenuation = { c1 = 1.0, c2 = 0.1, c3 = 0.01 }
+[[lights]]
+kind = "directional"
+direction = [0.0, -1.0, 0.0]
+intensity = 0.5
+[materials.a]
+ka = [0.3, 0.3, 0.4]
+kd = 0.8
+ks = [0.5, 0.5, 0.5]
+mirror = 0.9
+shininess = 300.0
+[[objects]]
+sphere = { center = [0.0, 0.0, 0.0], radius = 1.0 }
+material = "a"
+"#;
+        let mut checked = 0;
+        for text in [crate::io::DEFAULT_SCENE, rich] {
+            let c = Controls::from_toml(text.parse().unwrap());
+            let find = |id: &str| c.list.iter().find(|c| c.id == id);
+            for control in &c.list {
+                let (Some(min), Some(max)) = (control.min, control.max) else {
+                    continue;
+                };
+                for end in [min, max] {
+                    let value = match control.kind {
+                        Kind::Integer => json!(end as i64),
+                        Kind::Vec3 => json!([end, end, end]),
+                        _ => json!(end),
+                    };
+                    let mut values = serde_json::Map::new();
+                    values.insert(control.id.clone(), value);
+                    values.insert("depth_cue.enabled".into(), json!(true));
+                    if control.id == "depth_cue.steepness" {
+                        values.insert("depth_cue.curve".into(), json!("sigmoid"));
+                    }
+                    if let Some((form, _)) = control.id.rsplit_once('.')
+                        && form.ends_with(".attenuation")
+                    {
+                        values.insert(form.into(), json!("safe"));
+                    }
+                    let partner = |id: &str| find(id).and_then(|p| p.value.as_f64()).unwrap();
+                    if control.id == "depth_cue.front" {
+                        values.insert(
+                            "depth_cue.back".into(),
+                            json!(partner("depth_cue.back").max(end + 1.0)),
+                        );
+                    }
+                    if control.id == "depth_cue.back" {
+                        values.insert(
+                            "depth_cue.front".into(),
+                            json!(partner("depth_cue.front").min(end - 1.0)),
+                        );
+                    }
+                    let doc = c.apply(&values).unwrap();
+                    let edited = scene_text(&doc);
+                    if let Err(e) = crate::io::parse_scene(&edited, "edited".as_ref(), None) {
+                        panic!("{} = {end} (the slider's end) is refused: {e}", control.id);
+                    }
+                    checked += 1;
+                }
+            }
+            // The bounded ones end at the bound, whatever the file's value.
+            for id in [
+                "materials.a.kd",
+                "materials.gold.kd",
+                "depth_cue.front_scale",
+                "materials.a.mirror",
+            ] {
+                if let Some(control) = find(id) {
+                    assert_eq!(control.max, Some(1.0), "{id}");
+                }
+            }
+            if let Some(ka) = find("materials.a.ka") {
+                assert_eq!((ka.kind, ka.max), (Kind::Vec3, Some(1.0)));
+            }
+        }
+        assert!(checked > 60, "{checked} ends checked");
     }
 
     #[test]

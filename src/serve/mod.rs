@@ -5,9 +5,11 @@
 //! This module is thin on purpose. The page (`web/`, embedded) holds no model
 //! of its own: it sends the values of its controls, and every request turns
 //! them into the scene file's TOML ([`controls`]), parses that with the same
-//! loader as `illume render`, and calls the same functions the command line
-//! does ([`crate::render`], [`crate::explain()`], [`crate::plot`]). So the
-//! saved TOML renders, with `illume render`, exactly the image the page shows.
+//! loader as `illume render` (all but the camera and the objects, which no
+//! control edits and which come from the scene as loaded, [`Served::scene`]),
+//! and calls the same functions the command line does ([`crate::render`],
+//! [`crate::explain()`], [`crate::plot`]). So the saved TOML renders, with
+//! `illume render`, exactly the image the page shows.
 //!
 //! # Guarantees
 //!
@@ -15,29 +17,36 @@
 //!   scene names; no request carries a path (the objects, and so the mesh
 //!   paths, are not editable).
 //! - One render runs at a time; a client's newer request supersedes its older
-//!   one (the `lanes` module). Bodies are limited to [`MAX_BODY_BYTES`], images to
+//!   one, requests without a client share one lane, and at most
+//!   [`Limits::max_waiting`] requests wait at all: one more gets 429 (the
+//!   `lanes` module). Bodies are limited to [`MAX_BODY_BYTES`], images to
 //!   [`MAX_SERVE_SIZE`] pixels a side and [`MAX_SERVE_SAMPLES`] samples.
+//! - Connections are capped, and a client must send its request within the
+//!   [`Limits`]' timeouts (the `connections` module).
 //! - A malformed request gets a 4xx status and a one-line message.
+//! - The scene's meshes are loaded once and shared by every request's scene
+//!   ([`Served`]); a request holds only its parameters.
 
+mod connections;
 pub mod controls;
 mod lanes;
 
+pub use connections::{LIMITS_VAR, Limits};
 pub use controls::{Control, Controls, Kind, MAX_SERVE_SAMPLES};
 
-use crate::io::{self, FileError, MeshPart};
+use crate::io::{self, FileError};
 use crate::scene::{Aov, Scene};
 use axum::Router;
 use axum::extract::rejection::JsonRejection;
-use axum::extract::{DefaultBodyLimit, Path as UrlPath, State};
+use axum::extract::{Path as UrlPath, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use serde::Deserialize;
 use serde_json::{Value as Json, json};
-use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// The largest request body accepted.
@@ -74,8 +83,8 @@ pub enum Stop {
     Terminate,
 }
 
-/// The scene being served: its file, its TOML and controls, and a cache of
-/// the meshes it names.
+/// The scene being served: its file, its TOML and controls, and the scene
+/// as loaded, whose camera and objects every request's scene shares.
 pub struct Served {
     /// The scene file, or `None` for the embedded default scene.
     pub path: Option<PathBuf>,
@@ -85,7 +94,10 @@ pub struct Served {
     pub controls: Controls,
     /// What the loaders repaired in the scene's files (shown on the page).
     pub warnings: Vec<io::Warning>,
-    meshes: Mutex<HashMap<(PathBuf, u32, bool), (Vec<MeshPart>, Vec<io::Warning>)>>,
+    /// The scene as loaded. No control edits the camera or the objects, so
+    /// a request's scene takes them (and the materials the mesh files
+    /// bring) from here, the meshes shared, and parses only the rest.
+    base: Scene,
 }
 
 impl Served {
@@ -115,29 +127,24 @@ impl Served {
                 "fix the TOML syntax",
             )
         })?;
-        let served = Served {
-            path: path.map(Path::to_path_buf),
-            name,
-            controls: Controls::from_toml(table),
-            warnings: Vec::new(),
-            meshes: Mutex::new(HashMap::new()),
-        };
-        // The scene as it loads, to refuse it now rather than on every request.
-        let scene = match path {
+        // The scene as `illume render` loads it, refused now (with the
+        // file's own lines) rather than on every request.
+        let base = match path {
             Some(p) => io::load_scene(p)?,
-            None => served
-                .scene(&Default::default())
-                .map_err(ServeError::Unsupported)?,
+            None => io::parse_scene(&text, &display, None)?,
         };
-        let (w, h) = (scene.image.width, scene.image.height);
+        let (w, h) = (base.image.width, base.image.height);
         if w > MAX_SERVE_SIZE || h > MAX_SERVE_SIZE {
             return Err(ServeError::Unsupported(format!(
                 "the image is {w} × {h}; the server renders at most {MAX_SERVE_SIZE} × {MAX_SERVE_SIZE}\n  fix: make [image] width and height smaller"
             )));
         }
         let served = Served {
-            warnings: scene.warnings,
-            ..served
+            path: path.map(Path::to_path_buf),
+            name,
+            controls: Controls::from_toml(table),
+            warnings: base.warnings.clone(),
+            base,
         };
         served
             .scene(&Default::default())
@@ -151,49 +158,40 @@ impl Served {
         Ok(controls::scene_text(&doc))
     }
 
-    /// The edited scene, parsed from [`Served::toml`]'s text as `illume render` would.
+    /// The edited scene: the scene [`Served::toml`]'s text loads as with
+    /// `illume render`. Its parameters (every table but `[camera]` and
+    /// `[[objects]]`, which no control edits) are parsed by the same loader;
+    /// the camera, the objects and the materials the mesh files bring are
+    /// the loaded scene's, its meshes shared rather than copied.
     pub fn scene(&self, values: &serde_json::Map<String, Json>) -> Result<Scene, String> {
-        let text = self.toml(values)?;
-        self.parse(&text)
-    }
-
-    fn parse(&self, text: &str) -> Result<Scene, String> {
+        let mut doc = self.controls.apply(values)?;
+        doc.remove("camera");
+        doc.remove("objects");
+        let text = controls::scene_text(&doc);
         let name = Path::new("edited scene");
-        let scene = match &self.path {
-            Some(path) => {
-                let dir = path.parent().unwrap_or(Path::new(""));
-                let loader = |p: &Path, crease: f32, materials: bool, warnings: &io::Warnings| {
-                    let key = (p.to_path_buf(), crease.to_bits(), materials);
-                    if let Some((parts, said)) = self.lock_meshes().get(&key) {
-                        warnings.extend(said.iter().cloned());
-                        return Ok(parts.clone());
-                    }
-                    let mine = io::Warnings::new();
-                    let parts = io::load_mesh(p, crease, materials, &mine)?;
-                    let said = mine.take();
-                    warnings.extend(said.iter().cloned());
-                    self.lock_meshes().insert(key, (parts.clone(), said));
-                    Ok(parts)
-                };
-                io::parse_scene_with_meshes(text, name, dir, &loader)
-            }
-            None => io::parse_scene(text, name, None),
-        }
-        .map_err(|e| e.to_string().replace("edited scene: ", ""))?;
+        let dir = self
+            .path
+            .as_deref()
+            .map(|p| p.parent().unwrap_or(Path::new("")));
+        let mut scene = io::parse_scene(&text, name, dir)
+            .map_err(|e| e.to_string().replace("edited scene: ", ""))?;
         let (w, h) = (scene.image.width, scene.image.height);
         if w > MAX_SERVE_SIZE || h > MAX_SERVE_SIZE || scene.image.samples > MAX_SERVE_SAMPLES {
             return Err(format!(
                 "the server renders at most {MAX_SERVE_SIZE} × {MAX_SERVE_SIZE} pixels and {MAX_SERVE_SAMPLES} samples"
             ));
         }
+        // The scene file's own materials come first, the mesh files' after
+        // them (io::scene_file::objects); no control adds or removes one.
+        debug_assert!(scene.materials.len() <= self.base.materials.len());
+        let from_meshes = self.base.materials.get(scene.materials.len()..);
+        scene
+            .materials
+            .extend(from_meshes.unwrap_or_default().iter().cloned());
+        scene.camera = self.base.camera.clone();
+        scene.objects = self.base.objects.clone();
+        scene.warnings = self.base.warnings.clone();
         Ok(scene)
-    }
-
-    fn lock_meshes(
-        &self,
-    ) -> std::sync::MutexGuard<'_, HashMap<(PathBuf, u32, bool), (Vec<MeshPart>, Vec<io::Warning>)>>
-    {
-        self.meshes.lock().unwrap_or_else(|e| e.into_inner())
     }
 }
 
@@ -231,7 +229,7 @@ fn body<T>(json: Result<axum::Json<T>, JsonRejection>) -> Result<T, Refusal> {
 }
 
 /// The router of every endpoint, for [`run`] and for tests.
-fn router(app: Shared) -> Router {
+fn router(app: Shared, limits: Limits) -> Router {
     Router::new()
         .route(
             "/",
@@ -251,7 +249,10 @@ fn router(app: Shared) -> Router {
         .route("/api/plot/{kind}", post(plot))
         .route("/api/scene.toml", post(save_toml))
         .fallback(|| async { Refusal(StatusCode::NOT_FOUND, "no such page".into()) })
-        .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
+        .layer(axum::middleware::from_fn_with_state(
+            limits,
+            connections::read_body,
+        ))
         .with_state(app)
 }
 
@@ -357,11 +358,20 @@ async fn blocking<T: Send + 'static>(
     })
 }
 
-fn busy() -> Refusal {
-    Refusal(
-        StatusCode::SERVICE_UNAVAILABLE,
-        "the server is stopping".into(),
+/// 429 with `Retry-After`: [`Limits::max_waiting`] requests wait already.
+fn too_many(app: &App) -> Response {
+    let mut response = Refusal(
+        StatusCode::TOO_MANY_REQUESTS,
+        format!(
+            "the server is busy: {} requests are waiting for a render already; try again in a second, or send one request at a time",
+            app.lanes.max_waiting()
+        ),
     )
+    .into_response();
+    response
+        .headers_mut()
+        .insert(header::RETRY_AFTER, HeaderValue::from_static("1"));
+    response
 }
 
 /// The scene reduced for a preview: about [`PREVIEW_PIXELS`], one sample.
@@ -430,17 +440,23 @@ async fn render(
         )
             .into_response()
     };
-    let Some(mut ticket) = app.lanes.enter(&req.client, req.generation) else {
-        return Ok(stale());
+    let refused = |why| match why {
+        lanes::Refused::Superseded => stale(),
+        lanes::Refused::Full => too_many(&app),
     };
-    let Some(permit) = app.lanes.wait(&mut ticket).await else {
-        return Ok(stale());
+    let mut ticket = match app.lanes.enter(&req.client, req.generation) {
+        Ok(ticket) => ticket,
+        Err(why) => return Ok(refused(why)),
+    };
+    let permit = match ticket.wait().await {
+        Ok(permit) => permit,
+        Err(why) => return Ok(refused(why)),
     };
     let (w, h) = (scene.image.width, scene.image.height);
     let t = Instant::now();
     let png = blocking(permit, move || render_png(&scene, aov)).await?;
     let ms = t.elapsed().as_secs_f64() * 1000.0;
-    if ticket.is_stale() {
+    if ticket.drops_result() {
         return Ok(stale());
     }
     let png = png.map_err(|e| Refusal(StatusCode::INTERNAL_SERVER_ERROR, e.to_string()))?;
@@ -472,7 +488,10 @@ async fn explain(
 ) -> Result<Response, Refusal> {
     let req = body(req)?;
     let scene = edited(&app, &req.values)?;
-    let permit = app.lanes.wait_any().await.ok_or_else(busy)?;
+    let permit = match app.lanes.wait_any().await {
+        Ok(permit) => permit,
+        Err(_) => return Ok(too_many(&app)),
+    };
     let out = blocking(permit, move || {
         crate::explain(&scene, req.x, req.y)
             .map(|e| json!({ "explanation": e.to_json(&scene), "text": e.to_text(&scene) }))
@@ -509,8 +528,8 @@ async fn save_toml(
 ) -> Result<Response, Refusal> {
     let req = body(req)?;
     let text = app.served.toml(&req.values).map_err(bad)?;
-    // Parsed once more, so that a scene that would not load is never saved.
-    app.served.parse(&text).map_err(bad)?;
+    // Loaded too, so that a scene that would not load is never saved.
+    app.served.scene(&req.values).map_err(bad)?;
     let stem = app
         .served
         .path
@@ -553,6 +572,8 @@ pub struct Options {
     pub addr: SocketAddr,
     /// Refuse a scene whose files have warnings (`--strict`).
     pub strict: bool,
+    /// Timeouts, the connection cap and the bound on waiting requests.
+    pub limits: Limits,
 }
 
 /// Serves until Ctrl-C or SIGTERM; `on_ready` gets the bound address (the
@@ -568,9 +589,10 @@ pub fn run(
     {
         return Err(ServeError::Scene(FileError::from(first)));
     }
+    let limits = options.limits;
     let app = Arc::new(App {
         served,
-        lanes: lanes::Lanes::default(),
+        lanes: lanes::Lanes::new(limits.max_waiting),
     });
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -586,9 +608,7 @@ pub fn run(
         let signal = async move {
             let _ = tx.send(signals.wait().await);
         };
-        axum::serve(listener, router(app))
-            .with_graceful_shutdown(signal)
-            .await?;
+        connections::serve(listener, router(app, limits), limits, signal).await?;
         Ok(rx.await.unwrap_or(Stop::Interrupt))
     })
 }
@@ -632,5 +652,65 @@ impl Signals {
             let _ = tokio::signal::ctrl_c().await;
             Stop::Interrupt
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Shape;
+
+    fn meshes(scene: &Scene) -> Vec<&Arc<crate::scene::Mesh>> {
+        scene
+            .objects
+            .iter()
+            .filter_map(|o| match &o.shape {
+                Shape::Mesh(m) => Some(m),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// A request's scene is the scene its TOML loads as, with the loaded
+    /// meshes shared rather than copied.
+    #[test]
+    fn requests_share_the_meshes_and_load_as_their_toml() {
+        let served = Served::load(None).unwrap();
+        let values: serde_json::Map<String, Json> = serde_json::from_str(
+            r#"{"materials.gold.ks": 0.3, "lights.0.position": [1.0, 2.0, 3.0],
+                "depth_cue.curve": "smoothstep", "image.samples": 2}"#,
+        )
+        .unwrap();
+        let a = served.scene(&values).unwrap();
+        let b = served.scene(&Default::default()).unwrap();
+        let (ma, mb) = (meshes(&a), meshes(&b));
+        assert!(!ma.is_empty());
+        assert!(ma.iter().zip(&mb).all(|(x, y)| Arc::ptr_eq(x, y)));
+        let base = meshes(&served.base);
+        assert!(ma.iter().zip(&base).all(|(x, y)| Arc::ptr_eq(x, y)));
+
+        let full = io::parse_scene(&served.toml(&values).unwrap(), Path::new("t"), None).unwrap();
+        assert_eq!(a.image, full.image);
+        assert_eq!(a.camera, full.camera);
+        assert_eq!(a.render, full.render);
+        assert_eq!(a.lights, full.lights);
+        assert_eq!(a.depth_cue, full.depth_cue);
+        assert_eq!(a.materials, full.materials);
+        assert_eq!(a.objects.len(), full.objects.len());
+        for (x, y) in a.objects.iter().zip(&full.objects) {
+            assert_eq!((&x.name, x.material), (&y.name, y.material));
+            match (&x.shape, &y.shape) {
+                (Shape::Mesh(m), Shape::Mesh(n)) => {
+                    assert_eq!(m.positions, n.positions);
+                    assert_eq!(m.normals, n.normals);
+                    assert_eq!(m.triangles, n.triangles);
+                }
+                (Shape::Mesh(_), _) | (_, Shape::Mesh(_)) => panic!("{} changed kind", x.name),
+                _ => assert_eq!(format!("{:?}", x.shape), format!("{:?}", y.shape)),
+            }
+        }
+        let bad: serde_json::Map<String, Json> =
+            serde_json::from_str(r#"{"materials.gold.kd": 1.5}"#).unwrap();
+        assert!(served.scene(&bad).unwrap_err().contains("above 1"));
     }
 }

@@ -1267,7 +1267,7 @@ mod tests {
                 .into_iter()
                 .map(|m| Object {
                     name: "m".into(),
-                    shape: Shape::Mesh(m),
+                    shape: Shape::Mesh(m.into()),
                     material: 0,
                 })
                 .collect(),

@@ -121,7 +121,7 @@ pub fn add_mesh(scene: &mut Scene, mesh: Mesh, material: &str) {
         .expect("material exists") as u32;
     scene.objects.push(Object {
         name: "test mesh".into(),
-        shape: Shape::Mesh(mesh),
+        shape: Shape::Mesh(mesh.into()),
         material: id,
     });
 }

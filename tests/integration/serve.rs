@@ -1,8 +1,11 @@
 //! `illume serve`: the real binary on a free port, every endpoint and every
 //! refusal over HTTP, the saved scene rendering bit for bit as the server's
-//! image, a clean stop, and the page in headless Chromium (tests/browser).
+//! image, a clean stop, the limits (waiting requests, slow and half-closed
+//! clients, the connection cap), and the page in headless Chromium
+//! (tests/browser).
 
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{Shutdown, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -16,6 +19,11 @@ struct Server {
 
 impl Server {
     fn start(scene: Option<&Path>, extra: &[&str]) -> Server {
+        Server::start_with_limits(scene, extra, "")
+    }
+
+    /// A server with `ILLUME_SERVE_LIMITS` set to `limits` (short timeouts).
+    fn start_with_limits(scene: Option<&Path>, extra: &[&str], limits: &str) -> Server {
         // One log per server: tests run in parallel.
         static SERVERS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         let n = SERVERS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -27,6 +35,11 @@ impl Server {
             cmd.arg(s);
         }
         cmd.args(["--port", "0"]).args(extra);
+        if limits.is_empty() {
+            cmd.env_remove("ILLUME_SERVE_LIMITS");
+        } else {
+            cmd.env("ILLUME_SERVE_LIMITS", limits);
+        }
         let mut child = cmd
             .stdout(Stdio::piped())
             .stderr(std::fs::File::create(&stderr).unwrap())
@@ -51,6 +64,14 @@ impl Server {
 
     fn at(&self, path: &str) -> String {
         format!("{}{}", self.url, path.trim_start_matches('/'))
+    }
+
+    /// `host:port`, for raw connections.
+    fn addr(&self) -> String {
+        self.url
+            .trim_start_matches("http://")
+            .trim_end_matches('/')
+            .to_string()
     }
 }
 
@@ -204,6 +225,17 @@ fn serve_answers_every_endpoint() {
             .iter()
             .any(|i| i == "diffuse")
     );
+    // The sliders of keys the loader bounds by 1 end at 1 (k_d is 0.8 in the
+    // file, s_f 1.0: room above them would offer values the loader refuses).
+    for c in info["controls"].as_array().unwrap() {
+        let id = c["id"].as_str().unwrap();
+        let bounded = id.starts_with("materials.")
+            && ["ka", "kd", "ks", "mirror"].iter().any(|k| id.ends_with(k))
+            || id.ends_with("_scale");
+        if bounded {
+            assert_eq!(c["max"].as_f64(), Some(1.0), "{c}");
+        }
+    }
 
     let full = post(&s, "/api/render", r#"{"client": "t", "generation": 1}"#);
     assert_eq!(full.status, 200, "{}", full.text());
@@ -633,6 +665,339 @@ fn serve_stops_cleanly_and_warns_off_loopback() {
     assert!(String::from_utf8_lossy(&missing.stderr).contains("no/such/scene.toml"));
 }
 
+/// Requests as a script sends them from the README (no `client`, no
+/// `generation`), many at once: each is answered (200, 204 superseded, or 429
+/// with Retry-After) within a bound of a few renders, never queued behind
+/// all the others; then requests of many clients at once: at most
+/// [max_waiting] wait, the rest get 429 at once.
+#[test]
+fn serve_bounds_requests_without_lane_fields() {
+    let s = Server::start(None, &[]);
+    let one = post(&s, "/api/render", r#"{"preview": true}"#);
+    assert_eq!(one.status, 200, "{}", one.text());
+    let render_ms: f64 = one.header("x-render-ms").unwrap().parse().unwrap();
+    // One rendering and 8 waiting at most: no answer takes longer than that
+    // many renders (and the time to start 16 clients on a busy machine).
+    let bound = Duration::from_secs_f64(render_ms / 1000.0 * 12.0 + 3.0);
+    let url = s.at("/api/render");
+    let send = |url: &str, body: &str| {
+        let t = Instant::now();
+        let r = reply(
+            agent()
+                .post(url)
+                .header("content-type", "application/json")
+                .send(body),
+        );
+        (r, t.elapsed())
+    };
+    let threads: Vec<_> = (0..16u64)
+        .map(|t| {
+            let url = url.clone();
+            std::thread::spawn(move || {
+                let mut seed = t * 7919 + 1;
+                (0..5)
+                    .map(|_| {
+                        seed = seed
+                            .wrapping_mul(6364136223846793005)
+                            .wrapping_add(1442695040888963407);
+                        let ks = (seed >> 33) as f64 / (1u64 << 31) as f64;
+                        let light = (seed >> 20 & 0xff) as f64 / 32.0 - 4.0;
+                        let body = format!(
+                            r#"{{"preview": true, "values": {{"materials.gold.ks": {ks:.4}, "lights.0.position": [{light}, 4.0, 3.0]}}}}"#
+                        );
+                        send(&url, &body)
+                    })
+                    .collect::<Vec<_>>()
+            })
+        })
+        .collect();
+    // Meanwhile the server answers what does not render at once.
+    std::thread::sleep(Duration::from_millis(50));
+    let t = Instant::now();
+    assert_eq!(get(&s, "/api/scene").status, 200);
+    let info_time = t.elapsed();
+    let results: Vec<(Reply, Duration)> = threads
+        .into_iter()
+        .flat_map(|h| h.join().unwrap())
+        .collect();
+    let count = |status: u16| results.iter().filter(|(r, _)| r.status == status).count();
+    let slowest = results.iter().map(|(_, d)| *d).max().unwrap();
+    eprintln!(
+        "80 requests without lane fields: {} rendered, {} superseded, {} refused; slowest {:.2} s (bound {:.2} s; one preview {render_ms} ms); /api/scene meanwhile {:.0} ms",
+        count(200),
+        count(204),
+        count(429),
+        slowest.as_secs_f64(),
+        bound.as_secs_f64(),
+        info_time.as_secs_f64() * 1000.0
+    );
+    assert_eq!(
+        count(200) + count(204) + count(429),
+        80,
+        "only 200, 204, 429"
+    );
+    assert!(
+        count(200) >= 1 && count(204) >= 1,
+        "some rendered, some superseded"
+    );
+    assert!(slowest < bound, "{slowest:?} ≥ {bound:?}: a request queued");
+    assert!(
+        info_time < Duration::from_secs(2),
+        "responsive: {info_time:?}"
+    );
+    for (r, _) in &results {
+        match r.status {
+            200 => assert_eq!(r.kind, "image/png"),
+            204 => assert_eq!(r.header("x-stale"), Some("1")),
+            _ => {}
+        }
+    }
+
+    // Sixteen clients at once: 1 renders, 8 wait, the rest are refused.
+    let barrier = std::sync::Arc::new(std::sync::Barrier::new(16));
+    let threads: Vec<_> = (0..16)
+        .map(|t| {
+            let (url, barrier) = (url.clone(), barrier.clone());
+            std::thread::spawn(move || {
+                let body =
+                    format!(r#"{{"client": "script{t}", "generation": 1, "preview": true}}"#);
+                barrier.wait();
+                send(&url, &body)
+            })
+        })
+        .collect();
+    let results: Vec<(Reply, Duration)> = threads.into_iter().map(|h| h.join().unwrap()).collect();
+    let count = |status: u16| results.iter().filter(|(r, _)| r.status == status).count();
+    eprintln!(
+        "16 clients at once: {} rendered, {} refused",
+        count(200),
+        count(429)
+    );
+    assert_eq!(count(200) + count(429), 16, "only 200 and 429");
+    assert!(
+        count(200) >= 1 && count(429) >= 1,
+        "some rendered, some refused"
+    );
+    for (r, d) in &results {
+        assert!(*d < bound, "{d:?}");
+        if r.status == 429 {
+            assert_eq!(r.header("retry-after"), Some("1"));
+            assert!(
+                r.json()["error"].as_str().unwrap().contains("busy"),
+                "{}",
+                r.text()
+            );
+        }
+    }
+    // And it serves on.
+    let after = post(
+        &s,
+        "/api/render",
+        r#"{"client": "after", "generation": 1, "preview": true}"#,
+    );
+    assert_eq!(after.status, 200);
+}
+
+/// One HTTP/1.1 response read off a raw connection: its head and body (by
+/// Content-Length); `None` if the connection closed or nothing came in time.
+fn raw_response(c: &mut TcpStream) -> Option<(String, Vec<u8>)> {
+    let mut data = Vec::new();
+    let mut buf = [0u8; 4096];
+    let end = loop {
+        if let Some(i) = data.windows(4).position(|w| w == b"\r\n\r\n") {
+            break i + 4;
+        }
+        match c.read(&mut buf) {
+            Ok(0) | Err(_) => return None,
+            Ok(n) => data.extend_from_slice(&buf[..n]),
+        }
+    };
+    let head = String::from_utf8_lossy(&data[..end]).into_owned();
+    let length: usize = head
+        .lines()
+        .find_map(|l| {
+            let (k, v) = l.split_once(':')?;
+            k.eq_ignore_ascii_case("content-length")
+                .then(|| v.trim().parse().ok())?
+        })
+        .unwrap_or(0);
+    while data.len() < end + length {
+        match c.read(&mut buf) {
+            Ok(0) | Err(_) => return None,
+            Ok(n) => data.extend_from_slice(&buf[..n]),
+        }
+    }
+    Some((head, data[end..end + length].to_vec()))
+}
+
+fn would_block(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+    )
+}
+
+/// A client that sends its headers a byte at a time, or fewer body bytes
+/// than its Content-Length, is dropped after the timeout (here 1 s); one
+/// that half-closes after a full request (`nc -N`) gets its answer.
+#[test]
+fn serve_drops_slow_clients_and_answers_half_closed_ones() {
+    let s = Server::start_with_limits(None, &[], "header_ms=1000,body_ms=1000");
+    let timeout = Duration::from_secs(1);
+    let slack = Duration::from_secs(2);
+
+    // Slow loris: a header byte every 0.4 s, for at most 8 s.
+    let mut c = TcpStream::connect(s.addr()).unwrap();
+    c.set_read_timeout(Some(Duration::from_millis(400)))
+        .unwrap();
+    c.write_all(b"POST /api/render HTTP/1.1\r\nHost: x\r\nX-Slow: ")
+        .unwrap();
+    let t = Instant::now();
+    let mut answer = Vec::new();
+    let dropped = loop {
+        if t.elapsed() > Duration::from_secs(8) {
+            break None;
+        }
+        if c.write_all(b"x").is_err() {
+            break Some(t.elapsed());
+        }
+        let mut buf = [0u8; 1024];
+        match c.read(&mut buf) {
+            Ok(0) => break Some(t.elapsed()),
+            Ok(n) => answer.extend_from_slice(&buf[..n]),
+            Err(e) if would_block(&e) => {}
+            Err(_) => break Some(t.elapsed()),
+        }
+    };
+    let dropped = dropped.expect("the slow client is dropped");
+    eprintln!(
+        "slow headers dropped after {:.2} s: {:?}",
+        dropped.as_secs_f64(),
+        String::from_utf8_lossy(&answer).lines().next()
+    );
+    assert!(dropped < timeout + slack, "{dropped:?}");
+    if !answer.is_empty() {
+        assert!(
+            answer.starts_with(b"HTTP/1.1 408"),
+            "{}",
+            String::from_utf8_lossy(&answer)
+        );
+    }
+
+    // A Content-Length larger than the body: 408 and closed.
+    let mut c = TcpStream::connect(s.addr()).unwrap();
+    c.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    c.write_all(b"POST /api/render HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{\"values\": ")
+        .unwrap();
+    let t = Instant::now();
+    let mut answer = Vec::new();
+    let closed = c.read_to_end(&mut answer);
+    let took = t.elapsed();
+    let text = String::from_utf8_lossy(&answer);
+    eprintln!(
+        "short body answered after {:.2} s: {:?}",
+        took.as_secs_f64(),
+        text.lines().next()
+    );
+    assert!(
+        closed.is_ok(),
+        "the server closed the connection: {closed:?}"
+    );
+    assert!(took < timeout + slack, "{took:?}");
+    assert!(text.starts_with("HTTP/1.1 408"), "{text}");
+    assert!(text.contains("did not arrive within 1.0 s"), "{text}");
+
+    // Half-closed after the request: the answer still comes.
+    for (request, status, kind) in [
+        (
+            format!(
+                "POST /api/render HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{}",
+                r#"{"preview": true}"#.len(),
+                r#"{"preview": true}"#
+            ),
+            "HTTP/1.1 200",
+            "image/png",
+        ),
+        (
+            "GET /api/scene HTTP/1.1\r\nHost: x\r\n\r\n".to_string(),
+            "HTTP/1.1 200",
+            "application/json",
+        ),
+    ] {
+        let mut c = TcpStream::connect(s.addr()).unwrap();
+        c.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+        c.write_all(request.as_bytes()).unwrap();
+        c.shutdown(Shutdown::Write).unwrap();
+        let mut answer = Vec::new();
+        c.read_to_end(&mut answer).expect("answered, then closed");
+        let text = String::from_utf8_lossy(&answer);
+        assert!(text.starts_with(status), "{request}: {text}");
+        assert!(
+            text.to_ascii_lowercase()
+                .contains(&format!("content-type: {kind}")),
+            "{text}"
+        );
+    }
+    // The others were not disturbed.
+    assert_eq!(get(&s, "/api/scene").status, 200);
+}
+
+/// With a cap of 2 connections, a third waits until one of them closes;
+/// the two open ones are served meanwhile.
+#[test]
+fn serve_caps_open_connections() {
+    let s = Server::start_with_limits(None, &[], "connections=2,header_ms=10000");
+    let request = |close: bool| {
+        format!(
+            "GET /api/scene HTTP/1.1\r\nHost: x\r\n{}\r\n",
+            if close { "Connection: close\r\n" } else { "" }
+        )
+    };
+    let mut a = TcpStream::connect(s.addr()).unwrap();
+    let mut b = TcpStream::connect(s.addr()).unwrap();
+    for c in [&mut a, &mut b] {
+        c.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    }
+    // Both accepted, and so served at once.
+    a.write_all(request(false).as_bytes()).unwrap();
+    let (head, _) = raw_response(&mut a).expect("the first connection is served");
+    assert!(head.starts_with("HTTP/1.1 200"), "{head}");
+
+    let mut third = TcpStream::connect(s.addr()).unwrap();
+    third.write_all(request(true).as_bytes()).unwrap();
+    third
+        .set_read_timeout(Some(Duration::from_millis(800)))
+        .unwrap();
+    let mut buf = [0u8; 64];
+    match third.read(&mut buf) {
+        Err(e) if would_block(&e) => {}
+        other => panic!("the third connection was served beside two open ones: {other:?}"),
+    }
+    // The open ones are not disturbed: each is served, keep-alive.
+    a.write_all(request(false).as_bytes()).unwrap();
+    let (head, body) = raw_response(&mut a).expect("still served");
+    assert!(
+        head.starts_with("HTTP/1.1 200") && body.starts_with(b"{"),
+        "{head}"
+    );
+    b.write_all(request(true).as_bytes()).unwrap();
+    let (head, _) = raw_response(&mut b).expect("the second connection is served");
+    assert!(head.starts_with("HTTP/1.1 200"), "{head}");
+    // b closed: the third is accepted and answered.
+    let t = Instant::now();
+    third
+        .set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    let (head, _) = raw_response(&mut third).expect("the third is served once b closes");
+    assert!(head.starts_with("HTTP/1.1 200"), "{head}");
+    eprintln!(
+        "the third connection was answered {:.0} ms after the second closed",
+        t.elapsed().as_secs_f64() * 1000.0
+    );
+    assert!(t.elapsed() < Duration::from_secs(3));
+    drop(a);
+}
+
 /// The page in Debian's Chromium (tests/browser/e2e.mjs): skipped, saying
 /// so, only when chromium, node or playwright-core is missing (`.ci/run`
 /// installs them).
@@ -665,10 +1030,16 @@ fn serve_shows_the_warnings_of_the_scenes_files() {
     let text = warnings[0]["text"].as_str().unwrap();
     assert!(text.contains("cornell-light.mtl:7: Ka 20 20 20"), "{text}");
     let log = std::fs::read_to_string(&s.stderr).unwrap();
-    assert!(log.contains("warning: ") && log.contains("cornell-light.mtl:7:"), "{log}");
+    assert!(
+        log.contains("warning: ") && log.contains("cornell-light.mtl:7:"),
+        "{log}"
+    );
     // The default scene has none.
     let plain = Server::start(None, &[]);
-    assert_eq!(get(&plain, "/api/scene").json()["warnings"], serde_json::json!([]));
+    assert_eq!(
+        get(&plain, "/api/scene").json()["warnings"],
+        serde_json::json!([])
+    );
     // --strict refuses to serve it.
     let out = Command::new(env!("CARGO_BIN_EXE_illume"))
         .args(["--strict", "serve"])
@@ -678,7 +1049,10 @@ fn serve_shows_the_warnings_of_the_scenes_files() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("cornell-light.mtl:7:") && stderr.contains("--strict"), "{stderr}");
+    assert!(
+        stderr.contains("cornell-light.mtl:7:") && stderr.contains("--strict"),
+        "{stderr}"
+    );
 }
 
 #[test]

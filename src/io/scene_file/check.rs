@@ -8,6 +8,13 @@ use glam::Vec3;
 use std::ops::Range;
 use std::path::Path;
 
+/// The largest value of a coefficient the scene file bounds by 1: k_a,
+/// k_d, k_s and k_r (`ka`, `kd`, `ks`, `mirror`), a material's `color` and
+/// `specular_color`, and the depth cue's `front_scale` and `back_scale`; each
+/// lies in [0, MAX_COEFFICIENT]. The builders check them against it, and
+/// `illume serve`'s sliders for them end at it.
+pub const MAX_COEFFICIENT: f32 = 1.0;
+
 pub(super) struct Ctx<'a> {
     pub(super) text: &'a str,
     pub(super) path: &'a Path,
@@ -127,12 +134,12 @@ impl Ctx<'_> {
 
     pub(super) fn unit(&self, v: &S<f32>, what: &str) -> Result<f32, FileError> {
         let x = *v.get_ref();
-        if !(0.0..=1.0).contains(&x) {
+        if !(0.0..=MAX_COEFFICIENT).contains(&x) {
             return Err(self.err(
                 ErrorKind::OutOfRange,
                 &v.span(),
-                format!("{what} must lie in [0, 1], not {x}"),
-                format!("give {what} a value between 0 and 1"),
+                format!("{what} must lie in [0, {MAX_COEFFICIENT}], not {x}"),
+                format!("give {what} a value between 0 and {MAX_COEFFICIENT}"),
             ));
         }
         Ok(x)

@@ -1,7 +1,7 @@
 //! The `[materials.NAME]` tables.
 
 use super::MeshSource;
-use super::check::Ctx;
+use super::check::{Ctx, MAX_COEFFICIENT};
 use super::raw::{RawCoef, RawMaterial, RawWrap, S};
 use crate::io::{ErrorKind, FileError, load_texture};
 use crate::math::Rgb;
@@ -22,19 +22,19 @@ pub(super) fn materials(
         let color = r
             .color
             .as_ref()
-            .map(|c| ctx.colour(c, "color", Some(1.0)))
+            .map(|c| ctx.colour(c, "color", Some(MAX_COEFFICIENT)))
             .transpose()?
             .unwrap_or(Rgb::ONE);
         let specular_color = r
             .specular_color
             .as_ref()
-            .map(|c| ctx.colour(c, "specular_color", Some(1.0)))
+            .map(|c| ctx.colour(c, "specular_color", Some(MAX_COEFFICIENT)))
             .transpose()?
             .unwrap_or(Rgb::ONE);
         let d = Material::default();
         let coef = |v: &Option<S<RawCoef>>, what: &str, default: Rgb| -> Result<Rgb, FileError> {
             Ok(v.as_ref()
-                .map(|c| ctx.coef(c, what, Some(1.0)))
+                .map(|c| ctx.coef(c, what, Some(MAX_COEFFICIENT)))
                 .transpose()?
                 .unwrap_or(default))
         };

@@ -16,6 +16,7 @@ mod settings;
 use super::{ErrorKind, FileError};
 use crate::scene::Scene;
 use check::Ctx;
+pub use check::MAX_COEFFICIENT;
 use raw::RawScene;
 use std::path::Path;
 

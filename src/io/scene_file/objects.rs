@@ -178,7 +178,7 @@ pub(super) fn objects(
                     } else {
                         format!("{name}/{part_name}")
                     },
-                    shape: Shape::Mesh(mesh),
+                    shape: Shape::Mesh(mesh.into()),
                     material: id,
                 });
             }
