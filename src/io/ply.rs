@@ -358,36 +358,34 @@ fn load_ply_with(
     // Faces read before the vertices (a face element declared first, which
     // other PLY readers accept) wait here, each its corners and its record's
     // location, until the vertices are known.
-    let mut early_faces: Vec<(Vec<u32>, (Option<usize>, String))> = Vec::new();
+    let mut early_faces: Vec<(Vec<u32>, Location)> = Vec::new();
     // Positions that are not finite: refused only where a face uses one.
     let mut nonfinite: Vec<bool> = Vec::new();
     let mut corners: Vec<u32> = Vec::new();
     let (with_normals, with_uvs) = (normal_props.is_some(), uv_props.is_some());
-    let add_face = |builder: &mut MeshBuilder,
-                    corners: &[u32],
-                    nonfinite: &[bool],
-                    here: &(Option<usize>, String)| {
-        if let Some(bad) = corners
-            .iter()
-            .find(|&&i| nonfinite.get(i as usize) == Some(&true))
-        {
-            return Err(err(
-                here.0,
-                format!(
-                    "{}: the face uses vertex {bad}, whose position is not finite",
-                    here.1
-                ),
-                "fix the vertex's coordinates, or remove the faces that use it",
-            ));
-        }
-        builder.add_textured_polygon(
-            corners
+    let add_face =
+        |builder: &mut MeshBuilder, corners: &[u32], nonfinite: &[bool], here: &Location| {
+            if let Some(bad) = corners
                 .iter()
-                .map(|&i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
-            0,
-        );
-        Ok(())
-    };
+                .find(|&&i| nonfinite.get(i as usize) == Some(&true))
+            {
+                return Err(err(
+                    here.0,
+                    format!(
+                        "{}: the face uses vertex {bad}, whose position is not finite",
+                        here.1
+                    ),
+                    "fix the vertex's coordinates, or remove the faces that use it",
+                ));
+            }
+            builder.add_textured_polygon(
+                corners
+                    .iter()
+                    .map(|&i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
+                0,
+            );
+            Ok(())
+        };
     for (ei, element) in elements.iter().enumerate() {
         // A binary element without properties takes no bytes, whatever its count
         // (found by fuzzing: a count of 10¹⁴ spun for hours reading nothing).
@@ -539,6 +537,10 @@ fn load_ply_with(
     }
     Ok(builder.build(crease_angle_degrees).0)
 }
+
+/// A record's line (ASCII) and how messages name it, kept for a face read
+/// before the vertices.
+type Location = (Option<usize>, String);
 
 /// Which vertex properties hold what the mesh needs (indices into the
 /// vertex element's properties; colours with their type's scale).
