@@ -704,15 +704,18 @@ fn input_that_lies_is_refused_for_what_it_is() {
         "[[lights]]\nposition = [0.0, 1.0, 0.0]\nintensity = [1e300, 1.0, 1.0]\n[[objects]]\nsphere = { center = [0.0, 0.0, 0.0], radius = 1.0 }\n",
     )
     .unwrap();
-    let out = illume()
-        .arg("render")
-        .arg(&scene)
-        .arg("-o")
-        .arg(dir.join("o.png"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let render_scene = || {
+        let out = illume()
+            .arg("render")
+            .arg(&scene)
+            .arg("-o")
+            .arg(dir.join("o.png"))
+            .output()
+            .unwrap();
+        (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    let (code, stderr) = render_scene();
+    assert_eq!(code, Some(2), "{stderr}");
     assert!(
         stderr.contains("big.toml:3") && stderr.contains("too large") && !stderr.contains("NaN"),
         "{stderr}"
@@ -722,14 +725,9 @@ fn input_that_lies_is_refused_for_what_it_is() {
         "[[lights]]\nposition = [0.0, 1.0, 0.0]\nintensity = [nan, 1.0, 1.0]\n",
     )
     .unwrap();
-    let out = illume()
-        .arg("render")
-        .arg(&scene)
-        .arg("-o")
-        .arg(dir.join("o.png"))
-        .output()
-        .unwrap();
-    assert!(String::from_utf8_lossy(&out.stderr).contains("NaN or infinite"));
+    let (code, stderr) = render_scene();
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("NaN or infinite"), "{stderr}");
 
     // A limit of 1K is 1.0 KiB, not "0.0 MiB".
     let out = illume()
