@@ -222,8 +222,8 @@ impl MemoryEstimate {
     fn check(&self, limit: Option<u64>) -> Result<()> {
         let (limit, what) = match limit {
             Some(l) => (l, "the --max-memory limit"),
-            None => match available_memory() {
-                Some(l) => (l, "the memory available on this machine (MemAvailable)"),
+            None => match memory_limit() {
+                Some(l) => l,
                 None => return Ok(()),
             },
         };
@@ -265,17 +265,95 @@ fn mib(bytes: u64) -> String {
     format!("{v:.1} {}", UNITS[unit])
 }
 
-/// What this process could still use: MemAvailable from /proc/meminfo, plus
-/// what it already holds (the loaded scene, counted in the estimate too).
-fn available_memory() -> Option<u64> {
-    let kb = |file: &str, key: &str| -> Option<u64> {
-        let text = std::fs::read_to_string(file).ok()?;
-        let line = text.lines().find(|l| l.starts_with(key))?;
-        line.split_whitespace().nth(1)?.parse::<u64>().ok()
-    };
-    let available = kb("/proc/meminfo", "MemAvailable:")?;
-    let resident = kb("/proc/self/status", "VmRSS:").unwrap_or(0);
-    Some((available + resident) * 1024)
+/// What this process may hold in all, and what sets it: the smallest of the
+/// machine's available memory, the process's address-space limit
+/// (`ulimit -v`) and its memory cgroup's limit (v1 or v2, as Slurm and
+/// Kubernetes set them), each counted with what the process already holds
+/// (the loaded scene, which the estimate counts too).
+fn memory_limit() -> Option<(u64, &'static str)> {
+    let read = |file: &str| std::fs::read_to_string(file).ok();
+    let status = read("/proc/self/status").unwrap_or_default();
+    let resident = status_kb(&status, "VmRSS:").unwrap_or(0) * 1024;
+    let mapped = status_kb(&status, "VmSize:").unwrap_or(0) * 1024;
+    let mut limits: Vec<(u64, &'static str)> = Vec::new();
+    if let Some(kb) = read("/proc/meminfo").and_then(|m| status_kb(&m, "MemAvailable:")) {
+        limits.push((
+            kb * 1024 + resident,
+            "the memory available on this machine (MemAvailable)",
+        ));
+    }
+    if let Some(limit) = read("/proc/self/limits").and_then(|l| address_space_limit(&l)) {
+        // What is mapped but not resident (code, reserved stacks and arenas)
+        // stays mapped, and each rendering thread reserves an arena of its own.
+        let threads = std::thread::available_parallelism().map_or(2, |n| n.get() as u64);
+        let reserve = (64u64 << 20) * threads;
+        let room = limit.saturating_sub(mapped.saturating_sub(resident) + reserve);
+        limits.push((room, "the address-space limit of this process (ulimit -v)"));
+    }
+    if let Some((limit, usage)) =
+        read("/proc/self/cgroup").and_then(|c| cgroup_memory(&c, |f| read(f)))
+    {
+        limits.push((
+            limit.saturating_sub(usage) + resident,
+            "the memory limit of this process's cgroup (memory.max, as Slurm and Kubernetes set it)",
+        ));
+    }
+    limits.into_iter().min_by_key(|l| l.0)
+}
+
+/// A `KEY: N kB` value of /proc/self/status or /proc/meminfo, in kB.
+fn status_kb(text: &str, key: &str) -> Option<u64> {
+    let line = text.lines().find(|l| l.starts_with(key))?;
+    line.split_whitespace().nth(1)?.parse::<u64>().ok()
+}
+
+/// The soft "Max address space" of /proc/self/limits, in bytes; `None` when unlimited.
+fn address_space_limit(limits: &str) -> Option<u64> {
+    let line = limits
+        .lines()
+        .find(|l| l.starts_with("Max address space"))?;
+    line["Max address space".len()..]
+        .split_whitespace()
+        .next()?
+        .parse::<u64>()
+        .ok()
+}
+
+/// The memory cgroup's limit and usage in bytes, from /proc/self/cgroup and
+/// the files `read` gives: cgroup v2 (`0::/path`, memory.max and
+/// memory.current) or v1 (`N:memory:/path`, memory.limit_in_bytes and
+/// memory.usage_in_bytes); `None` without a limit. The limit of the nearest
+/// limited ancestor counts, as the kernel applies it.
+fn cgroup_memory(cgroup: &str, read: impl Fn(&str) -> Option<String>) -> Option<(u64, u64)> {
+    let number = |s: Option<String>| s.and_then(|t| t.trim().parse::<u64>().ok());
+    for line in cgroup.lines() {
+        let mut parts = line.splitn(3, ':');
+        let (_, controllers, path) = (parts.next()?, parts.next()?, parts.next()?);
+        let (root, limit_file, usage_file) = match controllers {
+            "" => ("/sys/fs/cgroup", "memory.max", "memory.current"),
+            c if c.split(',').any(|c| c == "memory") => (
+                "/sys/fs/cgroup/memory",
+                "memory.limit_in_bytes",
+                "memory.usage_in_bytes",
+            ),
+            _ => continue,
+        };
+        // From the process's own group up to the root: the nearest limit.
+        let mut dir = std::path::PathBuf::from(format!("{root}{}", path.trim_end_matches('/')));
+        loop {
+            let at = |f: &str| dir.join(f).display().to_string();
+            // v1 writes "no limit" as a huge number (2^63 rounded to pages).
+            if let Some(limit) = number(read(&at(limit_file))).filter(|&l| l < 1 << 62)
+                && let Some(usage) = number(read(&at(usage_file)))
+            {
+                return Some((limit, usage));
+            }
+            if dir.as_os_str().len() <= root.len() || !dir.pop() {
+                break;
+            }
+        }
+    }
+    None
 }
 
 #[derive(Args)]
@@ -1375,4 +1453,72 @@ fn gallery(args: GalleryArgs) -> Result<()> {
         t.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_address_space_limit_is_read_from_proc_limits() {
+        let limited = "Limit                     Soft Limit           Hard Limit           Units     \n\
+                       Max address space         4096000000           unlimited            bytes     \n";
+        assert_eq!(address_space_limit(limited), Some(4_096_000_000));
+        let free =
+            "Max address space         unlimited            unlimited            bytes     \n";
+        assert_eq!(address_space_limit(free), None);
+    }
+
+    #[test]
+    fn cgroup_limits_of_v1_and_v2_and_their_ancestors() {
+        let files = |pairs: &'static [(&'static str, &'static str)]| {
+            move |f: &str| {
+                pairs
+                    .iter()
+                    .find(|(p, _)| *p == f)
+                    .map(|(_, v)| v.to_string())
+            }
+        };
+        // v2: the job's own group says "max", its parent the limit (as Slurm nests them).
+        let v2 = files(&[
+            ("/sys/fs/cgroup/slurm/job_7/step_0/memory.max", "max\n"),
+            ("/sys/fs/cgroup/slurm/job_7/step_0/memory.current", "1000\n"),
+            ("/sys/fs/cgroup/slurm/job_7/memory.max", "3221225472\n"),
+            ("/sys/fs/cgroup/slurm/job_7/memory.current", "2000\n"),
+        ]);
+        assert_eq!(
+            cgroup_memory("0::/slurm/job_7/step_0\n", v2),
+            Some((3_221_225_472, 2000))
+        );
+        // v1, with other controllers listed first.
+        let v1 = files(&[
+            (
+                "/sys/fs/cgroup/memory/k8s/pod/memory.limit_in_bytes",
+                "1073741824\n",
+            ),
+            (
+                "/sys/fs/cgroup/memory/k8s/pod/memory.usage_in_bytes",
+                "52428800\n",
+            ),
+        ]);
+        let text = "5:cpu,cpuacct:/k8s/pod\n4:memory:/k8s/pod\n0::/\n";
+        assert_eq!(cgroup_memory(text, v1), Some((1 << 30, 50 << 20)));
+        // No limit: v1's huge number, v2's "max".
+        let none = files(&[
+            (
+                "/sys/fs/cgroup/memory/memory.limit_in_bytes",
+                "9223372036854771712\n",
+            ),
+            ("/sys/fs/cgroup/memory/memory.usage_in_bytes", "1\n"),
+            ("/sys/fs/cgroup/memory.max", "max\n"),
+        ]);
+        assert_eq!(cgroup_memory("4:memory:/\n0::/\n", none), None);
+    }
+
+    #[test]
+    fn sizes_are_printed_in_their_own_unit() {
+        assert_eq!(mib(512), "512 bytes");
+        assert_eq!(mib(1024), "1.0 KiB");
+        assert_eq!(mib(3 << 30), "3.0 GiB");
+    }
 }

@@ -712,7 +712,10 @@ fn input_that_lies_is_refused_for_what_it_is() {
             .arg(dir.join("o.png"))
             .output()
             .unwrap();
-        (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
     };
     let (code, stderr) = render_scene();
     assert_eq!(code, Some(2), "{stderr}");
@@ -755,5 +758,43 @@ fn input_that_lies_is_refused_for_what_it_is() {
         assert_eq!(out.status.code(), Some(2), "{bad}: {stderr}");
         assert!(stderr.contains("ILLUME_BATCH_JOBS"), "{stderr}");
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Under `ulimit -v` (issue 18, item 1) a render that cannot fit in the
+/// address space is refused before it starts (exit 1, the limit named, no
+/// file left), and one that fits still renders.
+#[test]
+fn the_address_space_limit_refuses_renders_that_cannot_fit() {
+    let dir = temp_dir("ulimit");
+    let run = |args: &str| {
+        Command::new("sh")
+            .arg("-c")
+            .arg(format!("ulimit -v 2000000 && exec \"$0\" render {args}"))
+            .arg(env!("CARGO_BIN_EXE_illume"))
+            .current_dir(&dir)
+            .output()
+            .unwrap()
+    };
+    let out = run("--width 16384 --height 16384 --samples 4 -o big.png");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("ulimit -v") && stderr.contains("would need about"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "no file left: {stderr}"
+    );
+    let out = run("--width 320 --height 180 -o small.png");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(dir.join("small.png").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
