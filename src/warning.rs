@@ -113,38 +113,25 @@ impl Warnings {
     /// to one already here is the same file read twice and is not counted
     /// again; others merge as repeats.
     pub fn extend(&self, warnings: impl IntoIterator<Item = Warning>) {
+        let mut seen = self.seen.lock().unwrap_or_else(|p| p.into_inner());
         for w in warnings {
-            let seen = self.seen.lock().unwrap_or_else(|p| p.into_inner());
-            let again = seen.contains(&w);
-            drop(seen);
-            if !again {
-                self.add(w);
+            if !seen.contains(&w) {
+                merge(&mut seen, w);
             }
         }
     }
 
+    /// Runs one load with a collector of its own, and gives its result with
+    /// what it reported (for a cache to replay to every later caller).
+    pub fn collect<T>(load: impl FnOnce(&Warnings) -> T) -> (T, Vec<Warning>) {
+        let mine = Warnings::new();
+        let out = load(&mine);
+        (out, mine.take())
+    }
+
     /// Reports a warning that may stand for several occurrences (`more`).
     pub fn add(&self, w: Warning) {
-        let mut seen = self.seen.lock().unwrap_or_else(|p| p.into_inner());
-        match seen
-            .iter_mut()
-            .find(|s| s.kind == w.kind && s.path == w.path)
-        {
-            Some(s) => {
-                s.more += 1 + w.more;
-                // The first in the file is the one shown, whatever thread saw it first.
-                let earlier = match (w.line, s.line) {
-                    (Some(new), Some(old)) => new < old,
-                    (new, old) => new.is_some() && old.is_none(),
-                };
-                if earlier {
-                    s.line = w.line;
-                    s.message = w.message;
-                    s.action = w.action;
-                }
-            }
-            None => seen.push(w),
-        }
+        merge(&mut self.seen.lock().unwrap_or_else(|p| p.into_inner()), w);
     }
 
     /// Whether nothing was reported.
@@ -159,6 +146,30 @@ impl Warnings {
         // Stable: warnings without a line keep the order they came in.
         out.sort_by(|a, b| a.path.cmp(&b.path).then(a.line.cmp(&b.line)));
         out
+    }
+}
+
+/// Adds `w` to `seen`: a repeat of a kind already in its file is counted
+/// there, under the file's first occurrence.
+fn merge(seen: &mut Vec<Warning>, w: Warning) {
+    match seen
+        .iter_mut()
+        .find(|s| s.kind == w.kind && s.path == w.path)
+    {
+        Some(s) => {
+            s.more += 1 + w.more;
+            // The first in the file is the one shown, whatever thread saw it first.
+            let earlier = match (w.line, s.line) {
+                (Some(new), Some(old)) => new < old,
+                (new, old) => new.is_some() && old.is_none(),
+            };
+            if earlier {
+                s.line = w.line;
+                s.message = w.message;
+                s.action = w.action;
+            }
+        }
+        None => seen.push(w),
     }
 }
 

@@ -56,9 +56,9 @@ impl MeshCache {
         );
         let parts = slot.get_or_init(|| {
             self.loads.fetch_add(1, Ordering::Relaxed);
-            let mine = Warnings::new();
-            load_mesh(path, crease_angle_degrees, materials, &mine)
-                .map(|parts| Arc::new((parts, mine.take())))
+            let (parts, said) =
+                Warnings::collect(|w| load_mesh(path, crease_angle_degrees, materials, w));
+            parts.map(|parts| Arc::new((parts, said)))
         });
         match parts {
             Ok(loaded) => {

@@ -367,9 +367,8 @@ fn run_job(
             render_to(&scene, &outputs[0])
         }
         JobSource::Mesh { path, .. } => {
-            let mine = Warnings::new();
-            let parts = cache.load(path, MESH_CREASE_ANGLE_DEGREES, true, &mine);
-            let said = mine.take();
+            let (parts, said) =
+                Warnings::collect(|w| cache.load(path, MESH_CREASE_ANGLE_DEGREES, true, w));
             warnings.extend(said.iter().cloned());
             let parts = parts?;
             refuse_if_strict(&said)?;

@@ -190,11 +190,14 @@ pub fn load_mesh(
         "ply" => {
             // The magic first: a large file that is not PLY (random bytes named
             // .ply) is refused after a few bytes, not after reading it whole.
-            let mut head = Vec::with_capacity(8);
-            std::fs::File::open(path)
-                .and_then(|f| std::io::Read::read_to_end(&mut std::io::Read::take(f, 8), &mut head))
+            use std::io::Read;
+            let mut file = std::fs::File::open(path).map_err(|e| read_error(path, &e))?;
+            let mut bytes = Vec::new();
+            (&mut file)
+                .take(8)
+                .read_to_end(&mut bytes)
                 .map_err(|e| read_error(path, &e))?;
-            let magic = head.strip_prefix(UTF8_BOM).unwrap_or(&head);
+            let magic = bytes.strip_prefix(UTF8_BOM).unwrap_or(&bytes);
             if !(magic.starts_with(b"ply\n") || magic.starts_with(b"ply\r")) {
                 return Err(FileError::new(
                     path,
@@ -203,7 +206,8 @@ pub fn load_mesh(
                     "give a PLY file (its first line is 'ply')",
                 ));
             }
-            let bytes = std::fs::read(path).map_err(|e| read_error(path, &e))?;
+            file.read_to_end(&mut bytes)
+                .map_err(|e| read_error(path, &e))?;
             Ok(vec![MeshPart {
                 name: path
                     .file_stem()

@@ -200,13 +200,14 @@ struct Note {
     more: usize,
 }
 
-/// Records a repair, once per kind per piece.
+/// Records a repair, once per kind per piece: the message is only worded
+/// for the first (a file of a million `l` lines words one).
 #[cold]
 fn note(
     notes: &mut Vec<Note>,
     line: u32,
     kind: &'static str,
-    message: String,
+    message: impl FnOnce() -> String,
     action: &'static str,
 ) {
     match notes.iter_mut().find(|n| n.kind == kind) {
@@ -214,7 +215,7 @@ fn note(
         None => notes.push(Note {
             line,
             kind,
-            message,
+            message: message(),
             action,
             more: 0,
         }),
@@ -292,9 +293,13 @@ enum FloatsError {
 }
 
 impl FloatsError {
-    fn into_message(self) -> (String, &'static str) {
+    /// The message and fix, for a line that is not repaired.
+    fn into_message(self, what: &str, needed: usize) -> (String, &'static str) {
         match self {
-            FloatsError::Short(_) => unreachable!("handled by the callers"),
+            FloatsError::Short(k) => (
+                format!("'{what}' needs {needed} numbers, found {k}"),
+                "write the missing numbers",
+            ),
             FloatsError::Bad(message, fix) => (message, fix),
         }
     }
@@ -509,15 +514,15 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
                 match floats(line, &mut at, &mut xyz, 3, what, "write x y z") {
                     Ok(()) => {}
                     // As tinyobjloader reads `v 1 2`: the missing coordinates are 0.
-                    Err(FloatsError::Short(found)) if found > 0 => note(
+                    Err(FloatsError::Short(found)) => note(
                         &mut p.notes,
                         line_here,
                         "obj-short-vertex",
-                        format!("'{what}' has {found} of its 3 coordinates"),
+                        || format!("'{what}' has {found} of its 3 coordinates"),
                         "the missing ones are 0",
                     ),
                     Err(e) => {
-                        let (message, fix) = e.into_message();
+                        let (message, fix) = e.into_message(what, 3);
                         fail(message, fix);
                         break;
                     }
@@ -548,10 +553,12 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
                                     &mut p.notes,
                                     line_here,
                                     "obj-bad-vertex-colour",
-                                    format!(
-                                        "vertex colour '{}' is not a finite number ≥ 0",
-                                        text(w)
-                                    ),
+                                    || {
+                                        format!(
+                                            "vertex colour '{}' is not a finite number ≥ 0",
+                                            text(w)
+                                        )
+                                    },
                                     "the vertex is white",
                                 );
                                 rgb = [1.0; 3];
@@ -571,7 +578,7 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
                 // 'vt u' alone: v = 0.
                 let mut uv = [0.0f32; 2];
                 if let Err(e) = floats(line, &mut at, &mut uv, 1, "vt", "write vt u v") {
-                    let (message, fix) = e.into_message();
+                    let (message, fix) = e.into_message("vt", 1);
                     fail(message, fix);
                     break;
                 }
@@ -629,7 +636,7 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
                         &mut p.notes,
                         line_here,
                         "obj-short-face",
-                        format!("a face has {count} vertices, fewer than 3"),
+                        || format!("a face has {count} vertices, fewer than 3"),
                         "it is left out",
                     );
                     p.corners.truncate(first);
@@ -656,7 +663,7 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
                                 &mut p.notes,
                                 line_here,
                                 "obj-bad-smoothing-group",
-                                format!("smoothing group '{}' is not a number", text(w)),
+                                || format!("smoothing group '{}' is not a number", text(w)),
                                 "read as 's on' (smooth)",
                             );
                             SMOOTH_ON
@@ -679,10 +686,12 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
                 &mut p.notes,
                 line_here,
                 "obj-lines-points",
-                format!(
-                    "'{}' elements (polylines and points) have no surface to shade",
-                    text(keyword)
-                ),
+                || {
+                    format!(
+                        "'{}' elements (polylines and points) have no surface to shade",
+                        text(keyword)
+                    )
+                },
                 "they are left out",
             ),
             b"vp" | b"cstype" | b"deg" | b"bmat" | b"step" | b"curv" | b"curv2" | b"surf"
@@ -690,10 +699,12 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
                 &mut p.notes,
                 line_here,
                 "obj-free-form",
-                format!(
-                    "free-form geometry ('{}': curves and surfaces) is not drawn",
-                    text(keyword)
-                ),
+                || {
+                    format!(
+                        "free-form geometry ('{}': curves and surfaces) is not drawn",
+                        text(keyword)
+                    )
+                },
                 "it is left out; export it as polygons to draw it",
             ),
             // o, g, mg, t (crease tags), end, bevel, lod, maplib, usemap and

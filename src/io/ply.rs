@@ -363,29 +363,30 @@ fn load_ply_with(
     let mut nonfinite: Vec<bool> = Vec::new();
     let mut corners: Vec<u32> = Vec::new();
     let (with_normals, with_uvs) = (normal_props.is_some(), uv_props.is_some());
-    let add_face =
-        |builder: &mut MeshBuilder, corners: &[u32], nonfinite: &[bool], here: &Location| {
-            if let Some(bad) = corners
+    // `record` names the face in messages (worded only for an error).
+    let add_face = |builder: &mut MeshBuilder,
+                    corners: &[u32],
+                    nonfinite: &[bool],
+                    line: Option<usize>,
+                    record: &dyn std::fmt::Display| {
+        if let Some(bad) = corners
+            .iter()
+            .find(|&&i| nonfinite.get(i as usize) == Some(&true))
+        {
+            return Err(err(
+                line,
+                format!("{record}: the face uses vertex {bad}, whose position is not finite"),
+                "fix the vertex's coordinates, or remove the faces that use it",
+            ));
+        }
+        builder.add_textured_polygon(
+            corners
                 .iter()
-                .find(|&&i| nonfinite.get(i as usize) == Some(&true))
-            {
-                return Err(err(
-                    here.0,
-                    format!(
-                        "{}: the face uses vertex {bad}, whose position is not finite",
-                        here.1
-                    ),
-                    "fix the vertex's coordinates, or remove the faces that use it",
-                ));
-            }
-            builder.add_textured_polygon(
-                corners
-                    .iter()
-                    .map(|&i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
-                0,
-            );
-            Ok(())
-        };
+                .map(|&i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
+            0,
+        );
+        Ok(())
+    };
     for (ei, element) in elements.iter().enumerate() {
         // A binary element without properties takes no bytes, whatever its count
         // (found by fuzzing: a count of 10¹⁴ spun for hours reading nothing).
@@ -516,17 +517,16 @@ fn load_ply_with(
                 }
                 corners.clear();
                 corners.extend(list.iter().map(|&i| i as u32));
-                let here = (here.0, here.1.to_string());
                 if face < vertex {
-                    early_faces.push((corners.clone(), here));
+                    early_faces.push((corners.clone(), (here.0, here.1.to_string())));
                     continue;
                 }
-                add_face(&mut builder, &corners, &nonfinite, &here)?;
+                add_face(&mut builder, &corners, &nonfinite, here.0, &here.1)?;
             }
         }
     }
-    for (corners, here) in &early_faces {
-        add_face(&mut builder, corners, &nonfinite, here)?;
+    for (corners, (line, record)) in &early_faces {
+        add_face(&mut builder, corners, &nonfinite, *line, record)?;
     }
     if builder.polygon_count() == 0 {
         return Err(err(

@@ -156,10 +156,10 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
             warnings.extend(said.iter().cloned());
             return Ok(parts.clone());
         }
-        let mine = super::Warnings::new();
-        let parts = super::load_mesh(file, crease, materials, &mine)?;
-        let said = mine.take();
+        let (parts, said) =
+            super::Warnings::collect(|w| super::load_mesh(file, crease, materials, w));
         warnings.extend(said.iter().cloned());
+        let parts = parts?;
         cache.borrow_mut().insert(key, (parts.clone(), said));
         Ok(parts)
     };

@@ -237,12 +237,11 @@ fn load_object_mesh(
             }
             // Each load reports to a collector of its own, merged into the
             // scene's: a file read twice (another crease angle) is said once.
-            let mine = Warnings::new();
-            let parts = match source {
-                MeshSource::Loader(_, load) => load(&full, crease, materials, &mine),
-                _ => load_mesh(&full, crease, materials, &mine),
-            };
-            ctx.warnings.extend(mine.take());
+            let (parts, said) = Warnings::collect(|w| match source {
+                MeshSource::Loader(_, load) => load(&full, crease, materials, w),
+                _ => load_mesh(&full, crease, materials, w),
+            });
+            ctx.warnings.extend(said);
             parts.map_err(wrap)
         }
         MeshSource::Embedded => {

@@ -201,9 +201,8 @@ fn gltf_camera(
         ));
     };
     let path = dir.join(file.get_ref());
-    let mine = crate::io::Warnings::new();
-    let g = crate::io::load_gltf(&path, 60.0, &mine);
-    ctx.warnings.extend(mine.take());
+    let (g, said) = crate::io::Warnings::collect(|w| crate::io::load_gltf(&path, 60.0, w));
+    ctx.warnings.extend(said);
     let g = g.map_err(|e| {
         ctx.err(
             e.kind,
