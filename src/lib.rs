@@ -42,6 +42,7 @@ pub mod gallery;
 pub mod illumination;
 pub mod io;
 pub mod math;
+pub mod memory;
 pub mod plot;
 mod progress;
 mod raster;

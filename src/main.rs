@@ -5,6 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use illume::Progress;
 use illume::film::Encoding;
 use illume::io::{self, ImageFormat};
+use illume::memory;
 use illume::scene::{
     Aov, Backend, Overrides, Scene, Shading, SpecularModel, TermOverrides, Turntable,
 };
@@ -183,177 +184,6 @@ fn parse_size(s: &str) -> Result<u64, String> {
         Ok(v) if v.is_finite() && v > 0.0 => Ok((v * scale as f64) as u64),
         _ => Err(format!("'{s}' is not a size; write e.g. 512M or 2G")),
     }
-}
-
-/// What a render is expected to hold in memory at its peak, in bytes, from
-/// measurements of `--stats`' peak memory (the 871k-triangle Stanford dragon
-/// at 256², the default scene at 512² to 2048² with 1 to 16 samples):
-/// about 220 bytes a mesh triangle for the rasterizer (mesh, clip positions,
-/// set-up and bins) and 240 for the ray tracer (mesh, leaf-ordered copy and
-/// BVH nodes), and about 24 bytes a pixel (the film, the encoded image) plus
-/// 12 for each term image. Samples cost no more than the per-tile buffers,
-/// which do not grow with the image, so they do not appear.
-struct MemoryEstimate {
-    triangles: u64,
-    bytes_per_triangle: u64,
-    pixels: u64,
-    bytes_per_pixel: u64,
-}
-
-impl MemoryEstimate {
-    fn of(scene: &Scene) -> Self {
-        MemoryEstimate {
-            triangles: scene.triangle_count() as u64,
-            bytes_per_triangle: match scene.render.backend {
-                Backend::Raster => 220,
-                Backend::Trace => 240,
-            },
-            pixels: scene.image.width as u64 * scene.image.height as u64,
-            bytes_per_pixel: 24 + 12 * scene.render.aovs.len() as u64,
-        }
-    }
-
-    fn total(&self) -> u64 {
-        self.triangles * self.bytes_per_triangle + self.pixels * self.bytes_per_pixel
-    }
-
-    /// Refuses the render (exit 1) if it would need more than `limit`, or
-    /// without one more than the machine has available.
-    fn check(&self, limit: Option<u64>) -> Result<()> {
-        let (limit, what) = match limit {
-            Some(l) => (l, "the --max-memory limit"),
-            None => match memory_limit() {
-                Some(l) => l,
-                None => return Ok(()),
-            },
-        };
-        if self.total() <= limit {
-            return Ok(());
-        }
-        Err(anyhow::Error::new(CliError {
-            bad_input: false,
-            file: None,
-            message: format!(
-                "the render would need about {} ({} triangles × {} B + {} pixels × {} B), more than {what}, {}",
-                mib(self.total()),
-                self.triangles,
-                self.bytes_per_triangle,
-                self.pixels,
-                self.bytes_per_pixel,
-                mib(limit)
-            ),
-            fix: "render fewer pixels (--width, --height), fewer term images or a smaller mesh, \
-                  or raise --max-memory if the estimate is too careful"
-                .to_string(),
-        }))
-    }
-}
-
-/// A size for messages, in the unit that shows it (`512 bytes`, `1.0 KiB`,
-/// `3.2 GiB`): a small limit must not read "0.0 MiB".
-fn mib(bytes: u64) -> String {
-    const UNITS: [&str; 4] = ["KiB", "MiB", "GiB", "TiB"];
-    if bytes < 1024 {
-        return format!("{bytes} bytes");
-    }
-    let mut v = bytes as f64 / 1024.0;
-    let mut unit = 0;
-    while v >= 1024.0 && unit + 1 < UNITS.len() {
-        v /= 1024.0;
-        unit += 1;
-    }
-    format!("{v:.1} {}", UNITS[unit])
-}
-
-/// What this process may hold in all, and what sets it: the smallest of the
-/// machine's available memory, the process's address-space limit
-/// (`ulimit -v`) and its memory cgroup's limit (v1 or v2, as Slurm and
-/// Kubernetes set them), each counted with what the process already holds
-/// (the loaded scene, which the estimate counts too).
-fn memory_limit() -> Option<(u64, &'static str)> {
-    let read = |file: &str| std::fs::read_to_string(file).ok();
-    let status = read("/proc/self/status").unwrap_or_default();
-    let resident = status_kb(&status, "VmRSS:").unwrap_or(0) * 1024;
-    let mapped = status_kb(&status, "VmSize:").unwrap_or(0) * 1024;
-    let mut limits: Vec<(u64, &'static str)> = Vec::new();
-    if let Some(kb) = read("/proc/meminfo").and_then(|m| status_kb(&m, "MemAvailable:")) {
-        limits.push((
-            kb * 1024 + resident,
-            "the memory available on this machine (MemAvailable)",
-        ));
-    }
-    if let Some(limit) = read("/proc/self/limits").and_then(|l| address_space_limit(&l)) {
-        // What is mapped but not resident (code, reserved stacks and arenas)
-        // stays mapped, and each rendering thread reserves an arena of its own.
-        let threads = std::thread::available_parallelism().map_or(2, |n| n.get() as u64);
-        let reserve = (64u64 << 20) * threads;
-        let room = limit.saturating_sub(mapped.saturating_sub(resident) + reserve);
-        limits.push((room, "the address-space limit of this process (ulimit -v)"));
-    }
-    if let Some((limit, usage)) =
-        read("/proc/self/cgroup").and_then(|c| cgroup_memory(&c, |f| read(f)))
-    {
-        limits.push((
-            limit.saturating_sub(usage) + resident,
-            "the memory limit of this process's cgroup (memory.max, as Slurm and Kubernetes set it)",
-        ));
-    }
-    limits.into_iter().min_by_key(|l| l.0)
-}
-
-/// A `KEY: N kB` value of /proc/self/status or /proc/meminfo, in kB.
-fn status_kb(text: &str, key: &str) -> Option<u64> {
-    let line = text.lines().find(|l| l.starts_with(key))?;
-    line.split_whitespace().nth(1)?.parse::<u64>().ok()
-}
-
-/// The soft "Max address space" of /proc/self/limits, in bytes; `None` when unlimited.
-fn address_space_limit(limits: &str) -> Option<u64> {
-    let line = limits
-        .lines()
-        .find(|l| l.starts_with("Max address space"))?;
-    line["Max address space".len()..]
-        .split_whitespace()
-        .next()?
-        .parse::<u64>()
-        .ok()
-}
-
-/// The memory cgroup's limit and usage in bytes, from /proc/self/cgroup and
-/// the files `read` gives: cgroup v2 (`0::/path`, memory.max and
-/// memory.current) or v1 (`N:memory:/path`, memory.limit_in_bytes and
-/// memory.usage_in_bytes); `None` without a limit. The limit of the nearest
-/// limited ancestor counts, as the kernel applies it.
-fn cgroup_memory(cgroup: &str, read: impl Fn(&str) -> Option<String>) -> Option<(u64, u64)> {
-    let number = |s: Option<String>| s.and_then(|t| t.trim().parse::<u64>().ok());
-    for line in cgroup.lines() {
-        let mut parts = line.splitn(3, ':');
-        let (_, controllers, path) = (parts.next()?, parts.next()?, parts.next()?);
-        let (root, limit_file, usage_file) = match controllers {
-            "" => ("/sys/fs/cgroup", "memory.max", "memory.current"),
-            c if c.split(',').any(|c| c == "memory") => (
-                "/sys/fs/cgroup/memory",
-                "memory.limit_in_bytes",
-                "memory.usage_in_bytes",
-            ),
-            _ => continue,
-        };
-        // From the process's own group up to the root: the nearest limit.
-        let mut dir = std::path::PathBuf::from(format!("{root}{}", path.trim_end_matches('/')));
-        loop {
-            let at = |f: &str| dir.join(f).display().to_string();
-            // v1 writes "no limit" as a huge number (2^63 rounded to pages).
-            if let Some(limit) = number(read(&at(limit_file))).filter(|&l| l < 1 << 62)
-                && let Some(usage) = number(read(&at(usage_file)))
-            {
-                return Some((limit, usage));
-            }
-            if dir.as_os_str().len() <= root.len() || !dir.pop() {
-                break;
-            }
-        }
-    }
-    None
 }
 
 #[derive(Args)]
@@ -580,7 +410,9 @@ fn bad_input(message: impl Into<String>, fix: impl Into<String>) -> anyhow::Erro
 /// or any input file: every [`io::FileError`]), 1 for any other failure.
 fn exit_code(e: &anyhow::Error) -> i32 {
     let bad = e.chain().any(|c| {
-        c.is::<io::FileError>() || c.downcast_ref::<CliError>().is_some_and(|c| c.bad_input)
+        c.downcast_ref::<io::FileError>()
+            .is_some_and(|f| f.kind != io::ErrorKind::Memory)
+            || c.downcast_ref::<CliError>().is_some_and(|c| c.bad_input)
     });
     if bad { 2 } else { 1 }
 }
@@ -684,6 +516,7 @@ impl SettingArgs {
 }
 
 fn render(args: RenderArgs) -> Result<()> {
+    memory::set_limit(args.max_memory);
     let to_stdout = args.output == Path::new("-");
     if !to_stdout && args.output.is_dir() {
         return Err(output_error(
@@ -750,7 +583,17 @@ fn render(args: RenderArgs) -> Result<()> {
         }
     }
 
-    MemoryEstimate::of(&scene).check(args.max_memory)?;
+    let estimate = memory::Estimate::of(&scene, Some(format));
+    estimate.check(args.max_memory).map_err(|e| {
+        anyhow::Error::new(CliError {
+            bad_input: false,
+            file: None,
+            message: e.message,
+            fix: "render fewer pixels (--width, --height), fewer term images or a smaller mesh, \
+                  or raise --max-memory if the estimate is too careful"
+                .to_string(),
+        })
+    })?;
 
     let pixels = scene.image.width as u64 * scene.image.height as u64;
     let work = pixels * scene.image.samples as u64 + scene.triangle_count() as u64 * 2;
@@ -776,7 +619,13 @@ fn render(args: RenderArgs) -> Result<()> {
     let write = t_write.elapsed();
 
     if args.stats {
-        let text = stats_text(&scene, &output, load, render_time, &times, write);
+        let text = stats_text(
+            &scene,
+            &output,
+            &estimate,
+            [load, render_time, write],
+            &times,
+        );
         // With the image on standard output (`-o -`), the statistics go to stderr.
         use std::io::Write as _;
         let _ = if to_stdout {
@@ -878,33 +727,21 @@ fn write_outputs(
     };
     let path = main.path().to_path_buf();
     if format == ImageFormat::Exr && !output.aovs.is_empty() {
-        let singles: Vec<(Aov, Vec<f32>)> = output
-            .aovs
-            .iter()
-            .filter(|(a, _)| matches!(a, Aov::Depth | Aov::ObjectId | Aov::DepthCue))
-            .map(|(a, f)| (*a, f.pixels.iter().map(|p| p.x).collect()))
-            .collect();
         let mut layers = vec![io::ExrLayer {
             name: "",
             pixels: io::ExrPixels::Rgb(&output.film),
         }];
         for (aov, film) in &output.aovs {
-            let pixels = match singles.iter().find(|(a, _)| a == aov) {
-                Some((_, values)) => io::ExrPixels::Single {
-                    width: film.width,
-                    height: film.height,
-                    values,
-                },
-                None => io::ExrPixels::Rgb(film),
+            let pixels = match aov {
+                Aov::Depth | Aov::ObjectId | Aov::DepthCue => io::ExrPixels::Grey(film),
+                _ => io::ExrPixels::Rgb(film),
             };
             layers.push(io::ExrLayer {
                 name: aov.name(),
                 pixels,
             });
         }
-        return io::encode_exr(&layers)
-            .and_then(|bytes| main.write_bytes(&bytes))
-            .map_err(|e| output_error(&path, &e));
+        return main.write_exr(&layers).map_err(|e| output_error(&path, &e));
     }
     main.write_image(&output.film, format, scene.image.encoding)
         .map_err(|e| output_error(&path, &e))?;
@@ -1227,10 +1064,9 @@ fn ms(d: Duration) -> f64 {
 fn stats_text(
     scene: &Scene,
     out: &illume::RenderOutput,
-    load: Duration,
-    render: Duration,
+    estimate: &memory::Estimate,
+    [load, render, write]: [Duration; 3],
     all: &[Duration],
-    write: Duration,
 ) -> String {
     let mut out_text = String::new();
     // Written in one piece at the end, ignoring a closed pipe (`illume … --stats | head`).
@@ -1274,18 +1110,21 @@ fn stats_text(
         if img.samples == 1 { "" } else { "s" }
     );
     outln!(out_text, "  threads   {:10}", rayon::current_num_threads());
-    if let Some(kb) = peak_memory_kb() {
-        outln!(out_text, "  peak mem  {:10.1} MiB", kb as f64 / 1024.0);
+    let load_peak = memory::load_peak();
+    outln!(
+        out_text,
+        "  estimate  {:10.1} MiB  (the larger of load {:.1} MiB and render {:.1} MiB: {estimate})",
+        load_peak.max(estimate.total()) as f64 / MIB,
+        load_peak as f64 / MIB,
+        estimate.total() as f64 / MIB,
+    );
+    if let Some(bytes) = memory::peak() {
+        outln!(out_text, "  peak mem  {:10.1} MiB", bytes as f64 / MIB);
     }
     out_text
 }
 
-/// Peak resident set size from /proc (Linux); `None` elsewhere.
-fn peak_memory_kb() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    line.split_whitespace().nth(1)?.parse().ok()
-}
+const MIB: f64 = (1 << 20) as f64;
 
 /// An indicatif progress bar, or nothing.
 struct Bar(Option<indicatif::ProgressBar>);
@@ -1455,70 +1294,123 @@ fn gallery(args: GalleryArgs) -> Result<()> {
     Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+/// The system's allocator, except that an allocation it cannot satisfy (the
+/// address-space limit of `ulimit -v`, an exhausted machine) ends the process
+/// as a resource failure: a message, exit 1, no partial output file (SPEC §5)
+/// — not Rust's abort (exit 134, a core dump, the temporary file left). The
+/// memory check before a render (`memory::Estimate`) refuses what would not
+/// fit; this is for what slips past it. A memory cgroup does not fail
+/// allocations (its OOM killer ends the process, which nothing can catch), so
+/// there only the check helps.
+struct ExitWhenExhausted;
 
-    #[test]
-    fn the_address_space_limit_is_read_from_proc_limits() {
-        let limited = "Limit                     Soft Limit           Hard Limit           Units     \n\
-                       Max address space         4096000000           unlimited            bytes     \n";
-        assert_eq!(address_space_limit(limited), Some(4_096_000_000));
-        let free =
-            "Max address space         unlimited            unlimited            bytes     \n";
-        assert_eq!(address_space_limit(free), None);
+use std::alloc::GlobalAlloc;
+
+#[global_allocator]
+static ALLOCATOR: ExitWhenExhausted = ExitWhenExhausted;
+
+// SAFETY: every call is passed to `System` unchanged; a null result ends the
+// process instead of being returned, which the GlobalAlloc contract allows
+// (an allocator may diverge on failure).
+unsafe impl GlobalAlloc for ExitWhenExhausted {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        // SAFETY: the caller's layout, as GlobalAlloc::alloc requires.
+        let p = unsafe { std::alloc::System.alloc(layout) };
+        if p.is_null() {
+            exhausted(layout.size());
+        }
+        p
     }
 
-    #[test]
-    fn cgroup_limits_of_v1_and_v2_and_their_ancestors() {
-        let files = |pairs: &'static [(&'static str, &'static str)]| {
-            move |f: &str| {
-                pairs
-                    .iter()
-                    .find(|(p, _)| *p == f)
-                    .map(|(_, v)| v.to_string())
-            }
+    unsafe fn alloc_zeroed(&self, layout: std::alloc::Layout) -> *mut u8 {
+        // SAFETY: as for alloc.
+        let p = unsafe { std::alloc::System.alloc_zeroed(layout) };
+        if p.is_null() {
+            exhausted(layout.size());
+        }
+        p
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        // SAFETY: `ptr` came from this allocator, that is from System, with `layout`.
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, new_size: usize) -> *mut u8 {
+        // SAFETY: as for dealloc, with the caller's new size.
+        let p = unsafe { std::alloc::System.realloc(ptr, layout, new_size) };
+        if p.is_null() {
+            exhausted(new_size);
+        }
+        p
+    }
+}
+
+/// Ends the process after a failed allocation of `size` bytes: removes the
+/// partial output files (if no other thread holds their list), prints the
+/// error (as JSON with `--json-errors`) without allocating, and exits 1.
+fn exhausted(size: usize) -> ! {
+    use std::fmt::Write as _;
+    static ONCE: AtomicBool = AtomicBool::new(false);
+    if ONCE.swap(true, Ordering::SeqCst) {
+        // Another thread is reporting and will end the process.
+        loop {
+            std::thread::sleep(Duration::from_secs(1));
+        }
+    }
+    {
+        // Held until the process ends, so that no output is renamed into place.
+        std::mem::forget(io::try_remove_partial_files());
+        let mut text = StackText::<640>::new();
+        let mib = size as u64 >> 20;
+        let message = "out of memory: an allocation of";
+        let fix = "render fewer pixels (--width, --height), fewer term images or a smaller mesh, \
+                   or give the process more memory (ulimit -v, the job's memory request); \
+                   --max-memory makes illume refuse such a render before it starts";
+        let _ = if JSON_ERRORS.load(Ordering::Relaxed) {
+            writeln!(
+                text,
+                "{{\"file\":null,\"line\":null,\"column\":null,\"key\":null,\"message\":\"{message} {mib} MiB failed\",\"fix\":\"{fix}\",\"kind\":\"failure\"}}"
+            )
+        } else {
+            writeln!(text, "error: {message} {mib} MiB failed\n  fix: {fix}")
         };
-        // v2: the job's own group says "max", its parent the limit (as Slurm nests them).
-        let v2 = files(&[
-            ("/sys/fs/cgroup/slurm/job_7/step_0/memory.max", "max\n"),
-            ("/sys/fs/cgroup/slurm/job_7/step_0/memory.current", "1000\n"),
-            ("/sys/fs/cgroup/slurm/job_7/memory.max", "3221225472\n"),
-            ("/sys/fs/cgroup/slurm/job_7/memory.current", "2000\n"),
-        ]);
-        assert_eq!(
-            cgroup_memory("0::/slurm/job_7/step_0\n", v2),
-            Some((3_221_225_472, 2000))
-        );
-        // v1, with other controllers listed first.
-        let v1 = files(&[
-            (
-                "/sys/fs/cgroup/memory/k8s/pod/memory.limit_in_bytes",
-                "1073741824\n",
-            ),
-            (
-                "/sys/fs/cgroup/memory/k8s/pod/memory.usage_in_bytes",
-                "52428800\n",
-            ),
-        ]);
-        let text = "5:cpu,cpuacct:/k8s/pod\n4:memory:/k8s/pod\n0::/\n";
-        assert_eq!(cgroup_memory(text, v1), Some((1 << 30, 50 << 20)));
-        // No limit: v1's huge number, v2's "max".
-        let none = files(&[
-            (
-                "/sys/fs/cgroup/memory/memory.limit_in_bytes",
-                "9223372036854771712\n",
-            ),
-            ("/sys/fs/cgroup/memory/memory.usage_in_bytes", "1\n"),
-            ("/sys/fs/cgroup/memory.max", "max\n"),
-        ]);
-        assert_eq!(cgroup_memory("4:memory:/\n0::/\n", none), None);
+        let bytes = text.as_bytes();
+        // SAFETY: writes `bytes.len()` initialised bytes from a live buffer to fd 2.
+        unsafe {
+            libc::write(2, bytes.as_ptr().cast(), bytes.len());
+        }
+    }
+    // SAFETY: _exit ends the process at once, running no destructors or
+    // atexit handlers (which could allocate).
+    unsafe { libc::_exit(1) }
+}
+
+/// Text formatted into a fixed buffer, cut off when full: formatting that
+/// cannot allocate.
+struct StackText<const N: usize> {
+    buf: [u8; N],
+    len: usize,
+}
+
+impl<const N: usize> StackText<N> {
+    fn new() -> Self {
+        StackText {
+            buf: [0; N],
+            len: 0,
+        }
     }
 
-    #[test]
-    fn sizes_are_printed_in_their_own_unit() {
-        assert_eq!(mib(512), "512 bytes");
-        assert_eq!(mib(1024), "1.0 KiB");
-        assert_eq!(mib(3 << 30), "3.0 GiB");
+    fn as_bytes(&self) -> &[u8] {
+        &self.buf[..self.len]
+    }
+}
+
+impl<const N: usize> std::fmt::Write for StackText<N> {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        let n = s.len().min(N - self.len);
+        self.buf[self.len..self.len + n].copy_from_slice(&s.as_bytes()[..n]);
+        self.len += n;
+        Ok(())
     }
 }

@@ -106,6 +106,11 @@ pub enum JobError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The render would need more memory than the process may hold.
+    #[error(
+        "{0}\n  fix: give this job fewer pixels or a smaller mesh, run fewer jobs at once (ILLUME_BATCH_JOBS), or give the batch more memory"
+    )]
+    Memory(#[from] crate::memory::Exhausted),
     /// A bug: the renderer panicked on this job.
     #[error("internal error: the renderer panicked ({0})\n  fix: please report this job as a bug")]
     Panic(String),
@@ -392,6 +397,7 @@ fn render_to(scene: &Scene, path: &Path) -> Result<(), JobError> {
     };
     // The manifest parser refused other extensions; default names are .png.
     let format = ImageFormat::from_path(path).unwrap_or(ImageFormat::Png);
+    crate::memory::Estimate::of(scene, Some(format)).check(crate::memory::set_limit_bytes())?;
     let film = crate::render(scene, &NoProgress).film;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(write_error)?;

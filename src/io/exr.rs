@@ -32,6 +32,9 @@ use std::path::Path;
 pub enum ExrPixels<'a> {
     /// Linear RGB, e.g. the image or a term of the model.
     Rgb(&'a Film),
+    /// One value a pixel, a film's first channel (depth, object id, the
+    /// depth cue's scale as term images hold them).
+    Grey(&'a Film),
     /// One value a pixel, row-major from the top-left (depth, object id).
     Single {
         /// Width in pixels.
@@ -55,7 +58,7 @@ pub struct ExrLayer<'a> {
 impl ExrLayer<'_> {
     fn size(&self) -> (u32, u32) {
         match self.pixels {
-            ExrPixels::Rgb(film) => (film.width, film.height),
+            ExrPixels::Rgb(film) | ExrPixels::Grey(film) => (film.width, film.height),
             ExrPixels::Single { width, height, .. } => (width, height),
         }
     }
@@ -74,12 +77,23 @@ impl ExrLayer<'_> {
 ///
 /// All layers must have the same size, and their names must differ.
 pub fn write_exr(path: &Path, layers: &[ExrLayer]) -> std::io::Result<()> {
-    let bytes = encode_exr(layers)?;
-    super::image_out::write_atomically(path, &bytes)
+    super::OutputFile::create(path)?.write_exr(layers)
 }
 
 /// The bytes of the OpenEXR file holding `layers`.
 pub fn encode_exr(layers: &[ExrLayer]) -> std::io::Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    encode_exr_to(layers, std::io::Cursor::new(&mut bytes))?;
+    Ok(bytes)
+}
+
+/// Writes the OpenEXR file holding `layers` to `out`, block by block (the
+/// encoded file is not held in memory; the channels are, as copies of the
+/// layers' values, 4 bytes a channel a pixel).
+pub fn encode_exr_to(
+    layers: &[ExrLayer],
+    out: impl std::io::Write + std::io::Seek,
+) -> std::io::Result<()> {
     let invalid = |m: String| Error::new(ErrorKind::InvalidInput, m);
     let Some(first) = layers.first() else {
         return Err(invalid("an OpenEXR file needs at least one layer".into()));
@@ -118,6 +132,20 @@ pub fn encode_exr(layers: &[ExrLayer]) -> std::io::Result<Vec<u8>> {
                     add(layer.channel_name(letter), values);
                 }
             }
+            ExrPixels::Grey(film) => {
+                if film.pixels.len() != pixel_count {
+                    return Err(invalid(format!(
+                        "the layer '{}' has {} pixels for {width}×{height}",
+                        layer.name,
+                        film.pixels.len()
+                    )));
+                }
+                let letter = if layer.name == "depth" { "Z" } else { "Y" };
+                add(
+                    layer.channel_name(letter),
+                    film.pixels.iter().map(|p| p.x).collect(),
+                );
+            }
             ExrPixels::Single { values, .. } => {
                 if values.len() != pixel_count {
                     return Err(invalid(format!(
@@ -143,12 +171,10 @@ pub fn encode_exr(layers: &[ExrLayer]) -> std::io::Result<Vec<u8>> {
         Encoding::SMALL_LOSSLESS,
         AnyChannels::sort(channels),
     );
-    let mut bytes = Vec::new();
     Image::from_layer(layer)
         .write()
-        .to_buffered(std::io::Cursor::new(&mut bytes))
-        .map_err(Error::other)?;
-    Ok(bytes)
+        .to_buffered(out)
+        .map_err(Error::other)
 }
 
 #[cfg(test)]

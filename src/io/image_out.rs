@@ -97,6 +97,22 @@ pub fn remove_partial_files() -> impl Drop {
     guard
 }
 
+/// [`remove_partial_files`] for a process that is out of memory: does
+/// nothing (and returns `None`) if another thread holds the list, which
+/// waiting for could deadlock. Allocates nothing for paths shorter than
+/// 384 bytes (the standard library converts those on the stack).
+pub fn try_remove_partial_files() -> Option<impl Drop> {
+    let guard = match PARTIAL_FILES.try_lock() {
+        Ok(g) => g,
+        Err(std::sync::TryLockError::Poisoned(p)) => p.into_inner(),
+        Err(std::sync::TryLockError::WouldBlock) => return None,
+    };
+    for tmp in guard.iter() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    Some(guard)
+}
+
 /// An output image being written: a temporary file `.NAME.PID.partial`
 /// beside the target, created up front (so that an unwritable output is
 /// found before a long render), renamed over the target only once complete.
@@ -151,6 +167,13 @@ impl OutputFile {
         format: ImageFormat,
         encoding: Encoding,
     ) -> std::io::Result<()> {
+        if format == ImageFormat::Exr {
+            // Block by block, not the whole encoded file in memory.
+            return self.write_exr(&[super::ExrLayer {
+                name: "",
+                pixels: super::ExrPixels::Rgb(film),
+            }]);
+        }
         self.write_with(|w| encode_image(film, format, encoding, w))
     }
 
@@ -159,11 +182,26 @@ impl OutputFile {
         self.write_with(|w| w.write_all(bytes))
     }
 
+    /// Writes `layers` as one OpenEXR file, block by block, and renames it
+    /// into place.
+    pub fn write_exr(self, layers: &[super::ExrLayer]) -> std::io::Result<()> {
+        self.write_seekable(|w| super::exr::encode_exr_to(layers, w))
+    }
+
     /// Lets `write` fill the file (buffered), then syncs it and renames it
     /// over the target; on any error the temporary file is removed.
     pub fn write_with(
-        mut self,
+        self,
         write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+    ) -> std::io::Result<()> {
+        self.write_seekable(|w| write(w))
+    }
+
+    /// [`OutputFile::write_with`] for an encoder that seeks back (OpenEXR's
+    /// offset table).
+    fn write_seekable(
+        mut self,
+        write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
     ) -> std::io::Result<()> {
         let file = self.file.take().expect("an OutputFile is written once");
         let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
@@ -191,12 +229,6 @@ impl Drop for OutputFile {
         let _ = std::fs::remove_file(&self.tmp);
         list.retain(|p| *p != self.tmp);
     }
-}
-
-/// Writes `bytes` to a temporary file beside `path`, then renames it over
-/// `path`; on any error the temporary file is removed.
-pub(super) fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    OutputFile::create(path)?.write_bytes(bytes)
 }
 
 /// `.NAME.PID.partial` beside the target, with the host's name when it has

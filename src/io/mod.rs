@@ -22,7 +22,7 @@ pub use crate::warning::{Warning, Warnings, printable};
 pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
 pub use image_out::{
     ImageFormat, OutputFile, STALE_PARTIAL_AGE, aov_for_8bit, aov_path, encode_image, png_bytes,
-    read_png, remove_partial_files, remove_stale_partials, write_image,
+    read_png, remove_partial_files, remove_stale_partials, try_remove_partial_files, write_image,
 };
 pub use mesh_scene::{
     FILL_LIGHT_INTENSITY, KEY_LIGHT_INTENSITY, MESH_CREASE_ANGLE_DEGREES, MESH_SCENE_AMBIENT,
@@ -60,6 +60,9 @@ pub enum ErrorKind {
     Undefined,
     /// Valid, but not something illume supports.
     Unsupported,
+    /// Valid, but loading it would need more memory than the process may
+    /// hold (exit 1: a resource, not bad input).
+    Memory,
 }
 
 impl ErrorKind {
@@ -73,6 +76,7 @@ impl ErrorKind {
             ErrorKind::Conflict => "conflict",
             ErrorKind::Undefined => "undefined",
             ErrorKind::Unsupported => "unsupported",
+            ErrorKind::Memory => "memory",
         }
     }
 }
@@ -172,6 +176,15 @@ pub fn load_mesh(
     materials: bool,
     warnings: &Warnings,
 ) -> Result<Vec<MeshPart>, FileError> {
+    crate::memory::check_load(path).map_err(|e| FileError {
+        path: path.to_path_buf(),
+        line: None,
+        kind: ErrorKind::Memory,
+        message: e.message,
+        fix: "give the process more memory (--max-memory, ulimit -v, the job's memory request) \
+              or load a smaller mesh (a decimated copy)"
+            .into(),
+    })?;
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

@@ -151,6 +151,30 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Raste
 ///
 /// # Panics
 /// If the pixel lies outside the image.
+/// The triangles the rasterizer will tessellate `scene`'s spheres and
+/// planes into at its image size (as [`render`] cuts them: by projected
+/// size, under one budget), for the memory estimate.
+pub(crate) fn tessellated_triangles(scene: &Scene) -> u64 {
+    let view = scene.camera.view(scene.image.width, scene.image.height);
+    let mut slices: Vec<u32> = Vec::new();
+    let mut planes = 0;
+    for object in &scene.objects {
+        match object.shape {
+            Shape::Sphere { center, radius } => {
+                slices.push(tessellate::sphere_slices(center, radius, &view))
+            }
+            Shape::Plane { .. } => planes += 1,
+            Shape::Mesh(_) => {}
+        }
+    }
+    tessellate::fit_sphere_budget(&mut slices);
+    let spheres: u64 = slices
+        .iter()
+        .map(|&s| tessellate::sphere_triangles(s))
+        .sum();
+    spheres + planes * tessellate::PLANE_TRIANGLES
+}
+
 pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
     assert!(x < scene.image.width && y < scene.image.height);
     let (film, _, _, records) = run(scene, &crate::NoProgress, Some((x, y)));

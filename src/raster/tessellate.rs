@@ -60,6 +60,9 @@ pub fn fit_sphere_budget(slices: &mut [u32]) {
     }
 }
 
+/// The triangles of a plane's grid ([`plane`]).
+pub const PLANE_TRIANGLES: u64 = 2 * PLANE_CELLS as u64 * PLANE_CELLS as u64;
+
 /// The sphere's tessellation: a [`Mesh::uv_sphere`] whose vertices lie
 /// slightly outside the sphere, by the factor that gives a regular
 /// `slices`-gon the area of its circle, so that the tessellated silhouette

@@ -472,6 +472,17 @@ fn corner_normals_of_fans(
 }
 
 impl Mesh {
+    /// The bytes its arrays hold (their capacity), for the memory estimate.
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.positions.capacity() * size_of::<Vec3>()
+            + self.normals.capacity() * size_of::<Vec3>()
+            + self.triangles.capacity() * size_of::<[u32; 3]>()
+            + self.polygons.capacity() * size_of::<u32>()
+            + self.uvs.capacity() * size_of::<Vec2>()
+            + self.colors.capacity() * size_of::<Rgb>()
+    }
+
     /// The bounding box of all vertices.
     pub fn bounds(&self) -> Aabb {
         self.positions.iter().fold(Aabb::EMPTY, |b, &p| b.grow(p))
@@ -504,7 +515,16 @@ impl Mesh {
     pub fn uv_sphere(center: Vec3, radius: f32, slices: u32) -> Mesh {
         let slices = slices.max(3);
         let stacks = (slices / 2).max(6);
-        let mut mesh = Mesh::default();
+        // Exactly as long as they will be (the memory estimate counts them so).
+        let vertices = ((stacks + 1) * (slices + 1)) as usize;
+        let triangles = (2 * slices * (stacks - 1)) as usize;
+        let mut mesh = Mesh {
+            positions: Vec::with_capacity(vertices),
+            normals: Vec::with_capacity(vertices),
+            triangles: Vec::with_capacity(triangles),
+            polygons: Vec::with_capacity(triangles),
+            ..Mesh::default()
+        };
         for i in 0..=stacks {
             let theta = PI * i as f32 / stacks as f32;
             for j in 0..=slices {

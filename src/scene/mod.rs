@@ -247,6 +247,15 @@ pub enum Aov {
 }
 
 impl Aov {
+    /// The values a pixel: 1 for depth, the depth cue's scale and the object
+    /// id, 3 for the others.
+    pub fn channels(self) -> usize {
+        match self {
+            Aov::Depth | Aov::DepthCue | Aov::ObjectId => 1,
+            _ => 3,
+        }
+    }
+
     /// Every term image, in the order of SPEC §4.
     pub const ALL: [Aov; 10] = [
         Aov::Ambient,

@@ -12,6 +12,7 @@ mod gallery;
 mod gltf;
 mod golden;
 mod lights;
+mod memory;
 mod models;
 mod plot;
 mod polygons;
@@ -116,6 +117,14 @@ pub fn skip(what: &str, why: &str) {
         std::env::var_os("CI").is_none(),
         "{what} cannot run: {why} (in CI every test must run; .ci/run installs what they need)"
     );
+    skip_where_machine_lacks(what, why);
+}
+
+/// Like [`skip`], but also in CI only a visible, counted skip: for what a
+/// machine may rightly lack (the permission to make a memory cgroup), where
+/// the same code is tested by other means too. Use [`skip`] for anything
+/// `.ci/run` installs.
+pub fn skip_where_machine_lacks(what: &str, why: &str) {
     use std::io::Write as _;
     let _ = writeln!(std::io::stderr(), "skipped: {what}: {why}");
     let mut list = SKIPPED.lock().unwrap_or_else(|e| e.into_inner());
