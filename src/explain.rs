@@ -64,6 +64,23 @@ fn v3(v: glam::Vec3) -> Value {
     json!([v.x, v.y, v.z])
 }
 
+/// A position of the scene in the coordinates of its file: as stored, or
+/// in f64 with the scene's origin added back when it has one (far from the
+/// origin, [`Scene::origin`]).
+fn world_json(scene: &Scene, p: glam::Vec3) -> Value {
+    if scene.origin == glam::DVec3::ZERO {
+        return v3(p);
+    }
+    let w = p.as_dvec3() + scene.origin;
+    json!([w.x, w.y, w.z])
+}
+
+/// [`world_json`] as text, `(x, y, z)` with four decimals.
+fn world_text(scene: &Scene, p: glam::Vec3) -> String {
+    let w = p.as_dvec3() + scene.origin;
+    format!("({:.4}, {:.4}, {:.4})", w.x, w.y, w.z)
+}
+
 fn light_json(scene: &Scene, l: &LightTerm) -> Value {
     let kind = scene.lights.get(l.index).map_or("?", Light::kind_name);
     let mut o = json!({
@@ -111,7 +128,7 @@ fn terms_json(t: &crate::illumination::TermContributions, mirror: Rgb) -> Value 
 fn vertex_json(scene: &Scene, v: &VertexShade) -> Value {
     json!({
         "index": v.index,
-        "position": v3(v.position),
+        "position": world_json(scene, v.position),
         "normal": v3(v.normal),
         "ambient_light": v3(v.ambient_light),
         "lights": v.lights.iter().map(|l| light_json(scene, l)).collect::<Vec<_>>(),
@@ -128,7 +145,7 @@ fn sample_json(scene: &Scene, s: &SampleRecord) -> Value {
             "object": h.object,
             "name": object.map(|o| o.name.clone()),
             "triangle": h.triangle,
-            "position": v3(h.position),
+            "position": world_json(scene, h.position),
             "normal": v3(h.normal),
             "to_viewer": v3(h.to_viewer),
             "depth": h.depth,
@@ -176,7 +193,7 @@ fn sample_json(scene: &Scene, s: &SampleRecord) -> Value {
             "depth": b.depth,
             "reflectance": v3(b.reflectance),
             "direction": v3(b.direction),
-            "hit": b.hit.map(|(o, p)| json!({ "object": o, "position": v3(p) })),
+            "hit": b.hit.map(|(o, p)| json!({ "object": o, "position": world_json(scene, p) })),
             "seen": v3(b.seen),
             "contribution": v3(b.contribution),
         })).collect::<Vec<_>>(),
@@ -242,7 +259,7 @@ impl Explanation {
                     ""
                 }
             );
-            let _ = writeln!(t, "  P   = {}", d(h.position));
+            let _ = writeln!(t, "  P   = {}", world_text(scene, h.position));
             let _ = writeln!(t, "  N   = {}", d(h.normal));
             let _ = writeln!(t, "  V   = {}", d(h.to_viewer));
             let _ = writeln!(t, "  z_o = {:.4}", h.depth);
@@ -356,7 +373,7 @@ impl Explanation {
                     let _ = writeln!(
                         t,
                         "  flat: the model at the polygon's centroid {} with its normal {}:",
-                        d(anchor.position),
+                        world_text(scene, anchor.position),
                         d(anchor.normal)
                     );
                     lights(&mut t, &anchor.lights, "    ");
@@ -378,7 +395,7 @@ impl Explanation {
                             t,
                             "    vertex {}: P = {}, N = {}, I = {}",
                             v.index,
-                            d(v.position),
+                            world_text(scene, v.position),
                             d(v.normal),
                             c(v.intensity)
                         );

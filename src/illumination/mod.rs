@@ -117,7 +117,17 @@ pub struct Lighting<'a> {
     pub terms: Terms,
     /// The default specular formula.
     pub specular: SpecularModel,
+    /// Whether a distance between a light and a visible point may pass
+    /// [`VAST_DISTANCE`] (the far plane or a light that far from the eye),
+    /// where its square overflows f32: the lights' distances are then
+    /// measured at any scale ([`sample_light`]), and the rasterizer does not
+    /// use its 8-wide path, which squares them.
+    pub vast: bool,
 }
+
+/// A distance from which squares approach f32's end (3.4·10³⁸): 10¹⁷,
+/// with room for sums of squares.
+pub const VAST_DISTANCE: f32 = 1e17;
 
 /// The terms of the model at one point, before depth cueing. Their sum is the
 /// intensity (see [`TermContributions::total`]).
@@ -170,6 +180,13 @@ impl<'a> Lighting<'a> {
             depth_cue: scene.depth_cue.as_ref().filter(|_| terms.depth_cue),
             terms,
             specular: scene.render.specular,
+            vast: scene.camera.far >= VAST_DISTANCE
+                || scene.lights.iter().any(|l| match *l {
+                    Light::Point { position, .. } | Light::Spot { position, .. } => {
+                        (position - scene.camera.eye).abs().max_element() >= VAST_DISTANCE
+                    }
+                    Light::Directional { .. } => false,
+                }),
         }
     }
 
@@ -415,7 +432,13 @@ pub fn reflect(l: Vec3, n: Vec3) -> Vec3 {
 pub fn sample_light(light: &Light, point: Vec3, attenuation_on: bool) -> Option<LightSample> {
     let towards = |position: Vec3, att: Attenuation| {
         let offset = position - point;
-        let distance = offset.length();
+        let mut distance = offset.length();
+        if !distance.is_finite() && offset.is_finite() {
+            // Beyond about 1.8·10¹⁹ the square overflows: measured in units
+            // of the largest component instead.
+            let m = offset.abs().max_element();
+            distance = m * (offset / m).length();
+        }
         if !(distance > 0.0 && distance.is_finite()) {
             return None;
         }
@@ -659,6 +682,7 @@ mod tests {
             depth_cue: None,
             terms: Terms::default(),
             specular: SpecularModel::Phong,
+            vast: false,
         }
     }
 

@@ -143,6 +143,7 @@ pub fn mesh_scene(parts: Vec<MeshPart>, turntable: Turntable) -> Scene {
         materials,
         objects,
         warnings: Vec::new(),
+        origin: glam::DVec3::ZERO,
     };
     reframe(&mut scene, turntable);
     scene

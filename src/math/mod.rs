@@ -130,11 +130,22 @@ impl Ray {
         let oc = self.origin - center;
         let b = oc.dot(self.direction);
         let perp = oc - b * self.direction;
-        let disc = radius * radius - perp.length_squared();
-        if disc < 0.0 {
-            return None;
-        }
-        let root = disc.sqrt();
+        let (r2, p2) = (radius * radius, perp.length_squared());
+        let root = if r2.is_finite() && p2.is_finite() && r2 >= f32::MIN_POSITIVE {
+            let disc = r2 - p2;
+            if disc < 0.0 {
+                return None;
+            }
+            disc.sqrt()
+        } else {
+            // A radius whose square overflows f32 (above about 1.8·10¹⁹) or
+            // underflows it: the same equation in units of the radius.
+            let disc = 1.0 - (perp / radius).length_squared();
+            if !(disc >= 0.0) {
+                return None;
+            }
+            radius * disc.sqrt()
+        };
         Some((-b - root, -b + root))
     }
 
@@ -266,11 +277,28 @@ impl Frame {
     /// approximate up direction; `None` when they are degenerate (eye on the
     /// target, zero up vector, or up parallel to the view direction).
     pub fn from_look_at(eye: Vec3, target: Vec3, up: Vec3) -> Option<Frame> {
-        let forward = (target - eye).try_normalize()?;
+        let forward = unit(target - eye)?;
         let right = forward.cross(up).try_normalize()?;
         let up = right.cross(forward);
         Some(Frame { right, up, forward })
     }
+}
+
+/// `v` scaled to unit length, at any scale: as `try_normalize` where
+/// `v`'s squared length is a normal f32 (the same bits), else `v` divided
+/// by its largest component first, so that a vector of length 10²⁰ (whose
+/// square overflows) or 10⁻²⁰ (whose square underflows) has a direction
+/// too. `None` for a zero or non-finite `v`.
+pub fn unit(v: Vec3) -> Option<Vec3> {
+    let l2 = v.length_squared();
+    if l2.is_finite() && l2 >= f32::MIN_POSITIVE {
+        return v.try_normalize();
+    }
+    let m = v.abs().max_element();
+    if !(m.is_finite() && m > 0.0) {
+        return None;
+    }
+    (v / m).try_normalize()
 }
 
 /// The placement of an object in the world: scale, then rotate about x, y and

@@ -623,7 +623,7 @@ fn batch_model(lighting: &Lighting, material: &Material) -> Option<wide::Model> 
     use crate::scene::{Ambient, Attenuation, Light, SpecularModel};
     let terms = lighting.terms;
     let tint = Tint::NONE;
-    if material.unlit || !matches!(lighting.ambient, Ambient::Constant(_)) {
+    if material.unlit || !matches!(lighting.ambient, Ambient::Constant(_)) || lighting.vast {
         return None;
     }
     let lights = lighting
@@ -1601,6 +1601,7 @@ mod tests {
                     emission: bit(4),
                 },
                 specular: SpecularModel::Phong,
+                vast: false,
             };
             let material = Material {
                 ka: v3(0.0, 1.0),

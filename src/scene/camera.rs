@@ -83,7 +83,15 @@ impl Camera {
     pub fn view(&self, width: u32, height: u32) -> View {
         let frame = Frame::from_look_at(self.eye, self.target, self.up).expect("validated camera");
         let aspect = width as f32 / height as f32;
-        let camera_from_world = view::look_at_mat4(self.eye, self.target, frame.up);
+        let to_target = self.target - self.eye;
+        let l2 = to_target.length_squared();
+        let camera_from_world = if l2.is_finite() && l2 >= f32::MIN_POSITIVE {
+            view::look_at_mat4(self.eye, self.target, frame.up)
+        } else {
+            // A target so far (or so near) that the squared distance leaves
+            // f32: the direction from the frame, which finds it at any scale.
+            view::look_to_mat4(self.eye, frame.forward, frame.up)
+        };
         let (half_height, orthographic, clip_from_camera) = match self.projection {
             Projection::Perspective => {
                 let fov = self.fov_y_degrees.to_radians();
@@ -156,9 +164,7 @@ impl View {
         if self.orthographic {
             -self.frame.forward
         } else {
-            (self.eye - p)
-                .try_normalize()
-                .unwrap_or(-self.frame.forward)
+            crate::math::unit(self.eye - p).unwrap_or(-self.frame.forward)
         }
     }
 

@@ -55,6 +55,12 @@ pub struct Scene {
     /// wrong and the loaders repaired (SPEC §6), for the front ends to print,
     /// record, or refuse under `--strict`. Empty for a hand-built scene.
     pub warnings: Vec<crate::warning::Warning>,
+    /// Where the scene's (0, 0, 0) lies in the coordinates of its file: the
+    /// camera's eye when that is far from the origin (SPEC §6, far from the
+    /// origin), so that every position is stored in `f32` relative to the
+    /// eye and keeps its precision; `(0, 0, 0)` otherwise. `explain` adds it
+    /// back to the positions it prints.
+    pub origin: glam::DVec3,
 }
 
 impl Scene {
@@ -309,6 +315,55 @@ pub enum AmbientField {
     Linear([[f32; 4]; 3]),
     /// `c0 + cx·x + cy·y + cz·z + cxx·x² + cyy·y² + czz·z² + cxy·xy + cyz·yz + czx·zx`.
     Quadratic([[f32; 10]; 3]),
+}
+
+impl AmbientField {
+    /// The same field for positions relative to `origin`: `shifted(o)` at
+    /// p is `self` at p + o, the coefficients expanded in f64 (a scene
+    /// stored relative to its eye, [`Scene::origin`]). The same field when
+    /// `origin` is (0, 0, 0).
+    pub fn shifted(self, origin: glam::DVec3) -> AmbientField {
+        if origin == glam::DVec3::ZERO {
+            return self;
+        }
+        let [ox, oy, oz] = origin.to_array();
+        let f = |c: f32| c as f64;
+        match self {
+            AmbientField::Linear(ch) => AmbientField::Linear(ch.map(|c| {
+                let c0 = f(c[0]) + f(c[1]) * ox + f(c[2]) * oy + f(c[3]) * oz;
+                [c0 as f32, c[1], c[2], c[3]]
+            })),
+            AmbientField::Quadratic(ch) => AmbientField::Quadratic(ch.map(|c| {
+                // c0 + cx·x + cy·y + cz·z + cxx·x² + cyy·y² + czz·z² + cxy·xy + cyz·yz + czx·zx
+                let [c0, cx, cy, cz, cxx, cyy, czz, cxy, cyz, czx] = c.map(f);
+                let value = c0
+                    + cx * ox
+                    + cy * oy
+                    + cz * oz
+                    + cxx * ox * ox
+                    + cyy * oy * oy
+                    + czz * oz * oz
+                    + cxy * ox * oy
+                    + cyz * oy * oz
+                    + czx * oz * ox;
+                let dx = cx + 2.0 * cxx * ox + cxy * oy + czx * oz;
+                let dy = cy + 2.0 * cyy * oy + cxy * ox + cyz * oz;
+                let dz = cz + 2.0 * czz * oz + cyz * oy + czx * ox;
+                [
+                    value as f32,
+                    dx as f32,
+                    dy as f32,
+                    dz as f32,
+                    c[4],
+                    c[5],
+                    c[6],
+                    c[7],
+                    c[8],
+                    c[9],
+                ]
+            })),
+        }
+    }
 }
 
 /// The ambient light I_a.

@@ -1272,6 +1272,7 @@ mod tests {
                 })
                 .collect(),
             warnings: Vec::new(),
+            origin: glam::DVec3::ZERO,
         }
     }
 

@@ -136,27 +136,58 @@ material = "m"
 
 /// A floor and a sphere on it, with the camera's near, far and fov given.
 fn floor_and_sphere(near: &str, far: &str, fov: &str) -> Scene {
-    scene(&format!(
+    scene(&floor_and_sphere_text(near, far, fov, [0.0; 3], 1.0, false))
+}
+
+/// [`floor_and_sphere`]'s file, every position scaled by `scale` and then
+/// moved by `offset` (the near and far planes scaled too): under a
+/// directional light, without attenuation or depth cueing, the same image.
+/// With `point_light`, the light is a point light (no attenuation) at
+/// (3, 5, 4), scaled and moved with the rest.
+fn floor_and_sphere_text(
+    near: &str,
+    far: &str,
+    fov: &str,
+    offset: [f64; 3],
+    scale: f64,
+    point_light: bool,
+) -> String {
+    let p = |v: [f64; 3]| {
+        let q: Vec<String> = (0..3).map(|i| format!("{:e}", v[i] * scale + offset[i])).collect();
+        format!("[{}]", q.join(", "))
+    };
+    let n = |v: &str| format!("{:e}", v.parse::<f64>().unwrap() * scale);
+    format!(
         r#"
 [image]
 width = 160
 height = 120
 background = [0.2, 0.3, 0.5]
 [camera]
-eye = [0.0, 1.0, 5.0]
-target = [0.0, 0.8, 0.0]
+eye = {eye}
+target = {target}
 near = {near}
 far = {far}
 fov = {fov}
-[[lights]]
-kind = "directional"
-direction = [0.2, -1.0, -0.3]
+{light}
 [[objects]]
-plane = {{ point = [0.0, 0.0, 0.0], normal = [0.0, 1.0, 0.0] }}
+plane = {{ point = {origin}, normal = [0.0, 1.0, 0.0] }}
 [[objects]]
-sphere = {{ center = [0.0, 0.8, 0.0], radius = 0.8 }}
-"#
-    ))
+sphere = {{ center = {centre}, radius = {radius:e} }}
+"#,
+        eye = p([0.0, 1.0, 5.0]),
+        target = p([0.0, 0.8, 0.0]),
+        near = if scale == 1.0 { near.to_string() } else { n(near) },
+        far = if scale == 1.0 { far.to_string() } else { n(far) },
+        origin = p([0.0; 3]),
+        centre = p([0.0, 0.8, 0.0]),
+        radius = 0.8 * scale,
+        light = if point_light {
+            format!("[[lights]]\nkind = \"point\"\nposition = {}", p([3.0, 5.0, 4.0]))
+        } else {
+            "[[lights]]\nkind = \"directional\"\ndirection = [0.2, -1.0, -0.3]".to_string()
+        },
+    )
 }
 
 /// The image [`floor_and_sphere`] must give, from the equations alone, in f64
@@ -331,4 +362,57 @@ fn narrow_fields_of_view_agree_or_are_refused() {
         .unwrap_err();
     assert_eq!(e.line, Some(2));
     assert!(e.fix.contains("orthographic"), "{e}");
+}
+
+/// Far from the origin (issue 18, item 10): the floor and sphere moved to UTM
+/// coordinates (5·10⁶, where f32 steps by 0.5) and to 10¹⁵, and scaled to a
+/// sphere of radius 8·10¹⁹, render the image the equations give at the
+/// origin, in both backends (they were faceted, black or empty), and
+/// `explain` prints the hit point in the file's coordinates.
+#[test]
+fn scenes_far_from_the_origin_render_as_at_the_origin() {
+    let expected_at_origin = floor_and_sphere_expected(0.1, 100.0, 45.0);
+    for (offset, scale, what) in [
+        ([5.0e6, 0.0, -4.2e6], 1.0, "5·10⁶ from the origin (UTM)"),
+        ([3.0e5, 2.0e4, 1.0e5], 1.0, "3·10⁵ from the origin"),
+        ([1.0e15, 0.0, 1.0e15], 1.0, "10¹⁵ from the origin"),
+        ([0.0; 3], 1.0e20, "scaled by 10²⁰"),
+    ] {
+        let text = floor_and_sphere_text("0.1", "100.0", "45.0", offset, scale, false);
+        let s = scene(&text);
+        // A point light (whose distances are 10²⁰ when scaled): as at the origin.
+        let lit = scene(&floor_and_sphere_text("0.1", "100.0", "45.0", offset, scale, true));
+        let lit_at_origin =
+            scene(&floor_and_sphere_text("0.1", "100.0", "45.0", [0.0; 3], 1.0, true));
+        for backend in [Backend::Raster, Backend::Trace] {
+            let film = render(&s, backend);
+            let off = off_expected(&film, &expected_at_origin, 2);
+            assert!(
+                off <= EDGE,
+                "{what}, {backend:?}: {off} pixels differ from the equations' image"
+            );
+            let reference = render(&lit_at_origin, backend);
+            let expected: Vec<[u8; 3]> = reference
+                .to_rgb8(illume::film::Encoding::Linear)
+                .chunks(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect();
+            assert!(expected.iter().any(|p| p[0] > 100), "the point light lights the scene");
+            let off = off_expected(&render(&lit, backend), &expected, 2);
+            assert!(
+                off <= EDGE,
+                "{what}, {backend:?}, point light: {off} pixels differ from the scene at the origin"
+            );
+        }
+        // The pixel at the centre sees the sphere, at (0, 0.8 − 0.8·…, 0.8…) near its front.
+        let e = illume::explain(&s, 80, 60).unwrap();
+        let json = e.to_json(&s);
+        let p = &json["samples"][0]["hit"]["position"];
+        let world: Vec<f64> = (0..3).map(|i| p[i].as_f64().unwrap()).collect();
+        let local: Vec<f64> = (0..3).map(|i| (world[i] - offset[i]) / scale).collect();
+        assert!(
+            local[0].abs() < 0.1 && (0.3..1.6).contains(&local[1]) && (0.5..0.85).contains(&local[2]),
+            "{what}: explain's P = {world:?}, {local:?} at the origin's scale"
+        );
+    }
 }

@@ -20,6 +20,25 @@ pub(super) struct Ctx<'a> {
     pub(super) path: &'a Path,
     /// Where the warnings of the mesh files the scene reads go.
     pub(super) warnings: &'a crate::io::Warnings,
+    /// The scene's origin in the file's coordinates ([`far_origin`]): every
+    /// position is stored relative to it.
+    pub(super) origin: glam::DVec3,
+}
+
+/// How far from the file's origin (in any coordinate) the eye must be for
+/// the scene to be stored relative to the eye: 2¹⁴, where `f32` steps by
+/// 2⁻⁹ (0.002). Nearer, positions are stored as written, bit for bit as
+/// before; farther (UTM coordinates are millions of metres), `f32` would
+/// step by 0.5 at 5·10⁶ and facet a unit sphere.
+pub const FAR_FROM_ORIGIN: f64 = 16384.0;
+
+/// The origin a scene is stored relative to: its eye, when that lies
+/// [`FAR_FROM_ORIGIN`] or more from the file's origin; else (0, 0, 0).
+pub(super) fn far_origin(eye: Option<[f64; 3]>) -> glam::DVec3 {
+    match eye.map(glam::DVec3::from) {
+        Some(e) if e.is_finite() && e.abs().max_element() >= FAR_FROM_ORIGIN => e,
+        _ => glam::DVec3::ZERO,
+    }
 }
 
 impl Ctx<'_> {
@@ -70,6 +89,25 @@ impl Ctx<'_> {
                 "use a smaller number (intensities and coefficients are usually below 100)",
             )
         }
+    }
+
+    /// A position of the file, relative to the scene's origin, in `f32`
+    /// (computed in `f64`: nothing of the file's precision is lost before).
+    pub(super) fn point(&self, v: &S<[f64; 3]>, what: &str) -> Result<Vec3, FileError> {
+        let p = self.local(*v.get_ref());
+        if !p.is_finite() {
+            let (message, fix) = self.not_finite(&v.span(), what);
+            return Err(self.err(ErrorKind::OutOfRange, &v.span(), message, fix));
+        }
+        Ok(p)
+    }
+
+    /// `p` relative to the scene's origin, in `f32` (not checked). With the
+    /// origin at (0, 0, 0), the nearest `f32` of each number, as serde
+    /// would read it.
+    pub(super) fn local(&self, p: [f64; 3]) -> Vec3 {
+        let d = glam::DVec3::from(p) - self.origin;
+        Vec3::new(d.x as f32, d.y as f32, d.z as f32)
     }
 
     pub(super) fn finite3(&self, v: &S<[f32; 3]>, what: &str) -> Result<Vec3, FileError> {

@@ -30,7 +30,9 @@ pub(super) fn ambient(
             (Some(i), None) => {
                 ambient = Ambient::Constant(ctx.coef(i, "ambient intensity", None)?)
             }
-            (None, Some(f)) => ambient = Ambient::Field(ambient_field(ctx, f, source)?),
+            (None, Some(f)) => {
+                ambient = Ambient::Field(ambient_field(ctx, f, source)?.shifted(ctx.origin))
+            }
             (None, None) => {}
         }
     }
@@ -103,13 +105,13 @@ pub(super) fn depth_cue(
 }
 
 /// A key this kind of light cannot do without, or an error at the light's line.
-fn required<'k>(
+fn required<'k, T>(
     ctx: &Ctx,
     light: &std::ops::Range<usize>,
-    key: &'k Option<S<[f32; 3]>>,
+    key: &'k Option<S<T>>,
     message: &str,
     fix: &str,
-) -> Result<&'k S<[f32; 3]>, FileError> {
+) -> Result<&'k S<T>, FileError> {
     key.as_ref()
         .ok_or_else(|| ctx.err(ErrorKind::Missing, light, message, fix))
 }
@@ -152,10 +154,12 @@ pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileE
                 .transpose()?
                 .unwrap_or_default())
         };
-        let required = |key, message, fix| required(ctx, &l.span(), key, message, fix);
+        let span = l.span();
         lights.push(match kind {
             RawLightKind::Point => {
                 let p = required(
+                    ctx,
+                    &span,
                     &r.position,
                     "a point light needs `position`",
                     "add position = [x, y, z], or kind = \"directional\" with a direction",
@@ -169,24 +173,28 @@ pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileE
                     ));
                 }
                 Light::Point {
-                    position: ctx.finite3(p, "light position")?,
+                    position: ctx.point(p, "light position")?,
                     intensity,
                     attenuation: light_attenuation()?,
                 }
             }
             RawLightKind::Spot => {
                 let p = required(
+                    ctx,
+                    &span,
                     &r.position,
                     "a spot light needs `position`",
                     "add position = [x, y, z], where the light is",
                 )?;
                 let d = required(
+                    ctx,
+                    &span,
                     &r.direction,
                     "a spot light needs `direction`, its axis",
                     "add direction = [x, y, z], from the light into the scene",
                 )?;
                 Light::Spot {
-                    position: ctx.finite3(p, "light position")?,
+                    position: ctx.point(p, "light position")?,
                     direction: unit_direction(ctx, d)?,
                     intensity,
                     attenuation: light_attenuation()?,
@@ -195,6 +203,8 @@ pub(super) fn lights(ctx: &Ctx, raw: &[S<RawLight>]) -> Result<Vec<Light>, FileE
             }
             RawLightKind::Directional => {
                 let d = required(
+                    ctx,
+                    &span,
                     &r.direction,
                     "a directional light needs `direction`",
                     "add direction = [x, y, z], the way the light travels",

@@ -114,6 +114,7 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
         text,
         path,
         warnings: &warnings,
+        origin: glam::DVec3::ZERO,
     };
     let raw: RawScene = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| ctx.line(&s));
@@ -134,6 +135,16 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
         };
         FileError::new(path, line, message, fix).kind(kind)
     })?;
+
+    let ctx = Ctx {
+        origin: check::far_origin(
+            raw.camera
+                .as_ref()
+                .and_then(|c| c.eye.as_ref())
+                .map(|e| *e.get_ref()),
+        ),
+        ..ctx
+    };
 
     // A mesh file named by several objects is read once; each object gets a
     // copy. (Only those: holding a copy of a mesh used once would double the
@@ -187,6 +198,7 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
         materials,
         objects,
         warnings: warnings.take(),
+        origin: ctx.origin,
     })
 }
 

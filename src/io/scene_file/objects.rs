@@ -7,7 +7,8 @@ use super::{MeshSource, TEAPOT_OBJ};
 use crate::io::{ErrorKind, FileError, MeshPart, Warnings, load_mesh, load_obj};
 use crate::math::Transform;
 use crate::scene::{Material, MaterialId, Object, Shape};
-use glam::Vec3;
+use super::check::FAR_FROM_ORIGIN;
+use glam::{DMat4, DQuat, DVec3, Vec3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -47,12 +48,19 @@ pub(super) fn objects(
             })?),
             None => None,
         };
+        // The translation as written (f64), and the transform with the
+        // translation relative to the scene's origin (f32).
+        let translate64 = r
+            .transform
+            .as_ref()
+            .and_then(|t| t.get_ref().translate)
+            .map_or(DVec3::ZERO, DVec3::from);
         let transform = match &r.transform {
             Some(t) => {
                 let tr = t.get_ref();
                 let scale = tr.scale.map(RawCoef::rgb).unwrap_or(Vec3::ONE);
                 let transform = Transform {
-                    translate: Vec3::from(tr.translate.unwrap_or([0.0; 3])),
+                    translate: ctx.local(translate64.to_array()),
                     rotate_degrees: Vec3::new(
                         tr.rotate_x.unwrap_or(0.0),
                         tr.rotate_y.unwrap_or(0.0),
@@ -74,7 +82,10 @@ pub(super) fn objects(
                 }
                 transform
             }
-            None => Transform::default(),
+            None => Transform {
+                translate: ctx.local([0.0; 3]),
+                ..Transform::default()
+            },
         };
         let shapes = [r.sphere.is_some(), r.plane.is_some(), r.mesh.is_some()]
             .iter()
@@ -91,9 +102,25 @@ pub(super) fn objects(
             ));
         }
         let m = transform.to_world_from_object();
+        // Far from the origin (the scene's, or the file's when the scene has
+        // none), a position is placed in f64 and only then rounded to f32;
+        // near it, in f32 as it always was (the same bits).
+        let far = |p: DVec3| {
+            ctx.origin != DVec3::ZERO
+                || p.abs().max_element() >= FAR_FROM_ORIGIN
+                || translate64.abs().max_element() >= FAR_FROM_ORIGIN
+        };
+        let place = |p: [f64; 3]| -> Vec3 {
+            let p = DVec3::from(p);
+            if far(p) {
+                ctx.local(world_from_object64(&transform, translate64).transform_point3(p).to_array())
+            } else {
+                m.transform_point3(p.as_vec3())
+            }
+        };
         if let Some(s) = &r.sphere {
             let raw_s = s.get_ref();
-            let center = Vec3::from(raw_s.center);
+            let center = place(raw_s.center);
             if !(center.is_finite() && raw_s.radius.is_finite() && raw_s.radius > 0.0) {
                 return Err(ctx.err(
                     ErrorKind::OutOfRange,
@@ -114,14 +141,14 @@ pub(super) fn objects(
             objects.push(Object {
                 name,
                 shape: Shape::Sphere {
-                    center: m.transform_point3(center),
+                    center,
                     radius: raw_s.radius * sc.x,
                 },
                 material: material.unwrap_or(0),
             });
         } else if let Some(p) = &r.plane {
             let raw_p = p.get_ref();
-            let point = Vec3::from(raw_p.point);
+            let point = place(raw_p.point);
             let normal = Vec3::from(raw_p.normal);
             let Some(normal) = normal.try_normalize().filter(|_| point.is_finite()) else {
                 return Err(ctx.err(
@@ -134,7 +161,7 @@ pub(super) fn objects(
             objects.push(Object {
                 name,
                 shape: Shape::Plane {
-                    point: m.transform_point3(point),
+                    point,
                     normal: (transform.to_normal_matrix() * normal).normalize(),
                 },
                 material: material.unwrap_or(0),
@@ -264,4 +291,13 @@ fn load_object_mesh(
             }
         }
     }
+}
+
+/// `transform`'s matrix in f64: its rotation and scale (as the scene file
+/// gave them, in f32) and the translation `translate` as written.
+fn world_from_object64(transform: &Transform, translate: DVec3) -> DMat4 {
+    let r = transform.rotate_degrees.as_dvec3() * (std::f64::consts::PI / 180.0);
+    let rotation =
+        DQuat::from_rotation_z(r.z) * DQuat::from_rotation_y(r.y) * DQuat::from_rotation_x(r.x);
+    DMat4::from_scale_rotation_translation(transform.scale.as_dvec3(), rotation, translate)
 }

@@ -41,8 +41,8 @@ pub(super) struct RawImage {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawCamera {
-    pub(super) eye: Option<S<[f32; 3]>>,
-    pub(super) target: Option<S<[f32; 3]>>,
+    pub(super) eye: Option<S<[f64; 3]>>,
+    pub(super) target: Option<S<[f64; 3]>>,
     pub(super) up: Option<S<[f32; 3]>>,
     pub(super) fov: Option<S<f32>>,
     pub(super) near: Option<S<f32>>,
@@ -148,7 +148,7 @@ pub(super) enum RawCurve {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawLight {
     pub(super) kind: Option<RawLightKind>,
-    pub(super) position: Option<S<[f32; 3]>>,
+    pub(super) position: Option<S<[f64; 3]>>,
     pub(super) direction: Option<S<[f32; 3]>>,
     pub(super) intensity: Option<S<RawCoef>>,
     pub(super) attenuation: Option<S<RawAttenuation>>,
@@ -220,21 +220,21 @@ pub(super) struct RawObject {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawSphere {
-    pub(super) center: [f32; 3],
+    pub(super) center: [f64; 3],
     pub(super) radius: f32,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawPlane {
-    pub(super) point: [f32; 3],
+    pub(super) point: [f64; 3],
     pub(super) normal: [f32; 3],
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawTransform {
-    pub(super) translate: Option<[f32; 3]>,
+    pub(super) translate: Option<[f64; 3]>,
     pub(super) rotate_x: Option<f32>,
     pub(super) rotate_y: Option<f32>,
     pub(super) rotate_z: Option<f32>,

@@ -56,14 +56,17 @@ pub(super) fn camera(
         ));
     }
     let mut camera = Camera::default();
+    // The defaults are positions of the file too.
+    camera.eye = ctx.local(camera.eye.as_dvec3().to_array());
+    camera.target = ctx.local(camera.target.as_dvec3().to_array());
     let mut camera_span = 0..0;
     if let Some(c) = raw {
         if let Some(v) = &c.eye {
-            camera.eye = ctx.finite3(v, "eye")?;
+            camera.eye = ctx.point(v, "eye")?;
             camera_span = v.span();
         }
         if let Some(v) = &c.target {
-            camera.target = ctx.finite3(v, "target")?;
+            camera.target = ctx.point(v, "target")?;
         }
         if let Some(v) = &c.up {
             camera.up = ctx.finite3(v, "up")?;
