@@ -90,8 +90,16 @@ pub fn load_mesh_scene(
 ) -> Result<Scene, FileError> {
     let file = load_mesh_file(path)?;
     let (lights, camera) = (file.lights, file.camera);
+    let far: Vec<Warning> = file
+        .parts
+        .iter()
+        .filter_map(|p| {
+            super::precision_warning(&p.mesh, &format!("part '{}'", p.name), path, None)
+        })
+        .collect();
     let mut scene = mesh_scene(file.parts, turntable);
     scene.warnings = file.warnings;
+    scene.warnings.extend(far);
     overrides.apply(&mut scene);
     // Frame for the final image size.
     reframe(&mut scene, turntable);
@@ -113,6 +121,9 @@ pub fn load_mesh_scene(
 pub fn mesh_scene(parts: Vec<MeshPart>, turntable: Turntable) -> Scene {
     let mut materials = vec![Material::default()];
     let mut objects = Vec::with_capacity(parts.len());
+    // The parts of one file share its origin (far from the file's (0, 0, 0),
+    // its first vertex): the scene is stored relative to it.
+    let origin = parts.first().map_or(glam::DVec3::ZERO, |p| p.origin);
     for part in parts {
         let material = match part.material {
             Some(m) => {
@@ -143,7 +154,7 @@ pub fn mesh_scene(parts: Vec<MeshPart>, turntable: Turntable) -> Scene {
         materials,
         objects,
         warnings: Vec::new(),
-        origin: glam::DVec3::ZERO,
+        origin,
     };
     reframe(&mut scene, turntable);
     scene

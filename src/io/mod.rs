@@ -162,6 +162,37 @@ pub struct MeshPart {
     pub mesh: Mesh,
     /// The file's material for this part (OBJ `usemtl` through MTL), if any.
     pub material: Option<Material>,
+    /// Where the mesh's (0, 0, 0) lies in the file's coordinates: its
+    /// positions are stored relative to it. The file's first vertex when
+    /// that lies [`crate::math::FAR_FROM_ORIGIN`] or more from the file's
+    /// origin (UTM coordinates: millions of metres), read in f64, so that
+    /// such a file keeps its precision in f32; else (0, 0, 0).
+    pub origin: glam::DVec3,
+}
+
+/// The warning for a mesh that f32 cannot hold faithfully where it lies
+/// ([`crate::scene::Mesh::precision_loss`]), if it is one.
+pub fn precision_warning(
+    mesh: &crate::scene::Mesh,
+    what: &str,
+    path: &Path,
+    line: Option<usize>,
+) -> Option<Warning> {
+    let (reach, step, edge) = mesh.precision_loss()?;
+    Some(Warning {
+        path: path.to_path_buf(),
+        line,
+        kind: "far-precision",
+        message: format!(
+            "{what} reaches {reach:.3e} from the scene's origin, where 32-bit floats step by \
+             {step:.3e}, more than a thousandth of its typical edge ({edge:.3e}): its triangles \
+             are drawn distorted"
+        ),
+        action: "rendered as it is; keep each mesh's parts near one another (a mesh file is \
+                 stored relative to its first vertex, a scene relative to its eye)"
+            .into(),
+        more: 0,
+    })
 }
 
 /// Loads a mesh file by its extension (`.obj`, `.ply`, `.gltf`, `.glb`),
@@ -221,13 +252,15 @@ pub fn load_mesh(
             }
             file.read_to_end(&mut bytes)
                 .map_err(|e| read_error(path, &e))?;
+            let (mesh, origin) = ply::load_ply_part(&bytes, path, crease_angle_degrees, warnings)?;
             Ok(vec![MeshPart {
                 name: path
                     .file_stem()
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_default(),
-                mesh: load_ply(&bytes, path, crease_angle_degrees, warnings)?,
+                mesh,
                 material: None,
+                origin,
             }])
         }
         "gltf" | "glb" => {

@@ -53,7 +53,9 @@ pub fn load_obj(
     warnings: &Warnings,
 ) -> Result<Vec<MeshPart>, FileError> {
     let mut stitcher = Stitcher::new(path, read_mtl, warnings);
-    stitcher.block(strip_bom(text.as_bytes()))?;
+    let text = strip_bom(text.as_bytes());
+    stitcher.origin = far_origin(text);
+    stitcher.block(text)?;
     stitcher.finish(crease_angle_degrees)
 }
 
@@ -104,10 +106,14 @@ fn load_obj_blocks(
         } else {
             &buffer[..cut]
         };
+        if first {
+            stitcher.origin = far_origin(block);
+        }
         first = false;
         let reuse = std::mem::take(&mut spare);
+        let origin = stitcher.origin;
         let (stitched, parsed) = std::thread::scope(|scope| {
-            let parsing = scope.spawn(|| parse_block(block, reuse));
+            let parsing = scope.spawn(|| parse_block(block, reuse, origin));
             let stitched = stitcher.pieces(&pending);
             (stitched, parsing.join())
         });
@@ -130,14 +136,36 @@ fn load_obj_blocks(
 
 /// Parses a block (whole lines) in pieces, in parallel, into `reuse` (as many
 /// of them as there are pieces, and more if needed).
-fn parse_block(block: &[u8], mut reuse: Vec<Piece>) -> Vec<Piece> {
+fn parse_block(block: &[u8], mut reuse: Vec<Piece>, origin: Option<[f64; 3]>) -> Vec<Piece> {
     let bytes = pieces(block);
     reuse.resize_with(bytes.len(), Piece::default);
     reuse
         .par_iter_mut()
         .zip(bytes)
-        .for_each(|(piece, bytes)| parse_piece(bytes, piece));
+        .for_each(|(piece, bytes)| parse_piece(bytes, piece, origin));
     reuse
+}
+
+/// The first `v` line's position, read in f64, when it lies
+/// [`crate::math::FAR_FROM_ORIGIN`] or more from the file's origin: then
+/// every position is stored relative to it ([`super::MeshPart::origin`]).
+fn far_origin(block: &[u8]) -> Option<[f64; 3]> {
+    let mut rest = block;
+    while !rest.is_empty() {
+        let end = memchr::memchr(b'\n', rest).unwrap_or(rest.len());
+        let line = &rest[..end];
+        rest = &rest[(end + 1).min(rest.len())..];
+        let mut at = 0;
+        if word(line, &mut at) != Some(b"v") {
+            continue;
+        }
+        let mut p = [0f64; 3];
+        for c in &mut p {
+            *c = fast_float2::parse::<f64, _>(word(line, &mut at)?).ok()?;
+        }
+        return crate::math::far_point(p);
+    }
+    None
 }
 
 fn strip_bom(bytes: &[u8]) -> &[u8] {
@@ -477,7 +505,7 @@ fn text(w: &[u8]) -> String {
 }
 
 /// Parses one piece: vertex data, faces (raw) and state changes.
-fn parse_piece(bytes: &[u8], p: &mut Piece) {
+fn parse_piece(bytes: &[u8], p: &mut Piece, origin: Option<[f64; 3]>) {
     p.clear();
     let mut line_no = 0u32;
     // Each line without its comment: one search for the first '\n' or '#'.
@@ -511,6 +539,7 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
             b"v" | b"vn" => {
                 let mut xyz = [0.0f32; 3];
                 let what = if keyword == b"v" { "v" } else { "vn" };
+                let start = at;
                 match floats(line, &mut at, &mut xyz, 3, what, "write x y z") {
                     Ok(()) => {}
                     // As tinyobjloader reads `v 1 2`: the missing coordinates are 0.
@@ -530,6 +559,17 @@ fn parse_piece(bytes: &[u8], p: &mut Piece) {
                 if keyword == b"vn" {
                     p.normals.push(Vec3::from(xyz));
                     continue;
+                }
+                if let Some(o) = origin {
+                    // Far from the origin: the position read again in f64,
+                    // relative to the file's first vertex.
+                    let mut again = start;
+                    for (c, o) in xyz.iter_mut().zip(o) {
+                        match word(line, &mut again).map(fast_float2::parse::<f64, _>) {
+                            Some(Ok(v)) => *c = (v - o) as f32,
+                            _ => break,
+                        }
+                    }
                 }
                 p.nonfinite |= !Vec3::from(xyz).is_finite();
                 p.positions.push(Vec3::from(xyz));
@@ -814,6 +854,8 @@ struct Stitcher<'a> {
     local: Vec<[u32; 3]>,
     points: Vec<Vec3>,
     ids: Vec<u32>,
+    /// Where the positions are read relative to ([`far_origin`]), if anywhere.
+    origin: Option<[f64; 3]>,
 }
 
 impl<'a> Stitcher<'a> {
@@ -845,6 +887,7 @@ impl<'a> Stitcher<'a> {
             local: Vec::new(),
             points: Vec::new(),
             ids: Vec::new(),
+            origin: None,
         }
     }
 
@@ -854,7 +897,7 @@ impl<'a> Stitcher<'a> {
 
     /// Parses a block (whole lines) in parallel and stitches its pieces in order.
     fn block(&mut self, block: &[u8]) -> Result<(), FileError> {
-        self.pieces(&parse_block(block, Vec::new()))
+        self.pieces(&parse_block(block, Vec::new(), self.origin))
     }
 
     /// Stitches parsed pieces, in order.
@@ -1158,6 +1201,7 @@ impl<'a> Stitcher<'a> {
                 },
                 mesh,
                 material: self.materials.get(name).cloned(),
+                origin: self.origin.map_or(glam::DVec3::ZERO, glam::DVec3::from),
             });
         }
         Ok(out)

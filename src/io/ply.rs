@@ -87,12 +87,27 @@ enum Format {
 
 /// Parses a PLY file's bytes into a mesh, computing normals with the crease
 /// angle (degrees) when the file has none.
+///
+/// A file whose first vertex lies [`crate::math::FAR_FROM_ORIGIN`] or more
+/// from its origin gives positions relative to that vertex:
+/// [`load_ply_part`] returns it with the mesh.
 pub fn load_ply(
     bytes: &[u8],
     path: &Path,
     crease_angle_degrees: f32,
     warnings: &Warnings,
 ) -> Result<Mesh, FileError> {
+    load_ply_part(bytes, path, crease_angle_degrees, warnings).map(|(mesh, _)| mesh)
+}
+
+/// [`load_ply`], with the point the positions are relative to ((0, 0, 0)
+/// unless the file lies far from its origin).
+pub fn load_ply_part(
+    bytes: &[u8],
+    path: &Path,
+    crease_angle_degrees: f32,
+    warnings: &Warnings,
+) -> Result<(Mesh, glam::DVec3), FileError> {
     load_ply_with(
         bytes,
         path,
@@ -114,7 +129,8 @@ fn load_ply_with(
     crease_angle_degrees: f32,
     ascii_piece: Option<usize>,
     warnings: &Warnings,
-) -> Result<Mesh, FileError> {
+) -> Result<(Mesh, glam::DVec3), FileError> {
+    let origin_of = |o: Option<[f64; 3]>| o.map_or(glam::DVec3::ZERO, glam::DVec3::from);
     // A UTF-8 byte-order mark before `ply` is accepted (SPEC §6).
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let err =
@@ -312,7 +328,7 @@ fn load_ply_with(
     if format != Format::Ascii
         && vertex + 1 == face
         && elements[..vertex].iter().all(|e| e.properties.is_empty())
-        && let Some(builder) = bulk_binary(
+        && let Some((builder, origin)) = bulk_binary(
             &bytes[pos..],
             format == Format::BinaryLittle,
             &elements[vertex],
@@ -320,7 +336,7 @@ fn load_ply_with(
             layout,
         )
     {
-        return Ok(builder.build(crease_angle_degrees).0);
+        return Ok((builder.build(crease_angle_degrees).0, origin_of(origin)));
     }
     // ASCII files in the same layout (elements other than vertex and face
     // only if they have no records) are cut into pieces at line ends and
@@ -331,7 +347,7 @@ fn load_ply_with(
         && vertex + 1 == face
         && elements[..vertex].iter().all(|e| e.count == 0)
         && elements[face + 1..].iter().all(|e| e.count == 0)
-        && let Some(builder) = bulk_ascii(
+        && let Some((builder, origin)) = bulk_ascii(
             &bytes[pos..],
             piece,
             &elements[vertex],
@@ -341,8 +357,10 @@ fn load_ply_with(
     {
         #[cfg(test)]
         BULK_ASCII_READS.with(|n| n.set(n.get() + 1));
-        return Ok(builder.build(crease_angle_degrees).0);
+        return Ok((builder.build(crease_angle_degrees).0, origin_of(origin)));
     }
+    // The first vertex decides the origin (far from the file's, that vertex).
+    let mut origin: Option<Option<[f64; 3]>> = None;
     let mut builder = MeshBuilder::new();
     let n_vertices = elements[vertex].count;
     // The header's count is not trusted for allocation: a record takes at least one byte.
@@ -453,7 +471,11 @@ fn load_ply_with(
                 )
             })?;
             if ei == vertex {
-                let p = Vec3::new(values[px] as f32, values[py] as f32, values[pz] as f32);
+                let xyz = [values[px], values[py], values[pz]];
+                let p = crate::math::relative_to(
+                    xyz,
+                    *origin.get_or_insert_with(|| crate::math::far_point(xyz)),
+                );
                 if !p.is_finite() {
                     nonfinite.resize(builder.positions.len(), false);
                     nonfinite.push(true);
@@ -535,7 +557,10 @@ fn load_ply_with(
             "give a PLY mesh with faces",
         ));
     }
-    Ok(builder.build(crease_angle_degrees).0)
+    Ok((
+        builder.build(crease_angle_degrees).0,
+        origin_of(origin.flatten()),
+    ))
 }
 
 /// A record's line (ASCII) and how messages name it, kept for a face read
@@ -592,7 +617,7 @@ fn bulk_binary(
     vertex: &Element,
     face: &Element,
     layout: VertexLayout,
-) -> Option<MeshBuilder> {
+) -> Option<(MeshBuilder, Option<[f64; 3]>)> {
     use rayon::prelude::*;
     let VertexLayout {
         position: [px, py, pz],
@@ -614,9 +639,14 @@ fn bulk_binary(
     let get =
         |r: &[u8], i: usize| binary_scalar(&r[offset[i]..], vertex.properties[i].item, little);
     let chunks = records.par_chunks_exact(stride.max(1));
+    let xyz = |r: &[u8]| [get(r, px), get(r, py), get(r, pz)];
+    let origin = records
+        .get(..stride)
+        .filter(|_| stride > 0)
+        .and_then(|r| crate::math::far_point(xyz(r)));
     let positions: Vec<Vec3> = chunks
         .clone()
-        .map(|r| Vec3::new(get(r, px) as f32, get(r, py) as f32, get(r, pz) as f32))
+        .map(|r| crate::math::relative_to(xyz(r), origin))
         .collect();
     if positions.len() != vertex.count || !positions.par_iter().all(|p| p.is_finite()) {
         return None;
@@ -681,7 +711,7 @@ fn bulk_binary(
             0,
         );
     }
-    (b.polygon_count() > 0).then_some(b)
+    (b.polygon_count() > 0).then_some((b, origin))
 }
 
 #[cfg(test)]
@@ -831,7 +861,7 @@ fn bulk_ascii(
     vertex: &Element,
     face: &Element,
     layout: VertexLayout,
-) -> Option<MeshBuilder> {
+) -> Option<(MeshBuilder, Option<[f64; 3]>)> {
     use rayon::prelude::*;
     let VertexLayout {
         position: [px, py, pz],
@@ -842,6 +872,17 @@ fn bulk_ascii(
     if !usual_layout(vertex, face) || face.count == 0 {
         return None;
     }
+    // The first vertex, read on its own: far from the file's origin, every
+    // position is stored relative to it.
+    let origin = {
+        let mut values = vec![0.0f64; vertex.properties.len()];
+        let mut at = 0;
+        while at < data.len() && data[at].is_ascii_whitespace() {
+            at += 1;
+        }
+        ascii_values(data, &mut at, &mut values)
+            .and_then(|()| crate::math::far_point([values[px], values[py], values[pz]]))
+    };
     let (n_vertices, n_records) = (vertex.count, vertex.count.checked_add(face.count)?);
     let mut pieces: Vec<&[u8]> = Vec::new();
     let mut start = 0;
@@ -886,7 +927,7 @@ fn bulk_ascii(
                 }
                 if record < n_vertices {
                     ascii_values(text, &mut at, &mut values)?;
-                    let p = Vec3::new(values[px] as f32, values[py] as f32, values[pz] as f32);
+                    let p = crate::math::relative_to([values[px], values[py], values[pz]], origin);
                     if !p.is_finite() {
                         return None;
                     }
@@ -940,7 +981,7 @@ fn bulk_ascii(
             faces = rest;
         }
     }
-    (b.positions.len() == n_vertices && b.polygon_count() == face.count).then_some(b)
+    (b.positions.len() == n_vertices && b.polygon_count() == face.count).then_some((b, origin))
 }
 
 fn push_property(elements: &mut [Element], p: Property) -> Option<()> {
@@ -1181,8 +1222,82 @@ mod tests {
                 m.polygons.clone(),
             )
         };
-        assert_eq!(bits(&a), bits(&b));
-        a
+        assert_eq!(bits(&a.0), bits(&b.0));
+        assert_eq!(a.1, b.1, "the same origin");
+        a.0
+    }
+
+    /// UTM-sized coordinates (5·10⁶, where f32 steps by 0.5) are kept to
+    /// the millimetre: stored relative to the first vertex, read in f64, by
+    /// the record reader, the ASCII pieces and the binary bulk reader alike.
+    #[test]
+    fn a_file_far_from_its_origin_keeps_its_precision() {
+        let o: [f64; 3] = [5_000_000.0, 20.0, -4_200_000.0];
+        let corners: [[f64; 3]; 4] = [
+            [0.0, 0.0, 0.0],
+            [0.001, 0.0, 0.0],
+            [0.0, 0.0, -0.001],
+            [0.001, 0.25, -0.001],
+        ];
+        let mut ascii = String::from(
+            "ply\nformat ascii 1.0\nelement vertex 4\nproperty double x\nproperty double y\n\
+             property double z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n",
+        );
+        let mut binary = ascii
+            .replace("format ascii 1.0", "format binary_little_endian 1.0")
+            .into_bytes();
+        for c in corners {
+            let p = [o[0] + c[0], o[1] + c[1], o[2] + c[2]];
+            ascii += &format!("{:.3} {:.3} {:.3}\n", p[0], p[1], p[2]);
+            for v in p {
+                binary.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        ascii += "3 0 1 2\n3 1 3 2\n";
+        for f in [[0i32, 1, 2], [1, 3, 2]] {
+            binary.push(3);
+            for i in f {
+                binary.extend_from_slice(&i.to_le_bytes());
+            }
+        }
+        let check = |(mesh, origin): (Mesh, glam::DVec3), what: &str| {
+            assert_eq!(origin, glam::DVec3::from(o), "{what}");
+            for c in corners {
+                let close =
+                    |p: &Vec3| (p.as_dvec3() - glam::DVec3::from(c)).abs().max_element() < 1e-7;
+                assert!(
+                    mesh.positions.iter().any(close),
+                    "{what}: no vertex at {c:?}: {:?}",
+                    mesh.positions
+                );
+            }
+        };
+        let w = Warnings::new();
+        check(
+            load_ply_with(ascii.as_bytes(), Path::new("a.ply"), 60.0, None, &w).unwrap(),
+            "records",
+        );
+        check(
+            load_ply_with(ascii.as_bytes(), Path::new("a.ply"), 60.0, Some(16), &w).unwrap(),
+            "ASCII pieces",
+        );
+        check(
+            load_ply_part(&binary, Path::new("b.ply"), 60.0, &w).unwrap(),
+            "binary",
+        );
+        // Near the origin: none, and the positions as written.
+        let near = load_ply_part(
+            ascii
+                .replace("5000000.", "5.")
+                .replace("-4200000.", "-4.")
+                .as_bytes(),
+            Path::new("n.ply"),
+            60.0,
+            &w,
+        )
+        .unwrap();
+        assert_eq!(near.1, glam::DVec3::ZERO);
+        assert_eq!(near.0.positions[0], Vec3::new(5.0, 20.0, -4.0));
     }
 
     /// An ASCII file of `n` × `n` vertices on a grid (normals, uchar colours,

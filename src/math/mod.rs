@@ -284,6 +284,34 @@ impl Frame {
     }
 }
 
+/// How far from the file's origin (in any coordinate) the eye must be for
+/// the scene to be stored relative to the eye: 2¹⁴, where `f32` steps by
+/// 2⁻⁹ (0.002). Nearer, positions are stored as written, bit for bit as
+/// before; farther (UTM coordinates are millions of metres), `f32` would
+/// step by 0.5 at 5·10⁶ and facet a unit sphere.
+pub const FAR_FROM_ORIGIN: f64 = 16384.0;
+
+/// `p` if it lies [`FAR_FROM_ORIGIN`] or more from the origin in some
+/// coordinate (and is finite): a mesh file's first vertex that its
+/// positions are then stored relative to.
+pub fn far_point(p: [f64; 3]) -> Option<[f64; 3]> {
+    (p.iter().all(|c| c.is_finite()) && p.iter().any(|c| c.abs() >= FAR_FROM_ORIGIN)).then_some(p)
+}
+
+/// `p` relative to `origin` in f32, computed in f64; without an origin the
+/// nearest f32 of each coordinate (the same bits as before origins).
+#[inline]
+pub fn relative_to(p: [f64; 3], origin: Option<[f64; 3]>) -> Vec3 {
+    match origin {
+        None => Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32),
+        Some(o) => Vec3::new(
+            (p[0] - o[0]) as f32,
+            (p[1] - o[1]) as f32,
+            (p[2] - o[2]) as f32,
+        ),
+    }
+}
+
 /// `v` scaled to unit length, at any scale: as `try_normalize` where
 /// `v`'s squared length is a normal f32 (the same bits), else `v` divided
 /// by its largest component first, so that a vector of length 10²⁰ (whose

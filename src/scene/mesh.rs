@@ -472,6 +472,46 @@ fn corner_normals_of_fans(
 }
 
 impl Mesh {
+    /// Whether f32 is too coarse where the mesh lies for the size of its
+    /// triangles: `Some((reach, step, edge))` when the step of f32 at the
+    /// farthest vertex from (0, 0, 0) (`reach`) is more than a thousandth of
+    /// the median edge of up to 1,024 triangles spread over the mesh (its
+    /// vertices are then visibly moved). Scenes are stored relative to their
+    /// eye and far mesh files relative to their first vertex, so this is
+    /// what even that cannot help: a mesh whose parts lie too far apart.
+    pub fn precision_loss(&self) -> Option<(f32, f32, f32)> {
+        if self.triangles.is_empty() {
+            return None;
+        }
+        let reach = self
+            .positions
+            .par_iter()
+            .map(|p| p.abs().max_element())
+            .reduce(|| 0.0, f32::max);
+        let step = ulp(reach);
+        let every = (self.triangles.len() / 1024).max(1);
+        let mut edges: Vec<f32> = self
+            .triangles
+            .iter()
+            .step_by(every)
+            .flat_map(|t| {
+                let p = t.map(|i| self.positions[i as usize]);
+                [
+                    p[0].distance(p[1]),
+                    p[1].distance(p[2]),
+                    p[2].distance(p[0]),
+                ]
+            })
+            .filter(|e| e.is_finite() && *e > 0.0)
+            .collect();
+        if edges.is_empty() {
+            return None;
+        }
+        let mid = edges.len() / 2;
+        let edge = *edges.select_nth_unstable_by(mid, f32::total_cmp).1;
+        (reach.is_finite() && step > 1e-3 * edge).then_some((reach, step, edge))
+    }
+
     /// The bytes its arrays hold (their capacity), for the memory estimate.
     pub fn heap_bytes(&self) -> usize {
         use std::mem::size_of;
@@ -629,6 +669,15 @@ impl Mesh {
             })
             .collect()
     }
+}
+
+/// The distance from `x` to the next larger f32 (the step of f32 there).
+pub fn ulp(x: f32) -> f32 {
+    let x = x.abs();
+    if !x.is_finite() {
+        return f32::INFINITY;
+    }
+    f32::from_bits(x.to_bits() + 1) - x
 }
 
 #[cfg(test)]

@@ -19,7 +19,7 @@ pub use framing::{
     FRAMING_AZIMUTH_DEGREES, FRAMING_ELEVATION_DEGREES, FRAMING_FOV_Y_DEGREES, FRAMING_MARGIN,
     Turntable, bounding_sphere, frame_bounds, framing_direction,
 };
-pub use mesh::{Mesh, MeshBuilder, NormalSource};
+pub use mesh::{Mesh, MeshBuilder, NormalSource, ulp};
 pub use overrides::{MAX_DEPTH, MAX_IMAGE_SIZE, MAX_SAMPLES, Overrides, TermOverrides};
 pub use surface::{ShapeHit, SurfaceGeometry, TriangleRanges, plane_uv, sphere_uv};
 pub use texture::{MaterialMaps, Texture, TextureMap, Tint, Wrap, srgb_to_linear};

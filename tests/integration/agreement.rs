@@ -153,7 +153,9 @@ fn floor_and_sphere_text(
     point_light: bool,
 ) -> String {
     let p = |v: [f64; 3]| {
-        let q: Vec<String> = (0..3).map(|i| format!("{:e}", v[i] * scale + offset[i])).collect();
+        let q: Vec<String> = (0..3)
+            .map(|i| format!("{:e}", v[i] * scale + offset[i]))
+            .collect();
         format!("[{}]", q.join(", "))
     };
     let n = |v: &str| format!("{:e}", v.parse::<f64>().unwrap() * scale);
@@ -177,13 +179,24 @@ sphere = {{ center = {centre}, radius = {radius:e} }}
 "#,
         eye = p([0.0, 1.0, 5.0]),
         target = p([0.0, 0.8, 0.0]),
-        near = if scale == 1.0 { near.to_string() } else { n(near) },
-        far = if scale == 1.0 { far.to_string() } else { n(far) },
+        near = if scale == 1.0 {
+            near.to_string()
+        } else {
+            n(near)
+        },
+        far = if scale == 1.0 {
+            far.to_string()
+        } else {
+            n(far)
+        },
         origin = p([0.0; 3]),
         centre = p([0.0, 0.8, 0.0]),
         radius = 0.8 * scale,
         light = if point_light {
-            format!("[[lights]]\nkind = \"point\"\nposition = {}", p([3.0, 5.0, 4.0]))
+            format!(
+                "[[lights]]\nkind = \"point\"\nposition = {}",
+                p([3.0, 5.0, 4.0])
+            )
         } else {
             "[[lights]]\nkind = \"directional\"\ndirection = [0.2, -1.0, -0.3]".to_string()
         },
@@ -381,9 +394,12 @@ fn scenes_far_from_the_origin_render_as_at_the_origin() {
         let text = floor_and_sphere_text("0.1", "100.0", "45.0", offset, scale, false);
         let s = scene(&text);
         // A point light (whose distances are 10²⁰ when scaled): as at the origin.
-        let lit = scene(&floor_and_sphere_text("0.1", "100.0", "45.0", offset, scale, true));
-        let lit_at_origin =
-            scene(&floor_and_sphere_text("0.1", "100.0", "45.0", [0.0; 3], 1.0, true));
+        let lit = scene(&floor_and_sphere_text(
+            "0.1", "100.0", "45.0", offset, scale, true,
+        ));
+        let lit_at_origin = scene(&floor_and_sphere_text(
+            "0.1", "100.0", "45.0", [0.0; 3], 1.0, true,
+        ));
         for backend in [Backend::Raster, Backend::Trace] {
             let film = render(&s, backend);
             let off = off_expected(&film, &expected_at_origin, 2);
@@ -397,7 +413,10 @@ fn scenes_far_from_the_origin_render_as_at_the_origin() {
                 .chunks(3)
                 .map(|c| [c[0], c[1], c[2]])
                 .collect();
-            assert!(expected.iter().any(|p| p[0] > 100), "the point light lights the scene");
+            assert!(
+                expected.iter().any(|p| p[0] > 100),
+                "the point light lights the scene"
+            );
             let off = off_expected(&render(&lit, backend), &expected, 2);
             assert!(
                 off <= EDGE,
@@ -411,8 +430,182 @@ fn scenes_far_from_the_origin_render_as_at_the_origin() {
         let world: Vec<f64> = (0..3).map(|i| p[i].as_f64().unwrap()).collect();
         let local: Vec<f64> = (0..3).map(|i| (world[i] - offset[i]) / scale).collect();
         assert!(
-            local[0].abs() < 0.1 && (0.3..1.6).contains(&local[1]) && (0.5..0.85).contains(&local[2]),
+            local[0].abs() < 0.1
+                && (0.3..1.6).contains(&local[1])
+                && (0.5..0.85).contains(&local[2]),
             "{what}: explain's P = {world:?}, {local:?} at the origin's scale"
         );
     }
+}
+
+/// An OBJ file in UTM coordinates (its vertices 5·10⁶ from its origin, where
+/// f32 steps by 0.5) renders as the same file at the origin: its positions
+/// are read in f64 relative to its first vertex. Placed by a scene file (in
+/// both backends) and rendered on its own; explain prints the file's
+/// coordinates.
+#[test]
+fn a_mesh_file_far_from_the_origin_renders_as_at_the_origin() {
+    let dir = temp_dir_in("agreement", "utm-mesh");
+    let sphere = uv_sphere(Vec3::new(0.0, 0.8, 0.0), 0.8, 96);
+    let offset = [5.0e6, 0.0, -4.2e6];
+    let write = |name: &str, offset: [f64; 3]| {
+        use std::fmt::Write as _;
+        let mut text = String::new();
+        let v = |t: &mut String, p: [f64; 3]| {
+            let _ = writeln!(
+                t,
+                "v {:.6} {:.6} {:.6}",
+                p[0] + offset[0],
+                p[1] + offset[1],
+                p[2] + offset[2]
+            );
+        };
+        for p in &sphere.positions {
+            v(&mut text, p.as_dvec3().to_array());
+        }
+        for t in &sphere.triangles {
+            let _ = writeln!(text, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
+        }
+        std::fs::write(dir.join(name), &text).unwrap();
+        let p = |q: [f64; 3]| {
+            format!(
+                "[{}, {}, {}]",
+                q[0] + offset[0],
+                q[1] + offset[1],
+                q[2] + offset[2]
+            )
+        };
+        let scene = format!(
+            "[image]\nwidth = 160\nheight = 120\nbackground = [0.2, 0.3, 0.5]\n[camera]\neye = {}\ntarget = {}\n\
+             [[lights]]\nkind = \"point\"\nposition = {}\n[[objects]]\nplane = {{ point = {}, normal = [0.0, 1.0, 0.0] }}\n\
+             [[objects]]\nmesh = \"{name}\"\n",
+            p([0.0, 1.0, 5.0]),
+            p([0.0, 0.8, 0.0]),
+            p([3.0, 5.0, 4.0]),
+            p([0.0; 3]),
+        );
+        let toml = dir.join(format!("{name}.toml"));
+        std::fs::write(&toml, scene).unwrap();
+        (dir.join(name), toml)
+    };
+    let (near_obj, near_toml) = write("near.obj", [0.0; 3]);
+    let (far_obj, far_toml) = write("utm.obj", offset);
+    let (near, far) = (
+        illume::io::load_scene(&near_toml).unwrap(),
+        illume::io::load_scene(&far_toml).unwrap(),
+    );
+    assert_eq!(
+        far.origin,
+        glam::DVec3::from(offset) + glam::DVec3::new(0.0, 1.0, 5.0)
+    );
+    let codes = |f: &Film| -> Vec<[u8; 3]> {
+        f.to_rgb8(illume::film::Encoding::Linear)
+            .chunks(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect()
+    };
+    for backend in [Backend::Raster, Backend::Trace] {
+        let expected = codes(&render(&near, backend));
+        assert!(expected.iter().any(|p| p[0] > 100), "the sphere is lit");
+        let off = off_expected(&render(&far, backend), &expected, 2);
+        assert!(
+            off <= EDGE,
+            "{backend:?}: {off} pixels differ from the mesh at the origin"
+        );
+    }
+    // On its own, framed by its bounds (relative to its first vertex).
+    let own = |path: &Path| {
+        illume::io::load_mesh_scene(path, illume::scene::Turntable::STILL, &Default::default())
+            .unwrap()
+    };
+    let (near_own, far_own) = (own(&near_obj), own(&far_obj));
+    let expected = codes(&render(&near_own, Backend::Raster));
+    let off = off_expected(&render(&far_own, Backend::Raster), &expected, 2);
+    assert!(
+        off <= EDGE,
+        "on its own: {off} pixels differ from the mesh at the origin"
+    );
+    let (w, h) = (far_own.image.width, far_own.image.height);
+    let json = illume::explain(&far_own, w / 2, h / 2)
+        .unwrap()
+        .to_json(&far_own);
+    let p = &json["samples"][0]["hit"]["position"];
+    let world: Vec<f64> = (0..3).map(|i| p[i].as_f64().unwrap()).collect();
+    assert!(
+        (world[0] - offset[0]).abs() < 1.0 && (world[2] - offset[2]).abs() < 1.0,
+        "explain's P = {world:?} is in the file's coordinates"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Where even a scene stored relative to its eye cannot help, a warning says
+/// so (never a silent wrong image): a planet-sized sphere seen from 2 units
+/// above its ground, and a mesh whose triangles lie 10¹⁵ apart. The scenes
+/// of scenes/ and the default scene get no such warning.
+#[test]
+fn what_f32_cannot_hold_is_warned_about() {
+    let dir = temp_dir_in("agreement", "precision");
+    let planet = "[camera]\neye = [0.0, 2.0, 10.0]\ntarget = [0.0, 0.0, 0.0]\n\
+                  [[objects]]\nsphere = { center = [0.0, -1e20, 0.0], radius = 1e20 }\n";
+    let s = illume::io::parse_scene(planet, Path::new("planet.toml"), None).unwrap();
+    let w: Vec<_> = s
+        .warnings
+        .iter()
+        .filter(|w| w.kind == "far-precision")
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", s.warnings);
+    assert_eq!(w[0].line, Some(5));
+    assert!(
+        w[0].message.contains("32-bit floats step by"),
+        "{}",
+        w[0].message
+    );
+    std::fs::write(
+        dir.join("apart.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1e15 0 0\nv 1.000000000000001e15 0 0\nv 1e15 1 0\nf 1 2 3\nf 4 5 6\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("apart.toml"),
+        "[[objects]]\nmesh = \"apart.obj\"\n",
+    )
+    .unwrap();
+    let s = illume::io::load_scene(&dir.join("apart.toml")).unwrap();
+    let w: Vec<_> = s
+        .warnings
+        .iter()
+        .filter(|w| w.kind == "far-precision")
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", s.warnings);
+    assert_eq!(w[0].line, Some(2));
+    assert!(
+        w[0].message
+            .starts_with("mesh 'apart.obj' reaches 1.000e15"),
+        "{}",
+        w[0].message
+    );
+    let own = illume::io::load_mesh_scene(
+        &dir.join("apart.obj"),
+        illume::scene::Turntable::STILL,
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(
+        own.warnings.iter().any(|w| w.kind == "far-precision"),
+        "{:?}",
+        own.warnings
+    );
+    for entry in std::fs::read_dir(repo().join("scenes")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let s = illume::io::load_scene(&path).unwrap();
+            assert!(
+                s.warnings.iter().all(|w| w.kind != "far-precision"),
+                "{}: {:?}",
+                path.display(),
+                s.warnings
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

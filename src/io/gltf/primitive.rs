@@ -532,6 +532,7 @@ impl Loader<'_> {
             name,
             mesh: built,
             material,
+            origin: glam::DVec3::ZERO,
         });
         Ok(())
     }

@@ -25,12 +25,7 @@ pub(super) struct Ctx<'a> {
     pub(super) origin: glam::DVec3,
 }
 
-/// How far from the file's origin (in any coordinate) the eye must be for
-/// the scene to be stored relative to the eye: 2¹⁴, where `f32` steps by
-/// 2⁻⁹ (0.002). Nearer, positions are stored as written, bit for bit as
-/// before; farther (UTM coordinates are millions of metres), `f32` would
-/// step by 0.5 at 5·10⁶ and facet a unit sphere.
-pub const FAR_FROM_ORIGIN: f64 = 16384.0;
+pub use crate::math::FAR_FROM_ORIGIN;
 
 /// The origin a scene is stored relative to: its eye, when that lies
 /// [`FAR_FROM_ORIGIN`] or more from the file's origin; else (0, 0, 0).

@@ -187,7 +187,14 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
     let depth_cue = lighting::depth_cue(&ctx, raw.depth_cue.as_ref())?;
     let lights = lighting::lights(&ctx, &raw.lights)?;
     let (mut materials, material_ids) = materials::materials(&ctx, &raw.materials, &meshes)?;
-    let objects = objects::objects(&ctx, &raw.objects, &material_ids, &mut materials, &meshes)?;
+    let objects = objects::objects(
+        &ctx,
+        &raw.objects,
+        &material_ids,
+        &mut materials,
+        &meshes,
+        camera.eye,
+    )?;
     Ok(Scene {
         image,
         camera,

@@ -2,12 +2,12 @@
 //! transforms; mesh files are loaded here.
 
 use super::check::Ctx;
+use super::check::FAR_FROM_ORIGIN;
 use super::raw::{RawCoef, RawObject, S};
 use super::{MeshSource, TEAPOT_OBJ};
 use crate::io::{ErrorKind, FileError, MeshPart, Warnings, load_mesh, load_obj};
 use crate::math::Transform;
 use crate::scene::{Material, MaterialId, Object, Shape};
-use super::check::FAR_FROM_ORIGIN;
 use glam::{DMat4, DQuat, DVec3, Vec3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -19,6 +19,7 @@ pub(super) fn objects(
     material_ids: &HashMap<String, MaterialId>,
     materials: &mut Vec<Material>,
     meshes: &MeshSource,
+    eye: Vec3,
 ) -> Result<Vec<Object>, FileError> {
     let mut objects = Vec::new();
     for (index, o) in raw.iter().enumerate() {
@@ -113,7 +114,11 @@ pub(super) fn objects(
         let place = |p: [f64; 3]| -> Vec3 {
             let p = DVec3::from(p);
             if far(p) {
-                ctx.local(world_from_object64(&transform, translate64).transform_point3(p).to_array())
+                ctx.local(
+                    world_from_object64(&transform, translate64)
+                        .transform_point3(p)
+                        .to_array(),
+                )
             } else {
                 m.transform_point3(p.as_vec3())
             }
@@ -137,6 +142,28 @@ pub(super) fn objects(
                     "a sphere cannot be scaled unevenly",
                     "use one scale factor, or a mesh for an ellipsoid",
                 ));
+            }
+            // f32's step where the sphere lies, against the smaller of its
+            // radius and its surface's distance from the eye (a planet seen
+            // from near its ground needs the step far below that distance).
+            let radius = (raw_s.radius * sc.x) as f64;
+            let reach = center.abs().max_element() + raw_s.radius * sc.x;
+            let surface = ((center.as_dvec3() - eye.as_dvec3()).length() - radius).abs();
+            if crate::scene::ulp(reach) as f64 > 1e-3 * radius.min(surface.max(1e-30)) {
+                ctx.warnings.warn(
+                    ctx.path,
+                    Some(ctx.line(&s.span())),
+                    "far-precision",
+                    format!(
+                        "a sphere of radius {radius:.3e} reaches {reach:.3e} from the scene's \
+                         origin, where 32-bit floats step by {:.3e}, more than a thousandth of its \
+                         radius or of its distance from the eye ({surface:.3e}): its surface is \
+                         placed only that finely",
+                        crate::scene::ulp(reach)
+                    ),
+                    "rendered as it is; for a surface seen from near by, a plane or a smaller \
+                     sphere keeps its precision",
+                );
             }
             objects.push(Object {
                 name,
@@ -188,8 +215,27 @@ pub(super) fn objects(
                     name: part_name,
                     mut mesh,
                     material: file_material,
+                    origin: mesh_origin,
                 } = part;
-                mesh.transform(&transform);
+                // A mesh stored relative to a far point of its own: that
+                // point placed in f64, the vertices relative to it in f32.
+                let mut placed = transform;
+                if mesh_origin != DVec3::ZERO {
+                    placed.translate = ctx.local(
+                        world_from_object64(&transform, translate64)
+                            .transform_point3(mesh_origin)
+                            .to_array(),
+                    );
+                }
+                mesh.transform(&placed);
+                if let Some(w) = crate::io::precision_warning(
+                    &mesh,
+                    &format!("mesh '{}'", mesh_path.get_ref()),
+                    ctx.path,
+                    Some(ctx.line(&mesh_path.span())),
+                ) {
+                    ctx.warnings.add(w);
+                }
                 let id = match (material, file_material) {
                     (Some(id), _) => id,
                     (None, Some(mut fm)) => {
