@@ -141,7 +141,7 @@ impl Ray {
             // A radius whose square overflows f32 (above about 1.8·10¹⁹) or
             // underflows it: the same equation in units of the radius.
             let disc = 1.0 - (perp / radius).length_squared();
-            if !(disc >= 0.0) {
+            if disc.is_nan() || disc < 0.0 {
                 return None;
             }
             radius * disc.sqrt()
