@@ -205,12 +205,7 @@ impl std::error::Error for Exhausted {}
 /// then says why).
 pub fn load_estimate(path: &Path) -> Option<u64> {
     let size = std::fs::metadata(path).ok()?.len();
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase())
-        .unwrap_or_default();
-    match ext.as_str() {
+    match crate::io::extension(path).as_str() {
         "ply" => ply_load_estimate(path, size),
         "obj" => obj_load_estimate(path, size),
         // The file is read whole; its meshes mostly carry normals.
@@ -232,6 +227,11 @@ fn ply_load_estimate(path: &Path, size: u64) -> Option<u64> {
         .take(64 << 10)
         .read_to_end(&mut head)
         .ok()?;
+    // Not a PLY file: the loader says so (bad input, not memory).
+    let magic = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&head);
+    if !magic.starts_with(b"ply") {
+        return None;
+    }
     let text = String::from_utf8_lossy(&head);
     let end = text.find("end_header").unwrap_or(text.len());
     let faces = text[..end].lines().find_map(|l| {
@@ -597,6 +597,11 @@ mod tests {
         let _ = std::fs::remove_file(&path);
         assert_eq!(estimate, Some(1234 * LOAD_PER_TRIANGLE));
         assert_eq!(load_estimate(Path::new("/nonexistent/m.ply")), None);
+        // Not PLY at all: no estimate (the loader refuses it for what it is).
+        std::fs::write(&path, [0u8; 64]).unwrap();
+        let estimate = load_estimate(&path);
+        let _ = std::fs::remove_file(&path);
+        assert_eq!(estimate, None);
     }
 
     #[test]

@@ -33,10 +33,16 @@ pub const MESH_SCENE_BACKGROUND: Rgb = Vec3::new(0.1, 0.1, 0.12);
 /// Whether `path` names a mesh file rather than a scene, by its extension
 /// (`.obj`, `.ply`, `.gltf`, `.glb`, any case). Everything else is a scene file.
 pub fn is_mesh_path(path: &Path) -> bool {
+    matches!(extension(path).as_str(), "obj" | "ply" | "gltf" | "glb")
+}
+
+/// A file name's extension in lower case (`""` without one): how the mesh
+/// loaders tell the formats apart.
+pub fn extension(path: &Path) -> String {
     path.extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
-        .is_some_and(|e| matches!(e.as_str(), "obj" | "ply" | "gltf" | "glb"))
+        .unwrap_or_default()
 }
 
 /// A mesh file's contents: its parts, and the lights and camera a glTF file

@@ -26,11 +26,11 @@ pub use image_out::{
 };
 pub use mesh_scene::{
     FILL_LIGHT_INTENSITY, KEY_LIGHT_INTENSITY, MESH_CREASE_ANGLE_DEGREES, MESH_SCENE_AMBIENT,
-    MESH_SCENE_BACKGROUND, MeshFile, default_lights, is_mesh_path, load_mesh_file, load_mesh_scene,
-    mesh_scene, reframe,
+    MESH_SCENE_BACKGROUND, MeshFile, default_lights, extension, is_mesh_path, load_mesh_file,
+    load_mesh_scene, mesh_scene, reframe,
 };
 pub use obj::load_obj;
-pub use ply::load_ply;
+pub use ply::{load_ply, load_ply_part};
 pub use scene_file::{
     DEFAULT_SCENE, MAX_COEFFICIENT, MeshLoader, load_scene, load_scene_with_meshes, parse_scene,
     parse_scene_with_meshes, read_scene_from,
@@ -216,11 +216,7 @@ pub fn load_mesh(
               or load a smaller mesh (a decimated copy)"
             .into(),
     })?;
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase())
-        .unwrap_or_default();
+    let ext = mesh_scene::extension(path);
     match ext.as_str() {
         "obj" => {
             let reader = |mtl: &Path| read_text_lenient(mtl);

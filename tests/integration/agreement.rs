@@ -542,17 +542,21 @@ fn a_mesh_file_far_from_the_origin_renders_as_at_the_origin() {
 /// so (never a silent wrong image): a planet-sized sphere seen from 2 units
 /// above its ground, and a mesh whose triangles lie 10¹⁵ apart. The scenes
 /// of scenes/ and the default scene get no such warning.
+/// The scene's `far-precision` warnings.
+fn far_precision(s: &Scene) -> Vec<&illume::io::Warning> {
+    s.warnings
+        .iter()
+        .filter(|w| w.kind == "far-precision")
+        .collect()
+}
+
 #[test]
 fn what_f32_cannot_hold_is_warned_about() {
     let dir = temp_dir_in("agreement", "precision");
     let planet = "[camera]\neye = [0.0, 2.0, 10.0]\ntarget = [0.0, 0.0, 0.0]\n\
                   [[objects]]\nsphere = { center = [0.0, -1e20, 0.0], radius = 1e20 }\n";
     let s = illume::io::parse_scene(planet, Path::new("planet.toml"), None).unwrap();
-    let w: Vec<_> = s
-        .warnings
-        .iter()
-        .filter(|w| w.kind == "far-precision")
-        .collect();
+    let w = far_precision(&s);
     assert_eq!(w.len(), 1, "{:?}", s.warnings);
     assert_eq!(w[0].line, Some(5));
     assert!(
@@ -571,11 +575,7 @@ fn what_f32_cannot_hold_is_warned_about() {
     )
     .unwrap();
     let s = illume::io::load_scene(&dir.join("apart.toml")).unwrap();
-    let w: Vec<_> = s
-        .warnings
-        .iter()
-        .filter(|w| w.kind == "far-precision")
-        .collect();
+    let w = far_precision(&s);
     assert_eq!(w.len(), 1, "{:?}", s.warnings);
     assert_eq!(w[0].line, Some(2));
     assert!(
