@@ -52,6 +52,12 @@ mod trace;
 mod warning;
 mod wide;
 
+/// Which SIMD paths run: the CPU's and `ILLUME_SIMD=scalar`'s say
+/// ([`simd::simd_allowed`]); the kernels themselves are private.
+pub mod simd {
+    pub use crate::wide::{avx, avx2, simd_allowed, sse};
+}
+
 pub use explain::{Explanation, explain};
 pub use film::Film;
 pub use progress::{NoProgress, Progress};

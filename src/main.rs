@@ -1110,6 +1110,16 @@ fn stats_text(
         if img.samples == 1 { "" } else { "s" }
     );
     outln!(out_text, "  threads   {:10}", rayon::current_num_threads());
+    let simd = if illume::simd::avx2() {
+        "AVX2 (and AVX, SSE)"
+    } else if illume::simd::sse() {
+        "SSE"
+    } else if illume::simd::simd_allowed() {
+        "none on this CPU: scalar paths"
+    } else {
+        "scalar paths (ILLUME_SIMD=scalar)"
+    };
+    outln!(out_text, "  simd      {simd}");
     let load_peak = memory::load_peak();
     outln!(
         out_text,

@@ -673,14 +673,7 @@ struct Surface<'a> {
 
 /// Whether the packet traversal's eight-lane tests can run.
 fn cpu_has_avx() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    crate::wide::avx()
 }
 
 /// Fills the blocks of four triangles, in leaf order, each leaf starting a

@@ -42,18 +42,14 @@ impl RayBoxes {
     #[inline]
     pub(crate) fn intersect4(&self, boxes: &Boxes4, t_min: f32, t_max: f32) -> (u32, [f32; 4]) {
         #[cfg(target_arch = "x86_64")]
-        {
+        if crate::wide::sse() {
             // SAFETY: SSE is part of the x86_64 baseline.
-            unsafe { self.intersect4_sse(boxes, t_min, t_max) }
+            return unsafe { self.intersect4_sse(boxes, t_min, t_max) };
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            self.intersect4_scalar(boxes, t_min, t_max)
-        }
+        self.intersect4_scalar(boxes, t_min, t_max)
     }
 
     /// The scalar version of [`RayBoxes::intersect4`], with the same rounding.
-    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
     #[inline]
     pub(crate) fn intersect4_scalar(
         &self,

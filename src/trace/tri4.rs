@@ -54,18 +54,14 @@ impl Tri4 {
     #[inline]
     pub(crate) fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Hits4 {
         #[cfg(target_arch = "x86_64")]
-        {
+        if crate::wide::sse() {
             // SAFETY: SSE and SSE2 are part of the x86_64 baseline.
-            unsafe { self.intersect_sse(ray, t_min, t_max) }
+            return unsafe { self.intersect_sse(ray, t_min, t_max) };
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            self.intersect_scalar(ray, t_min, t_max)
-        }
+        self.intersect_scalar(ray, t_min, t_max)
     }
 
     /// The scalar twin of [`Tri4::intersect`]: the one triangle test, lane by lane.
-    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
     pub(crate) fn intersect_scalar(&self, ray: &Ray, t_min: f32, t_max: f32) -> Hits4 {
         let mut h = Hits4 {
             mask: 0,

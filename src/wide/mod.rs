@@ -2,7 +2,7 @@
 //! run time) and a scalar path everywhere else: the rasterizer's inner loop,
 //! the depth test of one column of 8 samples at a time ([`scan_columns`]);
 //! which rows of a tile column are covered ([`occupancy`], for the resolve);
-//! and the illumination model for 8 points at once ([`shade`], for Phong's
+//! and the illumination model for 8 points at once ([`shade()`], for Phong's
 //! samples and Gouraud's vertices).
 //!
 //! Both paths do the same IEEE-754 single-precision additions and comparisons
@@ -17,6 +17,62 @@
 
 mod scalar;
 pub mod shade;
+
+/// Whether `ILLUME_SIMD=scalar` asked for the scalar paths: read once, then
+/// cached (0 not yet read, 1 SIMD allowed, 2 scalar only).
+static FORCED: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+/// Whether the SIMD paths may run: not when the environment variable
+/// `ILLUME_SIMD` is `scalar`, which makes every kernel here and in the ray
+/// tracer (boxes, triangles, packets) take its scalar twin — the same bits,
+/// more slowly, as on a CPU without the instructions. Any other value, or
+/// none, lets the CPU decide.
+#[inline]
+pub fn simd_allowed() -> bool {
+    use std::sync::atomic::Ordering;
+    match FORCED.load(Ordering::Relaxed) {
+        1 => true,
+        2 => false,
+        _ => {
+            let scalar = std::env::var_os("ILLUME_SIMD").is_some_and(|v| v == "scalar");
+            FORCED.store(if scalar { 2 } else { 1 }, Ordering::Relaxed);
+            !scalar
+        }
+    }
+}
+
+/// Whether the AVX2 kernels run: the CPU has AVX2 and [`simd_allowed`].
+#[inline]
+pub fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        simd_allowed() && std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Whether the AVX kernels (the tracer's packets) run.
+#[inline]
+pub fn avx() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        simd_allowed() && std::arch::is_x86_feature_detected!("avx")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Whether the SSE kernels (the tracer's boxes and triangles, four at a
+/// time) run: SSE is part of x86-64, so only [`simd_allowed`] decides.
+#[inline]
+pub fn sse() -> bool {
+    cfg!(target_arch = "x86_64") && simd_allowed()
+}
 
 pub use shade::{Model, PointLight, Points, shade};
 #[cfg(target_arch = "x86_64")]
@@ -81,7 +137,7 @@ pub fn scan_columns(
     let need = (columns - 1) * stride + LANES;
     assert!(depth.len() >= need && ids.len() >= need);
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if avx2() {
         // SAFETY: AVX2 is present, and the slices hold every lane the scan
         // touches (checked above).
         unsafe { x86::scan_columns_avx2(scan, columns, stride, depth, ids) };
@@ -99,7 +155,7 @@ pub fn scan_columns(
 pub fn occupancy(ids: &[u32], empty: u32, out: &mut [u64]) {
     assert_eq!(ids.len(), out.len() * 64);
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if avx2() {
         // SAFETY: AVX2 is present; the lengths were checked above.
         unsafe { x86::occupancy_avx2(ids, empty, out) };
         return;

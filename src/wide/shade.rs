@@ -62,7 +62,7 @@ pub struct Points {
 #[inline]
 pub fn shade(model: &Model, points: &Points) -> [[f32; LANES]; 3] {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if super::avx2() {
         // SAFETY: AVX2 is present.
         return unsafe { super::x86::shade_avx2(model, points) };
     }

@@ -798,3 +798,55 @@ fn the_address_space_limit_refuses_renders_that_cannot_fit() {
     assert!(dir.join("small.png").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `ILLUME_SIMD=scalar` (issue 19, item 3) makes every kernel take its scalar
+/// twin — `--stats` says so — and the images are the same bytes: the
+/// rasterizer's scan, occupancy and 8-wide shading, the tracer's boxes,
+/// triangles and packets.
+#[test]
+fn the_scalar_switch_gives_the_same_bytes() {
+    let dir = temp_dir("simd");
+    let run = |scalar: bool, args: &[&str], out: &str| -> String {
+        let mut cmd = illume();
+        if scalar {
+            cmd.env("ILLUME_SIMD", "scalar");
+        } else {
+            cmd.env_remove("ILLUME_SIMD");
+        }
+        let o = cmd
+            .arg("render")
+            .args(args)
+            .args(["--width", "320", "--height", "180", "--stats", "-q", "-o"])
+            .arg(dir.join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+        stdout
+            .lines()
+            .find(|l| l.trim_start().starts_with("simd"))
+            .unwrap_or_else(|| panic!("no simd line in {stdout}"))
+            .to_string()
+    };
+    for (name, args) in [
+        ("phong", &["--samples", "4"][..]),
+        ("gouraud", &["--shading", "gouraud", "--samples", "2"][..]),
+        ("flat", &["--shading", "flat", "--no-cull"][..]),
+        (
+            "trace",
+            &["--backend", "trace", "--shadows", "--samples", "2"][..],
+        ),
+        ("trace-no-cull", &["--backend", "trace", "--no-cull"][..]),
+    ] {
+        let auto = run(false, args, &format!("{name}-auto.pfm"));
+        let scalar = run(true, args, &format!("{name}-scalar.pfm"));
+        assert!(scalar.contains("ILLUME_SIMD=scalar"), "{scalar}");
+        assert_ne!(auto, scalar);
+        let read = |s: &str| std::fs::read(dir.join(format!("{name}-{s}.pfm"))).unwrap();
+        assert!(
+            read("auto") == read("scalar"),
+            "{name}: the scalar paths changed the image"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
