@@ -35,6 +35,7 @@ pub struct Explanation {
 
 /// Explains pixel `(x, y)` of the scene as its settings render it.
 pub fn explain(scene: &Scene, x: u32, y: u32) -> Result<Explanation, String> {
+    scene.validate().map_err(|e| e.to_string())?;
     let (w, h) = (scene.image.width, scene.image.height);
     if x >= w || y >= h {
         return Err(format!(

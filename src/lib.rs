@@ -116,7 +116,30 @@ impl std::fmt::Display for RenderStats {
     }
 }
 
+/// [`render`] after [`Scene::validate`]: a scene a program built by hand
+/// that the renderers could not draw is an error, not a panic.
+///
+/// ```
+/// let mut scene = illume::io::parse_scene(illume::io::DEFAULT_SCENE, "d".as_ref(), None).unwrap();
+/// scene.image.width = 32;
+/// scene.image.height = 18;
+/// assert!(illume::try_render(&scene, &illume::NoProgress).is_ok());
+/// scene.camera.near = -1.0;
+/// assert_eq!(illume::try_render(&scene, &illume::NoProgress).unwrap_err().place, "camera.near");
+/// ```
+pub fn try_render(
+    scene: &Scene,
+    progress: &dyn Progress,
+) -> Result<RenderOutput, scene::SceneError> {
+    scene.validate()?;
+    Ok(render(scene, progress))
+}
+
 /// Renders a scene with the backend its settings name.
+///
+/// # Panics
+/// If the scene is one [`Scene::validate`] refuses (a scene file's loader
+/// never gives one; a scene built by hand may: use [`try_render`]).
 pub fn render(scene: &Scene, progress: &dyn Progress) -> RenderOutput {
     match scene.render.backend {
         scene::Backend::Raster => {

@@ -13,6 +13,7 @@ mod overrides;
 mod surface;
 mod texture;
 mod triangulate;
+mod validate;
 
 pub use camera::{Camera, Projection, View, clip_to_raster};
 pub use framing::{
@@ -24,6 +25,7 @@ pub use overrides::{MAX_DEPTH, MAX_IMAGE_SIZE, MAX_SAMPLES, Overrides, TermOverr
 pub use surface::{ShapeHit, SurfaceGeometry, TriangleRanges, plane_uv, sphere_uv};
 pub use texture::{MaterialMaps, Texture, TextureMap, Tint, Wrap, srgb_to_linear};
 pub(crate) use triangulate::{Scratch as TriangulationScratch, triangulate as triangulate_polygon};
+pub use validate::SceneError;
 
 use crate::film::Encoding;
 use crate::math::Rgb;

@@ -46,3 +46,39 @@ fn embedded_default_matches_scenes_default_toml() {
     assert_eq!(embedded.lights, file.lights);
     assert_eq!(embedded.materials, file.materials);
 }
+
+/// What the loaders give passes `Scene::validate` (issue 19, item 2): every
+/// scene of scenes/ and scenes/gallery/, and every corpus file of
+/// tests/assets/wild/ that loads, shown on its own.
+#[test]
+fn loaded_scenes_pass_validation() {
+    let mut checked = 0;
+    for dir in ["scenes", "scenes/gallery"] {
+        for entry in std::fs::read_dir(repo().join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let s = illume::io::load_scene(&path).unwrap();
+                assert_eq!(s.validate(), Ok(()), "{}", path.display());
+                checked += 1;
+            }
+        }
+    }
+    for dir in ["obj", "ply", "gltf"] {
+        for entry in std::fs::read_dir(repo().join("tests/assets/wild").join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            if !illume::io::is_mesh_path(&path) {
+                continue;
+            }
+            let Ok(s) = illume::io::load_mesh_scene(
+                &path,
+                illume::scene::Turntable::STILL,
+                &Default::default(),
+            ) else {
+                continue;
+            };
+            assert_eq!(s.validate(), Ok(()), "{}", path.display());
+            checked += 1;
+        }
+    }
+    assert!(checked > 40, "{checked} scenes");
+}
