@@ -33,16 +33,47 @@ pub struct Explanation {
     pub encoding: Encoding,
 }
 
+/// Why a pixel cannot be explained.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ExplainError {
+    /// The pixel lies outside the image.
+    #[error("pixel {x},{y} is outside the {width} × {height} image (x from 0 to {}, y from 0 to {})", width - 1, height - 1)]
+    Outside {
+        /// The pixel asked for.
+        x: u32,
+        /// See `x`.
+        y: u32,
+        /// The image's size.
+        width: u32,
+        /// See `width`.
+        height: u32,
+    },
+    /// The scene is one the renderers cannot draw ([`Scene::validate`]).
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
+}
+
 /// Explains pixel `(x, y)` of the scene as its settings render it.
-pub fn explain(scene: &Scene, x: u32, y: u32) -> Result<Explanation, String> {
-    scene.validate().map_err(|e| e.to_string())?;
-    let (w, h) = (scene.image.width, scene.image.height);
-    if x >= w || y >= h {
-        return Err(format!(
-            "pixel {x},{y} is outside the {w} × {h} image (x from 0 to {}, y from 0 to {})",
-            w - 1,
-            h - 1
-        ));
+///
+/// ```
+/// let scene = illume::io::parse_scene(illume::io::DEFAULT_SCENE, "d".as_ref(), None).unwrap();
+/// let e = illume::explain(&scene, 480, 300).unwrap();
+/// assert_eq!(e.to_json(&scene)["pixel"], serde_json::json!([480, 300]));
+/// assert!(matches!(
+///     illume::explain(&scene, 960, 0),
+///     Err(illume::ExplainError::Outside { width: 960, .. })
+/// ));
+/// ```
+pub fn explain(scene: &Scene, x: u32, y: u32) -> Result<Explanation, ExplainError> {
+    scene.validate()?;
+    let (width, height) = (scene.image.width, scene.image.height);
+    if x >= width || y >= height {
+        return Err(ExplainError::Outside {
+            x,
+            y,
+            width,
+            height,
+        });
     }
     let (value, samples) = match scene.render.backend {
         Backend::Raster => crate::raster::probe(scene, x, y),

@@ -58,7 +58,7 @@ pub mod simd {
     pub use crate::wide::{avx, avx2, simd_allowed, sse};
 }
 
-pub use explain::{Explanation, explain};
+pub use explain::{ExplainError, Explanation, explain};
 pub use film::Film;
 pub use progress::{NoProgress, Progress};
 pub use raster::{RasterStats, SetupStats};

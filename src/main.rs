@@ -838,10 +838,13 @@ fn explain(args: ExplainArgs) -> Result<()> {
     let scene = load(args.scene.as_deref(), &args.settings)?;
     let (x, y) = args.pixel;
     let explanation = illume::explain(&scene, x, y).map_err(|e| {
-        bad_input(
-            e.to_string(),
-            "pick a pixel inside the image, or change --width/--height",
-        )
+        let fix = match e {
+            illume::ExplainError::Outside { .. } => {
+                "pick a pixel inside the image, or change --width/--height"
+            }
+            illume::ExplainError::Scene(_) => "fix the scene (a loaded scene is always valid)",
+        };
+        bad_input(e.to_string(), fix)
     })?;
     let text = if args.json {
         let mut t = serde_json::to_string_pretty(&explanation.to_json(&scene))?;

@@ -495,6 +495,7 @@ async fn explain(
     let out = blocking(permit, move || {
         crate::explain(&scene, req.x, req.y)
             .map(|e| json!({ "explanation": e.to_json(&scene), "text": e.to_text(&scene) }))
+            .map_err(|e| e.to_string())
     })
     .await?;
     out.map(|j| axum::Json(j).into_response()).map_err(bad)
