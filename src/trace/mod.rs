@@ -174,7 +174,7 @@ macro_rules! packet_walk {
 }
 
 /// What a ray hit.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum Hit {
     /// Triangle `index` (BVH order) at barycentric (u, v).
     Triangle { index: u32, u: f32, v: f32 },
@@ -1321,6 +1321,63 @@ mod tests {
                 let bvh = tracer.closest_hit(&ray, 0.0, f32::INFINITY, false).map_or(f32::INFINITY, |h| h.0);
                 prop_assert_eq!(bvh, brute);
                 prop_assert_eq!(tracer.occluded(&ray, f32::INFINITY), brute.is_finite());
+            }
+        }
+    }
+
+    proptest! {
+        /// Packet traversal gives each ray of the packet the hit that
+        /// single-ray traversal gives it, bit for bit (issue 19, item 4): random
+        /// triangles, spheres and a plane, culling on and off, packets of one to
+        /// eight rays from one origin (as perspective primaries are traced;
+        /// orthographic ones never share an origin and take the single path).
+        #[test]
+        fn packet_hits_equal_single_ray_hits(
+            coords in proptest::collection::vec(-3.0f32..3.0, 9..450),
+            spheres in proptest::collection::vec((proptest::array::uniform3(-3.0f32..3.0), 0.1f32..1.5), 0..5),
+            plane in any::<bool>(),
+            origin in proptest::array::uniform3(-6.0f32..6.0),
+            aim in proptest::array::uniform3(-1.5f32..1.5),
+            jitter in proptest::collection::vec(proptest::array::uniform3(-0.04f32..0.04), 1..9),
+            cull in any::<bool>(),
+            t_min in prop_oneof![Just(0.0f32), 0.0f32..2.0],
+            limit in prop_oneof![Just(f32::INFINITY), 0.5f32..20.0],
+        ) {
+            let n = coords.len() / 9 * 9;
+            let mut scene = scene_of(vec![soup(&coords[..n])]);
+            scene.render.cull_backfaces = cull;
+            for (c, r) in spheres {
+                scene.objects.push(Object { name: "s".into(), shape: Shape::Sphere { center: Vec3::from(c), radius: r }, material: 0 });
+            }
+            if plane {
+                scene.objects.push(Object { name: "p".into(), shape: Shape::Plane { point: Vec3::new(0.0, -2.0, 0.0), normal: Vec3::Y }, material: 0 });
+            }
+            let tracer = Tracer::new(&scene);
+            if !tracer.avx {
+                return Ok(()); // the packet path is the AVX one; without AVX it is the single path
+            }
+            // Aimed at the middle of the scene, so that most rays hit something.
+            let Some(base) = (Vec3::from(aim) - Vec3::from(origin)).try_normalize() else {
+                return Ok(());
+            };
+            let rays: Vec<Ray> = jitter
+                .iter()
+                .filter_map(|j| (base + Vec3::from(*j)).try_normalize())
+                .filter(|d| d.signum() == base.signum())
+                .map(|d| Ray::new(Vec3::from(origin), d))
+                .collect();
+            prop_assume!(!rays.is_empty());
+            let t_mins = vec![t_min; rays.len()];
+            let t_max = vec![limit; rays.len()];
+            let mut lanes = Rays8::new(&rays, &t_mins);
+            let Some(frustum) = lanes.frustum() else {
+                return Ok(());
+            };
+            let packet = tracer.closest_hits_packet(&frustum, &lanes, &rays, &t_max, cull);
+            for (r, ray) in rays.iter().enumerate() {
+                let single = tracer.closest_hit(ray, t_min, limit, cull);
+                let key = |h: Option<(f32, HitRef)>| h.map(|(t, h)| (t.to_bits(), h.0));
+                prop_assert_eq!(key(packet[r]), key(single), "ray {} of {}", r, rays.len());
             }
         }
     }
