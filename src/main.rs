@@ -615,8 +615,28 @@ fn render(args: RenderArgs) -> Result<()> {
     let render_time = times[times.len() / 2];
 
     let t_write = Instant::now();
+    let aov_count = if format == ImageFormat::Exr {
+        0
+    } else {
+        outputs.aovs.len()
+    };
     write_outputs(&output, outputs, format, &scene)?;
     let write = t_write.elapsed();
+    if !args.quiet && !to_stdout {
+        // What was written, for a user who did not name the file (-q hides it).
+        let beside = match aov_count {
+            0 => String::new(),
+            1 => ", and 1 term image beside it".to_string(),
+            n => format!(", and {n} term images beside it"),
+        };
+        eprintln!(
+            "wrote {} ({} × {}, {:.2} s){beside}",
+            io::printable(&args.output.display().to_string()),
+            scene.image.width,
+            scene.image.height,
+            (t_load.elapsed()).as_secs_f64()
+        );
+    }
 
     if args.stats {
         let text = stats_text(

@@ -557,10 +557,11 @@ fn unhonoured_settings_warn_and_empty_scenes_are_refused() {
     );
     let out = run(&["m.toml", "--shadows", "--backend", "trace"]);
     assert!(out.status.success());
+    // Nothing but what was written: no warning.
+    let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        out.stderr.is_empty(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        stderr.lines().count() == 1 && stderr.starts_with("wrote "),
+        "{stderr}"
     );
 
     std::fs::write(dir.join("empty.toml"), "[image]\nwidth = 16\n").unwrap();
@@ -847,6 +848,55 @@ fn the_scalar_switch_gives_the_same_bytes() {
             read("auto") == read("scalar"),
             "{name}: the scalar paths changed the image"
         );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `render` says what it wrote (issue 19, item 6), and `-q` hides it; the
+/// README's batch manifest names files that exist and renders.
+#[test]
+fn render_says_what_it_wrote_and_the_readme_batch_runs() {
+    let dir = temp_dir("wrote");
+    let out = dir.join("scene.png");
+    let o = illume()
+        .args([
+            "render", "--width", "64", "--height", "36", "--aov", "diffuse", "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    let line = format!("wrote {} (64 × 36, ", out.display());
+    assert!(
+        stderr.starts_with(&line)
+            && stderr
+                .trim_end()
+                .ends_with("s), and 1 term image beside it"),
+        "{stderr}"
+    );
+    let o = illume()
+        .args(["render", "--width", "64", "--height", "36", "-q", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success() && o.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let renders = dir.join("renders");
+    let o = illume()
+        .arg("batch")
+        .arg(repo().join("scenes/batch.jsonl"))
+        .arg("--out")
+        .arg(&renders)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    for name in ["default.png", "shading-gouraud.png", "2-0.png", "2-3.png"] {
+        assert!(renders.join(name).is_file(), "{name}: {stderr}");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
