@@ -60,7 +60,7 @@ pub mod simd {
 
 pub use explain::{ExplainError, Explanation, explain};
 pub use film::Film;
-pub use progress::{NoProgress, Progress};
+pub use progress::{Cancel, NoProgress, Progress};
 pub use raster::{RasterStats, SetupStats};
 pub use scene::Scene;
 pub use trace::TraceStats;
@@ -116,8 +116,21 @@ impl std::fmt::Display for RenderStats {
     }
 }
 
+/// Why [`try_render`] gives no image.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RenderError {
+    /// The scene is one the renderers cannot draw ([`Scene::validate`]).
+    #[error(transparent)]
+    Scene(#[from] scene::SceneError),
+    /// The progress said stop ([`Progress::cancelled`]) before the image was whole.
+    #[error("the render was cancelled")]
+    Cancelled,
+}
+
 /// [`render`] after [`Scene::validate`]: a scene a program built by hand
-/// that the renderers could not draw is an error, not a panic.
+/// that the renderers could not draw is an error, not a panic; a render that
+/// `progress` cancels ([`Progress::cancelled`], e.g. with [`Cancel`]) is
+/// [`RenderError::Cancelled`], not a partial image.
 ///
 /// ```
 /// let mut scene = illume::io::parse_scene(illume::io::DEFAULT_SCENE, "d".as_ref(), None).unwrap();
@@ -125,14 +138,21 @@ impl std::fmt::Display for RenderStats {
 /// scene.image.height = 18;
 /// assert!(illume::try_render(&scene, &illume::NoProgress).is_ok());
 /// scene.camera.near = -1.0;
-/// assert_eq!(illume::try_render(&scene, &illume::NoProgress).unwrap_err().place, "camera.near");
+/// assert!(matches!(
+///     illume::try_render(&scene, &illume::NoProgress),
+///     Err(illume::RenderError::Scene(e)) if e.place == "camera.near"
+/// ));
 /// ```
-pub fn try_render(
-    scene: &Scene,
-    progress: &dyn Progress,
-) -> Result<RenderOutput, scene::SceneError> {
+pub fn try_render(scene: &Scene, progress: &dyn Progress) -> Result<RenderOutput, RenderError> {
     scene.validate()?;
-    Ok(render(scene, progress))
+    if progress.cancelled() {
+        return Err(RenderError::Cancelled);
+    }
+    let output = render(scene, progress);
+    if progress.cancelled() {
+        return Err(RenderError::Cancelled);
+    }
+    Ok(output)
 }
 
 /// Renders a scene with the backend its settings name.

@@ -394,6 +394,9 @@ fn run(
         outputs.into_par_iter().enumerate().for_each_init(
             || TileBuffer::new(samples),
             |buffer, (t, (mut rows, mut terms))| {
+                if progress.cancelled() {
+                    return;
+                }
                 fill_tile(buffer, t);
                 resolver.resolve(buffer, &mut rows, &mut terms, &settings.aovs);
                 progress.advance(1);

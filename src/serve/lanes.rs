@@ -84,6 +84,17 @@ impl Ticket<'_> {
         !self.lane.is_empty() && self.is_stale()
     }
 
+    /// A [`crate::Progress`] that cancels the render once its result would
+    /// be dropped ([`Ticket::drops_result`]): a dragged slider's stale
+    /// render stops within a tile instead of finishing for nothing.
+    pub fn canceller(&self) -> Superseded {
+        Superseded {
+            named: !self.lane.is_empty(),
+            arrival: self.arrival,
+            newest: self.newest.clone(),
+        }
+    }
+
     /// Waits for the render permit; [`Refused::Superseded`] as soon as a newer
     /// request of the lane arrives.
     pub async fn wait(&mut self) -> Result<OwnedSemaphorePermit, Refused> {
@@ -121,6 +132,21 @@ impl Ticket<'_> {
 impl Drop for Ticket<'_> {
     fn drop(&mut self) {
         self.lanes.leave(&self.lane, self.arrival);
+    }
+}
+
+/// Cancels a render whose named lane has a newer request ([`Ticket::canceller`]).
+pub struct Superseded {
+    named: bool,
+    arrival: u64,
+    newest: watch::Receiver<u64>,
+}
+
+impl crate::Progress for Superseded {
+    fn start(&self, _: u64) {}
+    fn advance(&self, _: u64) {}
+    fn cancelled(&self) -> bool {
+        self.named && *self.newest.borrow() != self.arrival
     }
 }
 
@@ -254,6 +280,31 @@ impl Lanes {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A running render of a named lane is cancelled once a newer request of
+    /// that lane arrives (and then renders the rest of nothing); one of the
+    /// shared lane, whose results are all kept, never is.
+    #[tokio::test]
+    async fn a_newer_request_cancels_a_running_render() {
+        use crate::Progress;
+        let lanes = Lanes::default();
+        let mut first = lanes.enter("a", 1).unwrap();
+        let permit = first.wait().await.unwrap();
+        let cancel = first.canceller();
+        let shared = lanes.enter("", 1).unwrap().canceller();
+        assert!(!cancel.cancelled());
+        drop(permit);
+        let _second = lanes.enter("a", 2).unwrap();
+        let _third = lanes.enter("", 2).unwrap();
+        assert!(cancel.cancelled(), "superseded while it renders");
+        assert!(!shared.cancelled(), "the shared lane keeps every result");
+        // What the render does with it: stops, and `try_render` says so.
+        let scene = crate::io::parse_scene(crate::io::DEFAULT_SCENE, "d".as_ref(), None).unwrap();
+        assert!(matches!(
+            crate::try_render(&scene, &cancel),
+            Err(crate::RenderError::Cancelled)
+        ));
+    }
 
     #[tokio::test]
     async fn a_newer_request_supersedes_a_waiting_one() {

@@ -387,10 +387,16 @@ pub fn preview(scene: &mut Scene) {
 }
 
 /// Renders the image or one term image as the PNG `illume render` writes.
-pub fn render_png(scene: &Scene, image: Option<Aov>) -> std::io::Result<Vec<u8>> {
+/// `progress` may cancel it (a superseded request's): the image is then
+/// incomplete, and the caller drops it.
+pub fn render_png(
+    scene: &Scene,
+    image: Option<Aov>,
+    progress: &dyn crate::Progress,
+) -> std::io::Result<Vec<u8>> {
     let mut scene = scene.clone();
     scene.render.aovs = image.into_iter().collect();
-    let out = crate::render(&scene, &crate::NoProgress);
+    let out = crate::render(&scene, progress);
     match out.aovs.first() {
         Some((aov, film)) => io::png_bytes(
             &io::aov_for_8bit(*aov, film, scene.camera.far),
@@ -454,7 +460,8 @@ async fn render(
     };
     let (w, h) = (scene.image.width, scene.image.height);
     let t = Instant::now();
-    let png = blocking(permit, move || render_png(&scene, aov)).await?;
+    let cancel = ticket.canceller();
+    let png = blocking(permit, move || render_png(&scene, aov, &cancel)).await?;
     let ms = t.elapsed().as_secs_f64() * 1000.0;
     if ticket.drops_result() {
         return Ok(stale());

@@ -832,6 +832,17 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
             let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
             let (x1, y1) = ((x0 + TILE).min(image.width), (y0 + TILE).min(image.height));
             let n = ((x1 - x0) * (y1 - y0)) as usize;
+            if progress.cancelled() {
+                // Left black: a cancelled render is not used (`try_render`).
+                let black = || vec![Rgb::ZERO; n];
+                return (
+                    x0,
+                    y0,
+                    black(),
+                    aovs.iter().map(|_| black()).collect(),
+                    [0, 0],
+                );
+            }
             let mut out = Vec::with_capacity(n);
             let mut terms: Vec<Vec<Rgb>> = aovs.iter().map(|_| Vec::with_capacity(n)).collect();
             let mut samples = vec![TermSample::default(); offsets.len()];
