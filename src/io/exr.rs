@@ -118,28 +118,23 @@ pub fn encode_exr_to(
             names.push(name.clone());
             channels.push(AnyChannel::new(name.as_str(), FlatSamples::F32(values)));
         };
+        if let ExrPixels::Rgb(film) | ExrPixels::Grey(film) = layer.pixels
+            && film.pixels.len() != pixel_count
+        {
+            return Err(invalid(format!(
+                "the layer '{}' has {} pixels for {width}×{height}",
+                layer.name,
+                film.pixels.len()
+            )));
+        }
         match layer.pixels {
             ExrPixels::Rgb(film) => {
-                if film.pixels.len() != pixel_count {
-                    return Err(invalid(format!(
-                        "the layer '{}' has {} pixels for {width}×{height}",
-                        layer.name,
-                        film.pixels.len()
-                    )));
-                }
                 for (c, letter) in ["R", "G", "B"].into_iter().enumerate() {
                     let values = film.pixels.iter().map(|p| p[c]).collect();
                     add(layer.channel_name(letter), values);
                 }
             }
             ExrPixels::Grey(film) => {
-                if film.pixels.len() != pixel_count {
-                    return Err(invalid(format!(
-                        "the layer '{}' has {} pixels for {width}×{height}",
-                        layer.name,
-                        film.pixels.len()
-                    )));
-                }
                 let letter = if layer.name == "depth" { "Z" } else { "Y" };
                 add(
                     layer.channel_name(letter),
