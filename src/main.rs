@@ -589,9 +589,15 @@ fn render(args: RenderArgs) -> Result<()> {
             bad_input: false,
             file: None,
             message: e.message,
-            fix: "render fewer pixels (--width, --height), fewer term images or a smaller mesh, \
-                  or raise --max-memory if the estimate is too careful"
-                .to_string(),
+            fix: if args.max_memory.is_some() {
+                "render fewer pixels (--width, --height), fewer term images or a smaller mesh, \
+                 or raise --max-memory if the estimate is too careful"
+            } else {
+                "render fewer pixels (--width, --height), fewer term images or a smaller mesh, \
+                 or give the process more memory (ulimit -v, the job's memory request); \
+                 --max-memory SIZE replaces the check's limit"
+            }
+            .to_string(),
         })
     })?;
 
