@@ -17,6 +17,16 @@
 use super::setup::{ONE, RasterTri, SamplePattern, TILE};
 use crate::wide::{ColumnScan, LANES, scan_columns};
 
+/// A triangle over at most this many pixels (2 × 2) tests its samples'
+/// coverage before it sets up depth, in the scalar loop: fewer instructions
+/// than even one vector scan for most of a large mesh's triangles at 1080p.
+const TINY_PIXELS: usize = 4;
+/// … as long as its pixels hold at most this many samples (one mask word).
+const TINY_SAMPLES: usize = 64;
+/// The widest bounds (in raster units of 1/256 pixel: 64 pixels) whose edge
+/// values the 32-bit SIMD scan can hold: |E| < 2·2¹⁴·(2¹⁴ + 10·2⁸) < 2³¹.
+const SMALL_EXTENT: i32 = 1 << 14;
+
 /// No triangle covers the sample.
 pub const EMPTY: u32 = u32::MAX;
 
@@ -120,8 +130,8 @@ impl TileBuffer {
         // 1080p) costs fewer instructions in the scalar loop than in setting up
         // even one vector scan; and many of them cover no sample at all, which
         // `tiny_coverage` finds before the depth plane is set up.
-        let tiny = pixels <= 4;
-        if wide && tiny && pixels * pattern.offsets.len() <= 64 {
+        let tiny = pixels <= TINY_PIXELS;
+        if wide && tiny && pixels * pattern.offsets.len() <= TINY_SAMPLES {
             let covered = tiny_coverage(&a, &b, &c, x_lo, y_lo, x_hi, y_hi, pattern);
             if covered != 0 {
                 self.fill_covered(t, &xs, &ys, covered, [x_lo, y_lo, x_hi, y_hi], pattern);
@@ -129,7 +139,7 @@ impl TileBuffer {
             return;
         }
         let (dzdx, dzdy) = depth_plane(t, &xs, &ys);
-        let small = wide && !tiny && extent(t.x) < 1 << 14 && extent(t.y) < 1 << 14;
+        let small = wide && !tiny && extent(t.x) < SMALL_EXTENT && extent(t.y) < SMALL_EXTENT;
         for (s, &(ox, oy)) in pattern.offsets.iter().enumerate() {
             let sx0 = x_lo as i64 * ONE + ox;
             let zx = t.z[0] + dzdx * (sx0 - xs[0]) as f32;

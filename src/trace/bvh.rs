@@ -31,7 +31,7 @@ const MAX_LEAF: usize = 8;
 /// Ranges this small always become leaves.
 const MIN_LEAF: usize = 4;
 /// Traversal stack entries: up to three pushes per 4-wide level.
-const STACK: usize = 256;
+pub(crate) const STACK: usize = 256;
 
 /// One 4-wide node: four child boxes and what each child is.
 ///

@@ -108,7 +108,7 @@ macro_rules! packet_walk {
             .copied()
             .fold(f32::NEG_INFINITY, f32::max);
         // (node or leaf child, primitive count or 0, rays, entry bound)
-        let mut stack: Stack<(u32, u32, u32, f32), 256> = Stack::new();
+        let mut stack: Stack<(u32, u32, u32, f32), { bvh::STACK }> = Stack::new();
         let (mut $child, mut $count, mut $lanes): (u32, u32, u32) = (0, 0, $all);
         'walk: loop {
             if $count > 0 {
