@@ -148,12 +148,8 @@ impl Estimate {
     /// Refuses (an [`Exhausted`]) if the estimate exceeds `limit`, or without
     /// one what this process may hold ([`limit`]).
     pub fn check(&self, limit: Option<u64>) -> Result<(), Exhausted> {
-        let (limit, what) = match limit {
-            Some(l) => (l, "the --max-memory limit"),
-            None => match self::limit() {
-                Some(l) => l,
-                None => return Ok(()),
-            },
+        let Some((limit, what)) = limit_or(limit) else {
+            return Ok(());
         };
         if self.total() <= limit {
             return Ok(());
@@ -376,12 +372,8 @@ pub fn check_load(path: &Path) -> Result<(), Exhausted> {
     };
     let held = resident();
     LOAD_PEAK.fetch_max(held + estimate, Ordering::Relaxed);
-    let (limit, what) = match set_limit_bytes() {
-        Some(l) => (l, "the --max-memory limit"),
-        None => match limit() {
-            Some(l) => l,
-            None => return Ok(()),
-        },
+    let Some((limit, what)) = limit_or(set_limit_bytes()) else {
+        return Ok(());
     };
     if held + estimate <= limit {
         return Ok(());
@@ -395,6 +387,16 @@ pub fn check_load(path: &Path) -> Result<(), Exhausted> {
             size(limit)
         ),
     })
+}
+
+/// The limit a check holds to, and what sets it: `set` (`--max-memory`)
+/// when given, else what the process may hold ([`limit`]); `None` without
+/// either.
+fn limit_or(set: Option<u64>) -> Option<(u64, &'static str)> {
+    match set {
+        Some(l) => Some((l, "the --max-memory limit")),
+        None => limit(),
+    }
 }
 
 /// The largest load estimate of this process so far ([`check_load`]), with

@@ -177,11 +177,6 @@ impl OutputFile {
         self.write_with(|w| encode_image(film, format, encoding, w))
     }
 
-    /// Writes `bytes` and renames the file into place.
-    pub fn write_bytes(self, bytes: &[u8]) -> std::io::Result<()> {
-        self.write_with(|w| w.write_all(bytes))
-    }
-
     /// Writes `layers` as one OpenEXR file, block by block, and renames it
     /// into place.
     pub fn write_exr(self, layers: &[super::ExrLayer]) -> std::io::Result<()> {

@@ -146,35 +146,46 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Raste
     (film, aovs, stats)
 }
 
-/// The pixel at `(x, y)` exactly as [`render`] computes it, and what each of
-/// its samples saw: only the pixel's tile is scan-converted.
-///
-/// # Panics
-/// If the pixel lies outside the image.
+/// The slices of each sphere of `scene` (in the order of its objects) for
+/// `view`: by projected size ([`tessellate::sphere_slices`]), under one
+/// budget for the whole view ([`tessellate::fit_sphere_budget`]).
+fn sphere_slices(scene: &Scene, view: &View) -> Vec<u32> {
+    let mut slices: Vec<u32> = scene
+        .objects
+        .iter()
+        .filter_map(|o| match o.shape {
+            Shape::Sphere { center, radius } => {
+                Some(tessellate::sphere_slices(center, radius, view))
+            }
+            _ => None,
+        })
+        .collect();
+    tessellate::fit_sphere_budget(&mut slices);
+    slices
+}
+
 /// The triangles the rasterizer will tessellate `scene`'s spheres and
-/// planes into at its image size (as [`render`] cuts them: by projected
-/// size, under one budget), for the memory estimate.
+/// planes into at its image size (as [`render`] cuts them), for the memory
+/// estimate.
 pub(crate) fn tessellated_triangles(scene: &Scene) -> u64 {
     let view = scene.camera.view(scene.image.width, scene.image.height);
-    let mut slices: Vec<u32> = Vec::new();
-    let mut planes = 0;
-    for object in &scene.objects {
-        match object.shape {
-            Shape::Sphere { center, radius } => {
-                slices.push(tessellate::sphere_slices(center, radius, &view))
-            }
-            Shape::Plane { .. } => planes += 1,
-            Shape::Mesh(_) => {}
-        }
-    }
-    tessellate::fit_sphere_budget(&mut slices);
-    let spheres: u64 = slices
+    let planes = scene
+        .objects
+        .iter()
+        .filter(|o| matches!(o.shape, Shape::Plane { .. }))
+        .count() as u64;
+    let spheres: u64 = sphere_slices(scene, &view)
         .iter()
         .map(|&s| tessellate::sphere_triangles(s))
         .sum();
     spheres + planes * tessellate::PLANE_TRIANGLES
 }
 
+/// The pixel at `(x, y)` exactly as [`render`] computes it, and what each of
+/// its samples saw: only the pixel's tile is scan-converted.
+///
+/// # Panics
+/// If the pixel lies outside the image.
 pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
     assert!(x < scene.image.width && y < scene.image.height);
     let (film, _, _, records) = run(scene, &crate::NoProgress, Some((x, y)));
@@ -196,18 +207,7 @@ fn run(
     // Geometry: meshes as they are, spheres and planes tessellated for this view.
     let mut parts: Vec<Part> = Vec::with_capacity(scene.objects.len());
     // One tessellation budget for all spheres of the view.
-    let mut slices: Vec<u32> = scene
-        .objects
-        .iter()
-        .filter_map(|o| match o.shape {
-            Shape::Sphere { center, radius } => {
-                Some(tessellate::sphere_slices(center, radius, &view))
-            }
-            _ => None,
-        })
-        .collect();
-    tessellate::fit_sphere_budget(&mut slices);
-    let mut slices = slices.into_iter();
+    let mut slices = sphere_slices(scene, &view).into_iter();
     for object in &scene.objects {
         let material = &scene.materials[object.material as usize];
         let shape = &object.shape;

@@ -644,16 +644,7 @@ fn input_that_lies_is_refused_for_what_it_is() {
         .unwrap()
         .set_len(600 << 20)
         .unwrap();
-    let out = Command::new("sh")
-        .arg("-c")
-        .arg(format!(
-            "ulimit -v 300000 && exec \"$0\" render {} -o {}",
-            big.display(),
-            dir.join("o.png").display()
-        ))
-        .arg(env!("CARGO_BIN_EXE_illume"))
-        .output()
-        .unwrap();
+    let out = under_ulimit(&dir, 300_000, "render big.ply -o o.png");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(
@@ -768,15 +759,7 @@ fn input_that_lies_is_refused_for_what_it_is() {
 #[test]
 fn the_address_space_limit_refuses_renders_that_cannot_fit() {
     let dir = temp_dir("ulimit");
-    let run = |args: &str| {
-        Command::new("sh")
-            .arg("-c")
-            .arg(format!("ulimit -v 2000000 && exec \"$0\" render {args}"))
-            .arg(env!("CARGO_BIN_EXE_illume"))
-            .current_dir(&dir)
-            .output()
-            .unwrap()
-    };
+    let run = |args: &str| under_ulimit(&dir, 2_000_000, &format!("render {args}"));
     let out = run("--width 16384 --height 16384 --samples 4 -o big.png");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");

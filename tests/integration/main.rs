@@ -83,6 +83,17 @@ pub fn illume_command() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_illume"))
 }
 
+/// `sh -c 'ulimit -v KB && exec illume ARGS'` in `dir`.
+pub fn under_ulimit(dir: &Path, kb: u64, args: &str) -> std::process::Output {
+    std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {kb} && exec \"$0\" {args}"))
+        .arg(env!("CARGO_BIN_EXE_illume"))
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
 /// The repository root.
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -5,9 +5,9 @@
 //! cgroup; an allocation that fails anyway ends as exit 1 with a message
 //! and no file left.
 
-use super::{illume_command, shared_models, temp_dir_in};
+use super::{illume_command, shared_models, temp_dir_in, under_ulimit};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 fn temp_dir(name: &str) -> PathBuf {
     temp_dir_in("memory", name)
@@ -149,17 +149,6 @@ fn the_estimate_is_within_a_quarter_of_the_measured_peak() {
     }
     assert!(failures.is_empty(), "outside ±25 %: {failures:#?}");
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// `sh -c 'ulimit -v KB && exec illume ARGS'` in `dir`.
-fn under_ulimit(dir: &Path, kb: u64, args: &str) -> Output {
-    Command::new("sh")
-        .arg("-c")
-        .arg(format!("ulimit -v {kb} && exec \"$0\" {args}"))
-        .arg(env!("CARGO_BIN_EXE_illume"))
-        .current_dir(dir)
-        .output()
-        .unwrap()
 }
 
 fn files_in(dir: &Path) -> Vec<String> {
