@@ -16,8 +16,8 @@ ROOT=$(pwd)
 N=${N:-1000}
 SIZE=${SIZE:-64}
 WORK=$ROOT/target/bench-batch
-BIN=$ROOT/target/release/illume
-cargo build --release --quiet
+BIN=$ROOT/target/dist/illume
+cargo build --profile dist --quiet
 
 rm -rf "$WORK"
 mkdir -p "$WORK/batch" "$WORK/loop"

@@ -16,7 +16,7 @@ ROOT=$(pwd)
 SHARED=${SHARED:-$ROOT/../shared}
 MESH=${MESH:-$SHARED/data/models/stanford-dragon/dragon_vrip.ply}
 FRAMES=${FRAMES:-15}
-ILLUME=${ILLUME:-./target/release/illume}
+ILLUME=${ILLUME:-./target/dist/illume}
 SHADING=${SHADING:-gouraud}
 WORK=$ROOT/target/peers
 [ -d "$SHARED/peers" ] || { echo "bench/peers.sh: $SHARED/peers is missing" >&2; exit 1; }
@@ -28,7 +28,7 @@ if [ ! -x "$WORK/mesa/glref" ]; then
   chmod -R u+w "$WORK"
   (cd "$WORK/mesa" && ./INSTALL.sh --no-meshes)
 fi
-cargo build --release --quiet
+cargo build --profile dist --quiet
 
 # One OBJ for both renderers: centred, bounding radius 0.95, with area-weighted normals.
 name=$(basename "${MESH%.*}")

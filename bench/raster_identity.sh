@@ -5,7 +5,7 @@
 # directories byte for byte:
 #
 #   bench/raster_identity.sh OLD_BINARY /tmp/old
-#   bench/raster_identity.sh target/release/illume /tmp/new
+#   bench/raster_identity.sh target/dist/illume /tmp/new
 #   diff -r /tmp/old /tmp/new && echo identical
 set -euo pipefail
 BIN=$(realpath "$1"); OUT=$2

@@ -20,8 +20,8 @@ for p in povray embree; do
 done
 command -v povray >/dev/null || (cd "$WORK/povray" && ./INSTALL.sh)
 [ -x "$WORK/embree/rtcast" ] || (cd "$WORK/embree" && ./INSTALL.sh)
-cargo build --release --quiet
-ILLUME=$ROOT/target/release/illume
+cargo build --profile dist --quiet
+ILLUME=$ROOT/target/dist/illume
 TORUS=$WORK/torus_$TRIS.obj
 [ -s "$TORUS" ] || python3 "$WORK/povray/mkmesh.py" torus "$TRIS" "$TORUS"
 

@@ -10,10 +10,10 @@
 //! and a diff (differing pixels in red) are written under `target/golden/`.
 //!
 //! Changing a golden takes two steps, so that nobody accepts a change unseen:
-//! `UPDATE_GOLDEN=1 cargo test golden` creates missing goldens and, for each
+//! `UPDATE_GOLDEN=1 cargo test --release golden` creates missing goldens and, for each
 //! one that would change, writes the candidate and the diff under
 //! `target/golden/` and fails saying how many pixels change; after looking at
-//! them, `UPDATE_GOLDEN=accept cargo test golden` writes the candidates.
+//! them, `UPDATE_GOLDEN=accept cargo test --release golden` writes the candidates.
 
 use super::*;
 use illume::film::Film;

@@ -94,9 +94,9 @@ pub fn under_ulimit(dir: &Path, kb: u64, args: &str) -> std::process::Output {
         .unwrap()
 }
 
-/// The repository root.
+/// The repository root (the command line's crate is `cli/` in it).
 pub fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
 }
 
 /// `../shared/data/models`, or `None` when it is absent: the test then skips

@@ -185,11 +185,15 @@ fn scanline_plot_is_the_unclamped_film() {
 #[test]
 fn png_output_has_the_charts_size() {
     let chart = plot::scene_attenuation_chart(&load("attenuation.toml"), "a");
-    let png = plot::svg_to_png(&chart.to_svg()).unwrap();
-    let path = std::env::temp_dir().join(format!("illume-plot-{}.png", std::process::id()));
-    std::fs::write(&path, &png.bytes).unwrap();
+    let path = temp_dir("png").join("a.png");
+    let out = illume()
+        .current_dir(repo())
+        .args(["plot", "attenuation", "scenes/attenuation.toml", "-o"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let (w, h, rgb) = illume::io::read_png(&path).unwrap();
-    let _ = std::fs::remove_file(&path);
     assert_eq!((w, h), (chart.width, chart.height));
     assert!(
         rgb.iter().any(|&c| c < 100),
