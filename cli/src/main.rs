@@ -9,13 +9,11 @@ mod serve;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
-use illume::{Choice, Progress};
 use illume::film::Encoding;
 use illume::io::{self, ImageFormat};
 use illume::memory;
-use illume::scene::{
-    Aov, Backend, Overrides, Scene, Shading, SpecularModel, TermOverrides, Turntable,
-};
+use illume::scene::{Aov, Backend, Overrides, Scene, Shading, SpecularModel, TermOverrides};
+use illume::{Choice, Progress};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -172,8 +170,12 @@ struct RenderArgs {
 /// A clap parser for one of the core's [`Choice`]s: its names, with their help.
 fn choice<T: Choice>() -> impl clap::builder::TypedValueParser<Value = T> {
     use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser as _};
-    PossibleValuesParser::new(T::ALL.iter().map(|c| PossibleValue::new(c.name()).help(c.help())))
-        .map(|name| T::from_name(&name).expect("clap passes only the possible values"))
+    PossibleValuesParser::new(
+        T::ALL
+            .iter()
+            .map(|c| PossibleValue::new(c.name()).help(c.help())),
+    )
+    .map(|name| T::from_name(&name).expect("clap passes only the possible values"))
 }
 
 fn parse_size(s: &str) -> Result<u64, String> {
@@ -525,6 +527,7 @@ impl SettingArgs {
                 mirror: off(self.no_mirror),
                 emission: off(self.no_emission),
             },
+            aovs: None,
         }
     }
 }
@@ -533,10 +536,10 @@ fn render(args: RenderArgs) -> Result<()> {
     memory::set_limit(args.max_memory);
     let to_stdout = args.output == Path::new("-");
     if !to_stdout && args.output.is_dir() {
-        return Err(output_error(
-            &args.output,
-            &std::io::Error::from(std::io::ErrorKind::IsADirectory),
-        ));
+        return Err(output_error(io::OutputError {
+            path: args.output.clone(),
+            source: std::io::Error::from(std::io::ErrorKind::IsADirectory),
+        }));
     }
     let format = match (args.format, to_stdout) {
         (Some(f), _) => f,
@@ -561,7 +564,7 @@ fn render(args: RenderArgs) -> Result<()> {
     // loaded or rendered, so that a bad output path fails at once.
     let main_output = match to_stdout {
         true => None,
-        false => Some(create_output(&args.output)?),
+        false => Some(io::Outputs::create(&args.output, format).map_err(output_error)?),
     };
 
     let t_load = Instant::now();
@@ -578,24 +581,16 @@ fn render(args: RenderArgs) -> Result<()> {
         }
     }
     let load = t_load.elapsed();
-    let mut outputs = Outputs {
-        main: main_output,
-        aovs: Vec::new(),
-    };
-    if !scene.render.aovs.is_empty() {
-        if to_stdout {
-            return Err(bad_input(
-                "term images (--aov or the scene's [render] aovs) cannot go to standard output",
-                "write to a file with -o out.png (the term images go beside it)",
-            ));
-        }
-        if format != ImageFormat::Exr {
-            for &aov in &scene.render.aovs {
-                let path = io::aov_path(&args.output, aov);
-                outputs.aovs.push((aov, create_output(&path)?));
-            }
-        }
+    if !scene.render.aovs.is_empty() && to_stdout {
+        return Err(bad_input(
+            "term images (--aov) cannot go to standard output",
+            "write to a file with -o out.png (the term images go beside it)",
+        ));
     }
+    let outputs = match main_output {
+        Some(o) => Some(o.with_terms(&scene.render.aovs).map_err(output_error)?),
+        None => None,
+    };
 
     let estimate = memory::Estimate::of(&scene, Some(format));
     estimate.check(args.max_memory).map_err(|e| {
@@ -635,12 +630,16 @@ fn render(args: RenderArgs) -> Result<()> {
     let render_time = times[times.len() / 2];
 
     let t_write = Instant::now();
-    let aov_count = if format == ImageFormat::Exr {
-        0
-    } else {
-        outputs.aovs.len()
-    };
-    write_outputs(&output, outputs, format, &scene)?;
+    let aov_count = outputs.as_ref().map_or(0, io::Outputs::beside);
+    match outputs {
+        Some(outputs) => outputs.write(&output, &scene).map_err(output_error)?,
+        None => {
+            let mut stdout = std::io::stdout().lock();
+            io::encode_image(&output.film, format, scene.image.encoding, &mut stdout)
+                .and_then(|()| std::io::Write::flush(&mut stdout))
+                .context("cannot write the image to standard output")?;
+        }
+    }
     let write = t_write.elapsed();
     if !args.quiet && !to_stdout {
         // What was written, for a user who did not name the file (-q hides it).
@@ -677,180 +676,36 @@ fn render(args: RenderArgs) -> Result<()> {
     Ok(())
 }
 
-/// The files a render writes, created before it starts; `main` is `None`
-/// for standard output.
-struct Outputs {
-    main: Option<io::OutputFile>,
-    aovs: Vec<(Aov, io::OutputFile)>,
-}
-
-/// Creates the temporary file of an output, or says why it cannot be.
-fn create_output(path: &Path) -> Result<io::OutputFile> {
-    io::OutputFile::create(path).map_err(|e| output_error(path, &e))
-}
-
-/// Why an output cannot be written, with its fix (exit 1).
-fn output_error(path: &Path, e: &std::io::Error) -> anyhow::Error {
-    use std::io::ErrorKind as K;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.display().to_string(),
-        _ => ".".to_string(),
-    };
-    let (message, fix) = match e.kind() {
-        K::IsADirectory => (
-            format!("the output '{}' is a folder", path.display()),
-            format!(
-                "name an image file, e.g. -o {}",
-                path.join("out.png").display()
-            ),
-        ),
-        K::NotFound => (
-            format!("the output folder '{dir}' does not exist"),
-            format!("create it (mkdir -p {dir}), or write the image elsewhere with -o"),
-        ),
-        K::PermissionDenied | K::ReadOnlyFilesystem => (
-            format!(
-                "cannot create '{}' in the folder '{dir}': {e}",
-                path.display()
-            ),
-            "write the image to a folder you may write to (-o), or change the folder's permissions"
-                .to_string(),
-        ),
-        _ => (
-            format!("cannot write '{}': {e}", path.display()),
-            "check the path and the free space".to_string(),
-        ),
-    };
+/// An output that cannot be written, as the command line reports it (exit 1).
+fn output_error(e: io::OutputError) -> anyhow::Error {
     anyhow::Error::new(CliError {
         bad_input: false,
-        file: Some(path.to_path_buf()),
-        message,
-        fix,
+        file: Some(e.path.clone()),
+        message: e.message(),
+        fix: e.fix(),
     })
 }
 
-/// Writes the image and its term images: one file each (`OUT.TERM.EXT`), or
-/// for OpenEXR one file with a layer each (depth and object id as single
-/// channels); the image goes to standard output when `outputs.main` is `None`.
-fn write_outputs(
-    output: &illume::RenderOutput,
-    outputs: Outputs,
-    format: ImageFormat,
-    scene: &Scene,
-) -> Result<()> {
-    let Some(main) = outputs.main else {
-        let mut stdout = std::io::stdout().lock();
-        return io::encode_image(&output.film, format, scene.image.encoding, &mut stdout)
-            .and_then(|()| std::io::Write::flush(&mut stdout))
-            .context("cannot write the image to standard output");
-    };
-    let path = main.path().to_path_buf();
-    if format == ImageFormat::Exr && !output.aovs.is_empty() {
-        let mut layers = vec![io::ExrLayer {
-            name: "",
-            pixels: io::ExrPixels::Rgb(&output.film),
-        }];
-        for (aov, film) in &output.aovs {
-            let pixels = match aov {
-                Aov::Depth | Aov::ObjectId | Aov::DepthCue => io::ExrPixels::Grey(film),
-                _ => io::ExrPixels::Rgb(film),
-            };
-            layers.push(io::ExrLayer {
-                name: aov.name(),
-                pixels,
-            });
-        }
-        return main.write_exr(&layers).map_err(|e| output_error(&path, &e));
-    }
-    main.write_image(&output.film, format, scene.image.encoding)
-        .map_err(|e| output_error(&path, &e))?;
-    for (aov, file) in outputs.aovs {
-        let film = output
-            .aovs
-            .iter()
-            .find(|(a, _)| *a == aov)
-            .map(|(_, f)| f)
-            .context("the renderer returned no such term image")?;
-        let aov_path = file.path().to_path_buf();
-        let written = match format {
-            ImageFormat::Png => file.write_image(
-                &io::aov_for_8bit(aov, film, scene.camera.far),
-                format,
-                Encoding::Linear,
-            ),
-            _ => file.write_image(film, format, Encoding::Linear),
-        };
-        written.map_err(|e| output_error(&aov_path, &e))?;
-    }
-    Ok(())
-}
-
 /// The scene file (or the embedded default, or TOML on standard input for
-/// `-`) with the command line's settings applied.
+/// `-`) with the command line's settings applied; its warnings said (or,
+/// with --strict, refused) and what its backend cannot do warned about.
 fn load(path: Option<&Path>, settings: &SettingArgs) -> Result<Scene> {
     let stdin = Path::new("-");
-    let mut scene = match path {
-        // Framed (or seen by the file's own camera) for the final image size.
-        Some(path) if path != stdin && io::is_mesh_path(path) => {
-            let scene = io::load_mesh_scene(path, Turntable::STILL, &settings.overrides())?;
-            report_warnings(&scene)?;
-            warn_unhonoured(&scene);
-            return Ok(scene);
-        }
-        // Mesh paths of a scene on standard input are relative to the current folder.
-        Some(path) if path == stdin => io::read_scene_from(
-            &mut std::io::stdin().lock(),
-            Path::new("<stdin>"),
-            Path::new(""),
-        )?,
-        Some(path) => io::load_scene(path)?,
-        None => io::parse_scene(
-            io::DEFAULT_SCENE,
-            Path::new("<embedded default scene>"),
-            None,
-        )?,
+    let mut input = std::io::stdin().lock();
+    let source = match path {
+        None => io::Source::Default,
+        Some(p) if p == stdin => io::Source::Reader {
+            reader: &mut input,
+            name: Path::new("<stdin>"),
+        },
+        Some(p) => io::Source::File(p),
     };
+    let scene = io::load(source, &settings.overrides())?;
     report_warnings(&scene)?;
-    settings.overrides().apply(&mut scene);
-    if scene.objects.is_empty() {
-        let name = path.map_or(Path::new("<embedded default scene>"), |p| {
-            if p == stdin { Path::new("<stdin>") } else { p }
-        });
-        return Err(io::FileError::new(
-            name,
-            None,
-            "the scene has no objects, so the image would be only the background",
-            "add an [[objects]] table: a mesh, a sphere or a plane (docs/scene-format.md)",
-        )
-        .kind(io::ErrorKind::Missing)
-        .into());
+    for said in scene.unhonoured() {
+        eprintln!("warning: {said}");
     }
-    warn_unhonoured(&scene);
     Ok(scene)
-}
-
-/// Says once on stderr what the scene asks that its backend cannot do
-/// (SPEC §2), rather than dropping it silently.
-fn warn_unhonoured(scene: &Scene) {
-    if scene.render.backend != Backend::Raster {
-        return;
-    }
-    if scene.render.shadows {
-        eprintln!("warning: the rasterizer has no shadows; use --backend trace");
-    }
-    let mirrors = scene.render.terms.mirror
-        && scene.render.max_depth > 0
-        && scene.objects.iter().any(|o| {
-            scene
-                .materials
-                .get(o.material as usize)
-                .is_some_and(|m| m.mirror.max_element() > 0.0)
-        });
-    if mirrors {
-        eprintln!(
-            "warning: the rasterizer has no mirror reflection (materials with `mirror` are drawn without it); use --backend trace"
-        );
-    }
 }
 
 fn explain(args: ExplainArgs) -> Result<()> {

@@ -52,8 +52,7 @@ fn rasterize(
         fontdb,
         ..Default::default()
     };
-    let tree =
-        resvg::usvg::Tree::from_str(svg, &options).map_err(|e| SvgError(e.to_string()))?;
+    let tree = resvg::usvg::Tree::from_str(svg, &options).map_err(|e| SvgError(e.to_string()))?;
     let size = tree.size().to_int_size();
     let (width, height) = (size.width(), size.height());
     let mut pixmap = resvg::tiny_skia::Pixmap::new(width, height)

@@ -16,7 +16,8 @@
 //! - [`illumination`]: the model of SPEC §1, written once.
 //! - `raster` (private): clip, cull, bin, scan-convert, resolve and shade.
 //! - `trace` (private): BVH, closest hits, shadow rays, mirror recursion.
-//! - `wide` (private): explicit SIMD (the scan-conversion loop), with a scalar twin.
+//! - `wide` (private): every SIMD kernel (the rasterizer's and the tracer's), each with a
+//!   scalar twin; all of the crate's `unsafe`.
 //! - [`io`]: scene files, OBJ/MTL, PLY, ambient samples in; PNG, PFM, OpenEXR out.
 //! - [`explain()`]: every quantity of the model behind one pixel.
 //! - [`plot`]: SVG charts of f_att(d), s_o(z) and a scanline's intensity.

@@ -898,3 +898,53 @@ fn the_slurm_recipe_runs_an_array_on_a_one_node_cluster() {
         "four array tasks, each its own shard"
     );
 }
+
+/// A job that asks for term images (`"aovs"`) gets them from `illume batch`
+/// as `illume render --aov` writes them: the same files beside the image,
+/// byte for byte.
+#[test]
+fn batch_writes_a_scenes_term_images_as_render_does() {
+    let dir = temp_dir("terms");
+    let scene = dir.join("terms.toml");
+    std::fs::write(
+        &scene,
+        "[image]\nwidth = 40\nheight = 30\n\
+         [[lights]]\nposition = [2, 3, 4]\n[materials.m]\nkd = [0.8, 0.4, 0.2]\n\
+         [[objects]]\nsphere = { center = [0, 0, 0], radius = 1 }\nmaterial = \"m\"\n",
+    )
+    .unwrap();
+    let manifest = dir.join("jobs.jsonl");
+    std::fs::write(
+        &manifest,
+        format!(
+            r#"{{"scene": "{}", "output": "t.png", "aovs": ["diffuse", "depth"]}}"#,
+            scene.display()
+        ) + "\n",
+    )
+    .unwrap();
+    let out = batch(&manifest, &dir.join("out"), &[]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let reference = dir.join("ref.png");
+    let status = illume()
+        .args(["render", "-q", "--aov", "diffuse,depth"])
+        .arg(&scene)
+        .arg("-o")
+        .arg(&reference)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    for (batch_file, render_file) in [
+        ("t.png", "ref.png"),
+        ("t.diffuse.png", "ref.diffuse.png"),
+        ("t.depth.png", "ref.depth.png"),
+    ] {
+        let a = std::fs::read(dir.join("out").join(batch_file)).unwrap();
+        let b = std::fs::read(dir.join(render_file)).unwrap();
+        assert!(a == b, "{batch_file} differs from {render_file}");
+    }
+}

@@ -192,7 +192,11 @@ fn png_output_has_the_charts_size() {
         .arg(&path)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let (w, h, rgb) = illume::io::read_png(&path).unwrap();
     assert_eq!((w, h), (chart.width, chart.height));
     assert!(

@@ -1,7 +1,7 @@
 //! Running a shard of a manifest: skip what is done, render the rest in
 //! parallel, and append one report line per job.
 //!
-//! Every image goes through [`write_image`], which renames a complete
+//! Every image goes through [`io::Outputs`], which renames a complete
 //! temporary file into place, so an output that exists is a finished one:
 //! that is what makes skipping safe, and a run that is killed and started
 //! again (or a shard run twice, on two machines sharing the folder) ends
@@ -11,9 +11,7 @@ use super::cache::MeshCache;
 use super::manifest::{Job, JobSource, Manifest, ManifestError};
 use super::shard::Shard;
 use illume::NoProgress;
-use illume::io::{
-    self, FileError, ImageFormat, MESH_CREASE_ANGLE_DEGREES, Warning, Warnings, write_image,
-};
+use illume::io::{self, FileError, ImageFormat, MESH_CREASE_ANGLE_DEGREES, Warning, Warnings};
 use illume::scene::{Scene, Turntable};
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -292,7 +290,7 @@ pub fn run(
     };
     // Jobs are taken in order by a few plain threads, and each render runs
     // on rayon's pool across all cores. More job threads than cores keep the
-    // cores busy while other jobs wait on the disk (write_image syncs every
+    // cores busy while other jobs wait on the disk (the outputs sync every
     // file): on 2 vCPU, 1,000 64 × 64 thumbnails took 2.4 s as rayon tasks
     // (one job per core) and 0.3 to 0.8 s with eight job threads (two were
     // slower, sixteen no faster; bench/batch.sh). Plain threads rather than
@@ -390,17 +388,25 @@ fn run_job(
     }
 }
 
+/// Renders `scene` to `path`, with its term images (the scene's `[render]
+/// aovs`) beside it as `illume render` writes them.
 fn render_to(scene: &Scene, path: &Path) -> Result<(), JobError> {
-    let write_error = |source| JobError::Write {
-        path: path.to_path_buf(),
-        source,
+    let write_error = |e: io::OutputError| JobError::Write {
+        path: e.path,
+        source: e.source,
     };
     // The manifest parser refused other extensions; default names are .png.
     let format = ImageFormat::from_path(path).unwrap_or(ImageFormat::Png);
     illume::memory::Estimate::of(scene, Some(format)).check(illume::memory::set_limit_bytes())?;
-    let film = illume::render(scene, &NoProgress).film;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(write_error)?;
+        std::fs::create_dir_all(dir).map_err(|source| JobError::Write {
+            path: path.to_path_buf(),
+            source,
+        })?;
     }
-    write_image(&film, path, format, scene.image.encoding).map_err(write_error)
+    let outputs = io::Outputs::create(path, format)
+        .and_then(|o| o.with_terms(&scene.render.aovs))
+        .map_err(write_error)?;
+    let output = illume::render(scene, &NoProgress);
+    outputs.write(&output, scene).map_err(write_error)
 }

@@ -34,14 +34,14 @@ mod lanes;
 pub use connections::Limits;
 pub use controls::{Controls, MAX_SERVE_SAMPLES};
 
-use illume::io::{self, FileError};
-use illume::scene::{Aov, Scene};
 use axum::Router;
 use axum::extract::rejection::JsonRejection;
 use axum::extract::{Path as UrlPath, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
+use illume::io::{self, FileError};
+use illume::scene::{Aov, Scene};
 use serde::Deserialize;
 use serde_json::{Value as Json, json};
 use std::net::SocketAddr;

@@ -5,16 +5,7 @@ use crate::math::Rgb;
 use glam::Vec2;
 
 /// How linear values map to 8-bit pixels.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Deserialize,
-    serde::Serialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Encoding {
     /// A value maps directly to a pixel: `round(255 · clamp(v, 0, 1))`, so 0.5 → 128.

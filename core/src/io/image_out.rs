@@ -241,6 +241,175 @@ impl Drop for OutputFile {
     }
 }
 
+/// Why an output file cannot be written: the file, the error, and what to
+/// do about it ([`OutputError::fix`]).
+#[derive(Debug, thiserror::Error)]
+#[error("{}", self.message())]
+pub struct OutputError {
+    /// The file that could not be created or written.
+    pub path: PathBuf,
+    /// What the system said.
+    #[source]
+    pub source: std::io::Error,
+}
+
+impl OutputError {
+    fn folder(&self) -> String {
+        match self.path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.display().to_string(),
+            _ => ".".to_string(),
+        }
+    }
+
+    /// What went wrong, in a sentence that names the file or its folder.
+    pub fn message(&self) -> String {
+        use std::io::ErrorKind as K;
+        let (path, e) = (self.path.display(), &self.source);
+        match e.kind() {
+            K::IsADirectory => format!("the output '{path}' is a folder"),
+            K::NotFound => format!("the output folder '{}' does not exist", self.folder()),
+            K::PermissionDenied | K::ReadOnlyFilesystem => {
+                format!(
+                    "cannot create '{path}' in the folder '{}': {e}",
+                    self.folder()
+                )
+            }
+            _ => format!("cannot write '{path}': {e}"),
+        }
+    }
+
+    /// What to do about it.
+    pub fn fix(&self) -> String {
+        use std::io::ErrorKind as K;
+        match self.source.kind() {
+            K::IsADirectory => format!("name an image file, e.g. -o {}", self.path.join("out.png").display()),
+            K::NotFound => {
+                let dir = self.folder();
+                format!("create it (mkdir -p {dir}), or write the image elsewhere with -o")
+            }
+            K::PermissionDenied | K::ReadOnlyFilesystem => {
+                "write the image to a folder you may write to (-o), or change the folder's permissions".to_string()
+            }
+            _ => "check the path and the free space".to_string(),
+        }
+    }
+}
+
+/// The files of one render: the image and its term images, created (as
+/// temporary files) before the render starts, so that a path that cannot be
+/// written fails before any work, and written whole after it (SPEC §4): one
+/// file a term image beside the image (`OUT.TERM.EXT`), or for OpenEXR one
+/// file with a layer each (depth, depth cue and object id as one channel).
+///
+/// ```
+/// # let dir = std::env::temp_dir().join(format!("illume-outputs-doc-{}", std::process::id()));
+/// # std::fs::create_dir_all(&dir).unwrap();
+/// use illume::io::{ImageFormat, Outputs};
+/// let mut scene = illume::io::default_scene().unwrap();
+/// (scene.image.width, scene.image.height) = (32, 18);
+/// scene.render.aovs = vec![illume::scene::Aov::Diffuse];
+/// let path = dir.join("out.png");
+/// let outputs = Outputs::create(&path, ImageFormat::Png)?.with_terms(&scene.render.aovs)?;
+/// let output = illume::render(&scene, &illume::NoProgress);
+/// outputs.write(&output, &scene)?;
+/// assert!(path.is_file() && dir.join("out.diffuse.png").is_file());
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// # Ok::<(), illume::io::OutputError>(())
+/// ```
+#[derive(Debug)]
+pub struct Outputs {
+    main: OutputFile,
+    format: ImageFormat,
+    terms: Vec<(Aov, OutputFile)>,
+}
+
+impl Outputs {
+    /// Creates the image's temporary file, `path` in `format`.
+    pub fn create(path: &Path, format: ImageFormat) -> Result<Outputs, OutputError> {
+        let main = OutputFile::create(path).map_err(|source| OutputError {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Ok(Outputs {
+            main,
+            format,
+            terms: Vec::new(),
+        })
+    }
+
+    /// Creates the files of term images `aovs` beside the image (none for
+    /// OpenEXR, whose layers go into the image's file).
+    pub fn with_terms(mut self, aovs: &[Aov]) -> Result<Outputs, OutputError> {
+        if self.format == ImageFormat::Exr {
+            return Ok(self);
+        }
+        for &aov in aovs {
+            let path = aov_path(self.main.path(), aov);
+            let file = OutputFile::create(&path).map_err(|source| OutputError { path, source })?;
+            self.terms.push((aov, file));
+        }
+        Ok(self)
+    }
+
+    /// How many files beside the image will be written.
+    pub fn beside(&self) -> usize {
+        self.terms.len()
+    }
+
+    /// Writes `output` — the image in the scene's encoding, and each term
+    /// image the files were made for (linear; for 8-bit PNG as
+    /// [`aov_for_8bit`] maps it) — and renames every file into place.
+    pub fn write(
+        self,
+        output: &crate::RenderOutput,
+        scene: &crate::Scene,
+    ) -> Result<(), OutputError> {
+        let error = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| OutputError { path, source }
+        };
+        let path = self.main.path().to_path_buf();
+        if self.format == ImageFormat::Exr && !output.aovs.is_empty() {
+            let mut layers = vec![super::ExrLayer {
+                name: "",
+                pixels: super::ExrPixels::Rgb(&output.film),
+            }];
+            for (aov, film) in &output.aovs {
+                let pixels = match aov.channels() {
+                    1 => super::ExrPixels::Grey(film),
+                    _ => super::ExrPixels::Rgb(film),
+                };
+                layers.push(super::ExrLayer {
+                    name: aov.name(),
+                    pixels,
+                });
+            }
+            return self.main.write_exr(&layers).map_err(error(&path));
+        }
+        self.main
+            .write_image(&output.film, self.format, scene.image.encoding)
+            .map_err(error(&path))?;
+        for (aov, file) in self.terms {
+            let path = file.path().to_path_buf();
+            let Some((_, film)) = output.aovs.iter().find(|(a, _)| *a == aov) else {
+                let source =
+                    std::io::Error::other(format!("the render made no {} term image", aov.name()));
+                return Err(OutputError { path, source });
+            };
+            let written = match self.format {
+                ImageFormat::Png => file.write_image(
+                    &aov_for_8bit(aov, film, scene.camera.far),
+                    self.format,
+                    Encoding::Linear,
+                ),
+                _ => file.write_image(film, self.format, Encoding::Linear),
+            };
+            written.map_err(error(&path))?;
+        }
+        Ok(())
+    }
+}
+
 /// `.NAME.PID.partial` beside the target, with the host's name when it has
 /// one (`.NAME.HOST.PID.partial`): batch shards on several machines share an
 /// output folder, and two of them may run under the same process id.

@@ -7,6 +7,7 @@ mod decimal;
 mod exr;
 mod gltf;
 mod image_out;
+mod load;
 mod mesh_scene;
 mod obj;
 mod ply;
@@ -21,9 +22,11 @@ pub use self::gltf::{
 pub use crate::warning::{Warning, Warnings, printable};
 pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
 pub use image_out::{
-    ImageFormat, OutputFile, STALE_PARTIAL_AGE, aov_for_8bit, aov_path, encode_image, png_bytes,
-    read_png, remove_partial_files, remove_stale_partials, try_remove_partial_files, write_image,
+    ImageFormat, OutputError, OutputFile, Outputs, STALE_PARTIAL_AGE, aov_for_8bit, aov_path,
+    encode_image, png_bytes, read_png, remove_partial_files, remove_stale_partials,
+    try_remove_partial_files, write_image,
 };
+pub use load::{DEFAULT_SCENE_NAME, Source, default_scene, load};
 pub use mesh_scene::{
     FILL_LIGHT_INTENSITY, KEY_LIGHT_INTENSITY, MESH_CREASE_ANGLE_DEGREES, MESH_SCENE_AMBIENT,
     MESH_SCENE_BACKGROUND, MeshFile, default_lights, extension, is_mesh_path, load_mesh_file,

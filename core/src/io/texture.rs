@@ -77,7 +77,9 @@ pub fn decode_texture(bytes: &[u8], path: &Path) -> Result<Texture, FileError> {
             path,
             None,
             format!("cannot decode the texture: {e}"),
-            format!("re-export it as an 8-bit PNG or JPEG of at most {MAX_TEXTURE_SIZE}×{MAX_TEXTURE_SIZE} texels"),
+            format!(
+                "re-export it as an 8-bit PNG or JPEG of at most {MAX_TEXTURE_SIZE}×{MAX_TEXTURE_SIZE} texels"
+            ),
         )
     };
     let texels = if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
@@ -86,8 +88,14 @@ pub fn decode_texture(bytes: &[u8], path: &Path) -> Result<Texture, FileError> {
         decode_jpeg(bytes).map_err(undecodable)?
     } else {
         let (message, fix) = match other_image_format(bytes) {
-            Some(name) => (format!("{name} textures are not supported"), "convert it to PNG or JPEG"),
-            None => ("the texture is not a PNG or JPEG image".to_string(), "convert it to PNG or JPEG"),
+            Some(name) => (
+                format!("{name} textures are not supported"),
+                "convert it to PNG or JPEG",
+            ),
+            None => (
+                "the texture is not a PNG or JPEG image".to_string(),
+                "convert it to PNG or JPEG",
+            ),
         };
         return Err(FileError::new(path, None, message, fix).kind(ErrorKind::Unsupported));
     };
@@ -133,10 +141,8 @@ type Decoded = (u32, u32, Vec<Rgb>);
 /// grey replicated, alpha dropped, 16-bit channels decoded from sRGB at
 /// full precision.
 fn decode_png(bytes: &[u8]) -> Result<Decoded, String> {
-    let mut decoder = png::Decoder::new_with_limits(
-        std::io::Cursor::new(bytes),
-        png::Limits { bytes: 2 << 30 },
-    );
+    let mut decoder =
+        png::Decoder::new_with_limits(std::io::Cursor::new(bytes), png::Limits { bytes: 2 << 30 });
     decoder.set_transformations(png::Transformations::EXPAND);
     let mut reader = decoder.read_info().map_err(|e| e.to_string())?;
     let (width, height) = (reader.info().width, reader.info().height);
@@ -165,7 +171,11 @@ fn decode_png(bytes: &[u8]) -> Result<Decoded, String> {
             data.chunks_exact(channels)
                 .map(|p| match channels {
                     1 | 2 => Rgb::splat(table[p[0] as usize]),
-                    _ => Rgb::new(table[p[0] as usize], table[p[1] as usize], table[p[2] as usize]),
+                    _ => Rgb::new(
+                        table[p[0] as usize],
+                        table[p[1] as usize],
+                        table[p[2] as usize],
+                    ),
                 })
                 .collect()
         }
@@ -176,24 +186,42 @@ fn decode_png(bytes: &[u8]) -> Result<Decoded, String> {
 /// A baseline or progressive JPEG: grey stays grey, every other colour
 /// space (YCbCr, CMYK, ...) becomes RGB.
 fn decode_jpeg(bytes: &[u8]) -> Result<Decoded, String> {
-    use zune_jpeg::zune_core::{bytestream::ZCursor, colorspace::ColorSpace, options::DecoderOptions};
+    use zune_jpeg::zune_core::{
+        bytestream::ZCursor, colorspace::ColorSpace, options::DecoderOptions,
+    };
     let options = DecoderOptions::default()
         .set_strict_mode(false)
         .set_max_width(MAX_TEXTURE_SIZE as usize)
         .set_max_height(MAX_TEXTURE_SIZE as usize);
     let mut decoder = zune_jpeg::JpegDecoder::new_with_options(ZCursor::new(bytes), options);
     decoder.decode_headers().map_err(|e| e.to_string())?;
-    let grey = matches!(decoder.input_colorspace(), Some(ColorSpace::Luma | ColorSpace::LumaA));
-    let out = if grey { ColorSpace::Luma } else { ColorSpace::RGB };
+    let grey = matches!(
+        decoder.input_colorspace(),
+        Some(ColorSpace::Luma | ColorSpace::LumaA)
+    );
+    let out = if grey {
+        ColorSpace::Luma
+    } else {
+        ColorSpace::RGB
+    };
     decoder.set_options(decoder.options().jpeg_set_out_colorspace(out));
     let data = decoder.decode().map_err(|e| e.to_string())?;
     let (width, height) = decoder.dimensions().ok_or("it has no frame")?;
     let table = srgb_table();
     let texels = match grey {
-        true => data.iter().map(|&c| Rgb::splat(table[c as usize])).collect(),
+        true => data
+            .iter()
+            .map(|&c| Rgb::splat(table[c as usize]))
+            .collect(),
         false => data
             .chunks_exact(3)
-            .map(|p| Rgb::new(table[p[0] as usize], table[p[1] as usize], table[p[2] as usize]))
+            .map(|p| {
+                Rgb::new(
+                    table[p[0] as usize],
+                    table[p[1] as usize],
+                    table[p[2] as usize],
+                )
+            })
             .collect(),
     };
     Ok((width as u32, height as u32, texels))
@@ -272,11 +300,31 @@ mod tests {
             e.write_header().unwrap().write_image_data(data).unwrap();
             cases.push(out);
         };
-        encode(png::ColorType::Grayscale, png::BitDepth::Eight, &[188], None);
-        encode(png::ColorType::GrayscaleAlpha, png::BitDepth::Eight, &[188, 7], None);
-        encode(png::ColorType::Indexed, png::BitDepth::Eight, &[0], Some(&[188, 188, 188]));
+        encode(
+            png::ColorType::Grayscale,
+            png::BitDepth::Eight,
+            &[188],
+            None,
+        );
+        encode(
+            png::ColorType::GrayscaleAlpha,
+            png::BitDepth::Eight,
+            &[188, 7],
+            None,
+        );
+        encode(
+            png::ColorType::Indexed,
+            png::BitDepth::Eight,
+            &[0],
+            Some(&[188, 188, 188]),
+        );
         let c = (188u16 * 257).to_be_bytes();
-        encode(png::ColorType::Rgb, png::BitDepth::Sixteen, &[c[0], c[1], c[0], c[1], c[0], c[1]], None);
+        encode(
+            png::ColorType::Rgb,
+            png::BitDepth::Sixteen,
+            &[c[0], c[1], c[0], c[1], c[0], c[1]],
+            None,
+        );
         for bytes in cases {
             let t = decode_texture(&bytes, Path::new("t.png")).unwrap();
             let v = t.sample(glam::Vec2::splat(0.5), [crate::scene::Wrap::Clamp; 2], 0.0);

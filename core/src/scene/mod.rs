@@ -106,16 +106,7 @@ impl Default for ImageSettings {
 }
 
 /// Which visible-surface algorithm renders the scene.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Deserialize,
-    serde::Serialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
     /// The z-buffer rasterizer.
@@ -126,16 +117,7 @@ pub enum Backend {
 }
 
 /// Where the illumination model is evaluated.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Deserialize,
-    serde::Serialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Shading {
     /// Once per polygon, at its centroid, with its face normal.
@@ -148,16 +130,7 @@ pub enum Shading {
 }
 
 /// The specular term's formula.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Deserialize,
-    serde::Serialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SpecularModel {
     /// `max(R·V, 0)^n`.
@@ -296,9 +269,7 @@ pub struct RenderSettings {
 
 /// A term image: one quantity of the model per pixel (SPEC §4), written as
 /// `OUT.NAME.EXT` beside the image (or a layer of an OpenEXR file).
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Deserialize, serde::Serialize,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Aov {
     /// `I_a(P)·k_a`.

@@ -52,6 +52,9 @@ pub struct Overrides {
     /// `[render] terms`.
     #[serde(default)]
     pub terms: TermOverrides,
+    /// Term images to render beside the image (`--aov`, a manifest's
+    /// `"aovs": ["diffuse", "depth"]`), added to the scene's.
+    pub aovs: Option<Vec<super::Aov>>,
 }
 
 /// The ranges [`Overrides::validate`] enforces, the same as the scene file's.
@@ -98,6 +101,11 @@ impl Overrides {
         t.depth_cue = o.depth_cue.unwrap_or(t.depth_cue);
         t.mirror = o.mirror.unwrap_or(t.mirror);
         t.emission = o.emission.unwrap_or(t.emission);
+        for &aov in self.aovs.iter().flatten() {
+            if !r.aovs.contains(&aov) {
+                r.aovs.push(aov);
+            }
+        }
     }
 }
 

@@ -1,6 +1,6 @@
 //! A bounding volume hierarchy over boxes: built binary with the binned
 //! surface area heuristic, then collapsed into 4-wide nodes whose four child
-//! boxes are tested at once ([`simd4`](super::simd4)).
+//! boxes are tested at once ([`boxes4`](crate::wide::boxes4)).
 //!
 //! The hierarchy knows only boxes; what the primitives are is the caller's
 //! business, through the closure passed to [`Bvh::traverse`]. Primitives are
@@ -18,8 +18,10 @@
 //! through [`Built`] instead of copying every subtree into its parent's
 //! vector (which made the build copy each node once per level).
 
-use super::simd4::{Boxes4, RayBoxes, Stack};
 use crate::math::{Aabb, Ray};
+use crate::wide::boxes4::{Boxes4, RayBoxes, Stack};
+#[cfg(target_arch = "x86_64")]
+use crate::wide::packet::{Frustum, PACKET, Rays8};
 use glam::Vec3;
 
 /// Bins per axis for the SAH sweep.
@@ -308,21 +310,7 @@ fn traverse<const SORTED: bool>(
                 continue;
             }
             if mask != 0 {
-                // Entered lanes, sorted by entry distance (at most four).
-                let mut lanes = [0usize; 4];
-                let mut n = 0;
-                let mut m = mask;
-                while m != 0 {
-                    let lane = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    let mut j = n;
-                    while j > 0 && near[lanes[j - 1]] > near[lane] {
-                        lanes[j] = lanes[j - 1];
-                        j -= 1;
-                    }
-                    lanes[j] = lane;
-                    n += 1;
-                }
+                let (lanes, n) = nearest_first(mask, &near);
                 // Farthest deepest in the stack.
                 for &lane in lanes[1..n].iter().rev() {
                     stack.push((node.child[lane], node.count[lane], near[lane]));
@@ -339,6 +327,104 @@ fn traverse<const SORTED: bool>(
             if near <= *t_max {
                 child = c;
                 count = k;
+                break;
+            }
+        }
+    }
+}
+
+/// The lanes of `mask`, nearest entry first (at most four; ties keep lane
+/// order): the order both walks, single rays and packets, visit children in.
+#[inline(always)]
+fn nearest_first(mask: u32, near: &[f32; 4]) -> ([usize; 4], usize) {
+    let mut lanes = [0usize; 4];
+    let mut n = 0;
+    let mut m = mask;
+    while m != 0 {
+        let lane = m.trailing_zeros() as usize;
+        m &= m - 1;
+        let mut j = n;
+        while j > 0 && near[lanes[j - 1]] > near[lane] {
+            lanes[j] = lanes[j - 1];
+            j -= 1;
+        }
+        lanes[j] = lane;
+        n += 1;
+    }
+    (lanes, n)
+}
+
+/// The walk of a packet of `n` rays (`lanes8`, bounded by `frustum`, the
+/// rays of `all` in it) through a hierarchy's `nodes`, nearest first as
+/// [`traverse_leaves`] walks one ray: one interval test per node for the
+/// whole packet, each ray's own box test (eight at once) for the leaves,
+/// and `leaf(child, count, rays, limit)` for every leaf with the rays that
+/// enter it; `leaf` tests its primitives, shrinks `limit` (the rays' current
+/// `t_max`, beyond `t_lo`, the smallest `t_min`) and says whether it did.
+///
+/// Compiled with AVX (the eight-ray box test), and so is everything
+/// inlined into it, such as the leaf tests' closures written inside other
+/// AVX functions.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(super) fn packet_walk(
+    nodes: &[Node],
+    frustum: &Frustum,
+    lanes8: &Rays8,
+    limit: &mut [f32; PACKET],
+    n: usize,
+    all: u32,
+    t_lo: f32,
+    mut leaf: impl FnMut(u32, u32, u32, &mut [f32; PACKET]) -> bool,
+) {
+    if nodes.is_empty() {
+        return;
+    }
+    let farthest =
+        |limit: &[f32; PACKET]| limit[..n].iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let mut t_hi = farthest(limit);
+    // (node or leaf child, primitive count or 0, rays, entry bound)
+    let mut stack: Stack<(u32, u32, u32, f32), STACK> = Stack::new();
+    let (mut child, mut count, mut lanes) = (0u32, 0u32, all);
+    'walk: loop {
+        if count > 0 {
+            if leaf(child, count, lanes, limit) {
+                t_hi = farthest(limit);
+            }
+        } else {
+            let node = &nodes[child as usize];
+            let (mut mask, near) = frustum.intersect4(&node.bounds, t_lo, t_hi);
+            let mut rays_of = [lanes; 4];
+            let mut l = mask;
+            while l != 0 {
+                let c = l.trailing_zeros() as usize;
+                l &= l - 1;
+                if node.count[c] > 0 {
+                    // Which rays enter the leaf: their own box tests.
+                    rays_of[c] = lanes8.enter_avx(&node.bounds, c, limit) & lanes;
+                    if rays_of[c] == 0 {
+                        mask &= !(1 << c);
+                    }
+                }
+            }
+            if mask != 0 {
+                let (order, k) = nearest_first(mask, &near);
+                for &c in order[1..k].iter().rev() {
+                    stack.push((node.child[c], node.count[c], rays_of[c], near[c]));
+                }
+                let c = order[0];
+                (child, count, lanes) = (node.child[c], node.count[c], rays_of[c]);
+                continue;
+            }
+        }
+        loop {
+            let Some((c, k, l, near)) = stack.pop() else {
+                break 'walk;
+            };
+            if near <= t_hi {
+                (child, count, lanes) = (c, k, l);
                 break;
             }
         }

@@ -15,9 +15,6 @@
 //! Pixels are independent, so the image is the same for any thread count.
 
 pub(crate) mod bvh;
-mod packet;
-mod simd4;
-mod tri4;
 
 use crate::Progress;
 use crate::film::{Film, sample_offsets};
@@ -30,13 +27,13 @@ use crate::math::{Aabb, Ray, Rgb};
 use crate::scene::{
     Material, Mesh, Scene, Shading, Shape, ShapeHit, SurfaceGeometry, TriangleRanges, View,
 };
+use crate::wide::boxes4::RayBoxes;
+use crate::wide::packet::{Frustum, PACKET, Rays8};
+use crate::wide::tri4::Tri4;
 use bvh::{Bvh, Node, traverse_leaves, traverse_leaves_unordered};
 use glam::Vec3;
-use packet::{Frustum, PACKET, Rays8};
 use rayon::prelude::*;
-use simd4::{RayBoxes, Stack};
 use std::cell::Cell;
-use tri4::Tri4;
 
 /// Tile edge in pixels for parallel work.
 const TILE: u32 = 16;
@@ -88,89 +85,6 @@ impl std::fmt::Display for TraceStats {
         }
         Ok(())
     }
-}
-
-/// The walk of a packet through a hierarchy's `nodes`, nearest first: one
-/// interval test per node for the whole packet, each ray's own box test (eight
-/// at once) for the leaves, and `|child, count, lanes| body` for every leaf
-/// with the rays that enter it; `body` tests its primitives, shrinks `limit`
-/// (the rays' current `t_max`) and says whether it did. Used inside AVX
-/// functions only.
-macro_rules! packet_walk {
-    ($nodes:expr, $frustum:expr, $lanes8:expr, $limit:ident, $n:expr, $all:expr, $t_lo:expr,
-     |$child:ident, $count:ident, $lanes:ident| $body:block) => {{
-        let nodes: &[Node] = $nodes;
-        let frustum: &Frustum = $frustum;
-        let lanes8: &Rays8 = $lanes8;
-        let t_lo: f32 = $t_lo;
-        let mut t_hi = $limit[..$n]
-            .iter()
-            .copied()
-            .fold(f32::NEG_INFINITY, f32::max);
-        // (node or leaf child, primitive count or 0, rays, entry bound)
-        let mut stack: Stack<(u32, u32, u32, f32), { bvh::STACK }> = Stack::new();
-        let (mut $child, mut $count, mut $lanes): (u32, u32, u32) = (0, 0, $all);
-        'walk: loop {
-            if $count > 0 {
-                let changed: bool = $body;
-                if changed {
-                    t_hi = $limit[..$n]
-                        .iter()
-                        .copied()
-                        .fold(f32::NEG_INFINITY, f32::max);
-                }
-            } else {
-                let node = &nodes[$child as usize];
-                let (mut mask, near) = frustum.intersect4(&node.bounds, t_lo, t_hi);
-                let mut rays_of = [$lanes; 4];
-                let mut l = mask;
-                while l != 0 {
-                    let c = l.trailing_zeros() as usize;
-                    l &= l - 1;
-                    if node.count[c] > 0 {
-                        // Which rays enter the leaf: their own box tests.
-                        // SAFETY: only expanded inside functions with AVX enabled.
-                        rays_of[c] = unsafe { lanes8.enter_avx(&node.bounds, c, &$limit) } & $lanes;
-                        if rays_of[c] == 0 {
-                            mask &= !(1 << c);
-                        }
-                    }
-                }
-                if mask != 0 {
-                    // Entered lanes, sorted by entry bound (at most four).
-                    let mut order = [0usize; 4];
-                    let mut k = 0;
-                    let mut m = mask;
-                    while m != 0 {
-                        let c = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        let mut j = k;
-                        while j > 0 && near[order[j - 1]] > near[c] {
-                            order[j] = order[j - 1];
-                            j -= 1;
-                        }
-                        order[j] = c;
-                        k += 1;
-                    }
-                    for &c in order[1..k].iter().rev() {
-                        stack.push((node.child[c], node.count[c], rays_of[c], near[c]));
-                    }
-                    let c = order[0];
-                    ($child, $count, $lanes) = (node.child[c], node.count[c], rays_of[c]);
-                    continue;
-                }
-            }
-            loop {
-                let Some((c, k, l, near)) = stack.pop() else {
-                    break 'walk;
-                };
-                if near <= t_hi {
-                    ($child, $count, $lanes) = (c, k, l);
-                    break;
-                }
-            }
-        }
-    }};
 }
 
 /// What a ray hit.
@@ -314,11 +228,8 @@ impl<'a> Tracer<'a> {
             t_min,
             &mut t_best,
             |block, lane, k, t, u, v| {
-                if cull {
-                    let (_, e1, e2) = block.get(lane);
-                    if e1.cross(e2).dot(d) > 0.0 {
-                        return false;
-                    }
+                if cull && faces_away(block.get(lane), d) {
+                    return false;
                 }
                 best = Some((t, Hit::Triangle { index: k, u, v }));
                 true
@@ -342,35 +253,54 @@ impl<'a> Tracer<'a> {
         if self.spheres.is_empty() && self.planes.is_empty() {
             return best.map(|(t, h)| (t, HitRef(h)));
         }
-        let d = ray.direction;
         self.sphere_bvh
             .traverse_with(boxes, t_min, t_best, |i, t_limit| {
-                let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
-                // Culling keeps only where the ray enters a sphere (its front face),
-                // as the rasterizer does with the tessellation's back faces.
-                let hit = if cull {
-                    ray.intersect_sphere_front(c, r, t_min, *t_limit)
-                } else {
-                    ray.intersect_sphere(c, r, t_min, *t_limit)
-                };
-                if let Some(t) = hit {
+                if let Some(t) = self.sphere_hit(i, ray, t_min, *t_limit, cull) {
                     *t_limit = t;
                     t_best = t;
                     best = Some((t, Hit::Sphere { index: i }));
                 }
                 false
             });
+        self.plane_hits(ray, t_min, t_best, &mut best, cull);
+        best.map(|(t, h)| (t, HitRef(h)))
+    }
+
+    /// The hit of `ray` on sphere `i` in `(t_min, t_max)`: with `cull`, only
+    /// where it enters the sphere (its front face), as the rasterizer keeps
+    /// the tessellation's front faces. Both walks accept spheres here.
+    #[inline(always)]
+    fn sphere_hit(&self, i: u32, ray: &Ray, t_min: f32, t_max: f32, cull: bool) -> Option<f32> {
+        let (c, r) = (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
+        if cull {
+            ray.intersect_sphere_front(c, r, t_min, t_max)
+        } else {
+            ray.intersect_sphere(c, r, t_min, t_max)
+        }
+    }
+
+    /// The planes, tested after the triangles and spheres (both walks):
+    /// `best` becomes the nearest plane hit before `t_best`; with `cull`, a
+    /// plane seen from behind is passed through.
+    #[inline(always)]
+    fn plane_hits(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        mut t_best: f32,
+        best: &mut Option<(f32, Hit)>,
+        cull: bool,
+    ) {
         for (i, p) in self.planes.iter().enumerate() {
             let (point, normal) = (p.a, p.b);
-            if cull && normal.dot(d) > 0.0 {
+            if cull && normal.dot(ray.direction) > 0.0 {
                 continue;
             }
             if let Some(t) = ray.intersect_plane(point, normal, t_min, t_best) {
                 t_best = t;
-                best = Some((t, Hit::Plane { index: i as u32 }));
+                *best = Some((t, Hit::Plane { index: i as u32 }));
             }
         }
-        best.map(|(t, h)| (t, HitRef(h)))
     }
 
     /// Tests triangles leaf by leaf, four at a time, in leaf order;
@@ -413,22 +343,17 @@ impl<'a> Tracer<'a> {
     }
 
     /// The nearest hits of up to [`PACKET`] rays from one origin (bounded by
-    /// `frustum`), each in `(t_min[r], t_max[r])`; with `cull`, back faces
-    /// are passed through. Each is the hit [`Tracer::closest_hit`] finds.
-    fn closest_hits_packet(
+    /// `frustum`), each in `(t_min[r], t_max[r])`, ray by ray: the scalar twin
+    /// of [`Tracer::closest_hits_packet_avx`], which
+    /// [`wide::packet::closest_hits`](crate::wide::packet::closest_hits) picks
+    /// where the CPU has AVX.
+    pub(crate) fn closest_hits_packet_scalar(
         &self,
-        frustum: &Frustum,
         lanes: &Rays8,
         rays: &[Ray],
         t_max: &[f32],
         cull: bool,
     ) -> [Option<(f32, HitRef)>; PACKET] {
-        #[cfg(target_arch = "x86_64")]
-        if self.avx {
-            // SAFETY: `avx` is set only when the CPU has AVX.
-            return unsafe { self.closest_hits_packet_avx(frustum, lanes, rays, t_max, cull) };
-        }
-        let _ = frustum;
         let mut out = [None; PACKET];
         for (r, ray) in rays.iter().enumerate() {
             out[r] = self.closest_hit(ray, lanes.t_min[r], t_max[r], cull);
@@ -436,17 +361,14 @@ impl<'a> Tracer<'a> {
         out
     }
 
-    /// [`Tracer::closest_hits_packet`] walking the triangle hierarchy with the
-    /// whole packet: nodes are tested once for all rays (see [`packet`]); a
+    /// The nearest hits of a packet, walking each hierarchy with the whole
+    /// packet: nodes are tested once for all rays (see [`crate::wide::packet`]); a
     /// leaf's box is tested for each ray (eight at once), and its triangles
     /// for each ray that enters it, eight rays at once or ray by ray, with
     /// the same per-ray tests and acceptance as [`Tracer::closest_hit`].
-    ///
-    /// # Safety
-    /// The CPU must support AVX.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    unsafe fn closest_hits_packet_avx(
+    pub(crate) fn closest_hits_packet_avx(
         &self,
         frustum: &Frustum,
         lanes8: &Rays8,
@@ -466,146 +388,110 @@ impl<'a> Tracer<'a> {
         let mut best: [Option<(f32, Hit)>; PACKET] = [None; PACKET];
         let t_lo = t_min[..n].iter().copied().fold(f32::INFINITY, f32::min);
         let all = (1u32 << n) - 1;
-        if !self.triangle_nodes.is_empty() {
-            packet_walk!(
-                &self.triangle_nodes,
-                frustum,
-                lanes8,
-                limit,
-                n,
-                all,
-                t_lo,
-                |child, count, lanes| {
-                    let mut changed = false;
-                    let blocks = count.div_ceil(4);
-                    if count * 6 < lanes.count_ones() * blocks * 5 {
-                        // Eight rays against one triangle at a time, in leaf order.
-                        for k in 0..count {
-                            let b = (child + k / 4) as usize;
-                            let lane = (k % 4) as usize;
-                            let block = &self.blocks[b];
-                            let (p0, e1, e2) = block.get(lane);
-                            // SAFETY: AVX is enabled in this function.
-                            let (mask, t, u, v) =
-                                unsafe { lanes8.triangle_avx(p0, e1, e2, &limit) };
-                            let mut hits = mask & lanes;
-                            if hits == 0 {
+        bvh::packet_walk(
+            &self.triangle_nodes,
+            frustum,
+            lanes8,
+            &mut limit,
+            n,
+            all,
+            t_lo,
+            |child, count, lanes, limit| {
+                let mut changed = false;
+                let blocks = count.div_ceil(4);
+                if count * 6 < lanes.count_ones() * blocks * 5 {
+                    // Eight rays against one triangle at a time, in leaf order.
+                    for k in 0..count {
+                        let b = (child + k / 4) as usize;
+                        let lane = (k % 4) as usize;
+                        let block = &self.blocks[b];
+                        let corners = block.get(lane);
+                        let (p0, e1, e2) = corners;
+                        let (mask, t, u, v) = lanes8.triangle_avx(p0, e1, e2, limit);
+                        let mut hits = mask & lanes;
+                        let index = self.block_first[b] + lane as u32;
+                        while hits != 0 {
+                            let r = hits.trailing_zeros() as usize;
+                            hits &= hits - 1;
+                            if cull && faces_away(corners, rays[r].direction) {
                                 continue;
                             }
-                            let normal = e1.cross(e2);
-                            let index = self.block_first[b] + lane as u32;
-                            while hits != 0 {
-                                let r = hits.trailing_zeros() as usize;
-                                hits &= hits - 1;
-                                if cull && normal.dot(rays[r].direction) > 0.0 {
-                                    continue;
-                                }
-                                best[r] = Some((
-                                    t[r],
-                                    Hit::Triangle {
-                                        index,
-                                        u: u[r],
-                                        v: v[r],
-                                    },
-                                ));
-                                limit[r] = t[r];
-                                changed = true;
-                            }
-                        }
-                    } else {
-                        let mut m = lanes;
-                        while m != 0 {
-                            let r = m.trailing_zeros() as usize;
-                            m &= m - 1;
-                            let (ray, d) = (&rays[r], rays[r].direction);
-                            for b in child..child + blocks {
-                                let block = &self.blocks[b as usize];
-                                let h = block.intersect(ray, t_min[r], limit[r]);
-                                let mut hits = h.mask;
-                                while hits != 0 {
-                                    let lane = hits.trailing_zeros() as usize;
-                                    hits &= hits - 1;
-                                    let t = h.t[lane];
-                                    if t >= limit[r] {
-                                        continue;
-                                    }
-                                    if cull {
-                                        let (_, e1, e2) = block.get(lane);
-                                        if e1.cross(e2).dot(d) > 0.0 {
-                                            continue;
-                                        }
-                                    }
-                                    let k = self.block_first[b as usize] + lane as u32;
-                                    best[r] = Some((
-                                        t,
-                                        Hit::Triangle {
-                                            index: k,
-                                            u: h.u[lane],
-                                            v: h.v[lane],
-                                        },
-                                    ));
-                                    limit[r] = t;
-                                    changed = true;
-                                }
-                            }
+                            let hit = Hit::Triangle {
+                                index,
+                                u: u[r],
+                                v: v[r],
+                            };
+                            best[r] = Some((t[r], hit));
+                            limit[r] = t[r];
+                            changed = true;
                         }
                     }
-                    changed
-                }
-            );
-        }
-        if !self.sphere_bvh.nodes.is_empty() {
-            let order = &self.sphere_bvh.order;
-            packet_walk!(
-                &self.sphere_bvh.nodes,
-                frustum,
-                lanes8,
-                limit,
-                n,
-                all,
-                t_lo,
-                |child, count, lanes| {
-                    let mut changed = false;
+                } else {
+                    // Ray by ray, four triangles at a time, as `closest_hit` does.
                     let mut m = lanes;
                     while m != 0 {
                         let r = m.trailing_zeros() as usize;
                         m &= m - 1;
-                        let ray = &rays[r];
-                        for k in child..child + count {
-                            let i = order[k as usize];
-                            let (c, radius) =
-                                (self.spheres[i as usize].a, self.spheres[i as usize].b.x);
-                            // As in `analytic_hit`: culling keeps the front face only.
-                            let hit = if cull {
-                                ray.intersect_sphere_front(c, radius, t_min[r], limit[r])
-                            } else {
-                                ray.intersect_sphere(c, radius, t_min[r], limit[r])
-                            };
-                            if let Some(t) = hit {
+                        let (ray, d) = (&rays[r], rays[r].direction);
+                        for b in child..child + blocks {
+                            let block = &self.blocks[b as usize];
+                            let h = block.intersect(ray, t_min[r], limit[r]);
+                            let mut hits = h.mask;
+                            while hits != 0 {
+                                let lane = hits.trailing_zeros() as usize;
+                                hits &= hits - 1;
+                                let t = h.t[lane];
+                                if t >= limit[r] || (cull && faces_away(block.get(lane), d)) {
+                                    continue;
+                                }
+                                let index = self.block_first[b as usize] + lane as u32;
+                                best[r] = Some((
+                                    t,
+                                    Hit::Triangle {
+                                        index,
+                                        u: h.u[lane],
+                                        v: h.v[lane],
+                                    },
+                                ));
                                 limit[r] = t;
-                                best[r] = Some((t, Hit::Sphere { index: i }));
                                 changed = true;
                             }
                         }
                     }
-                    changed
                 }
-            );
-        }
+                changed
+            },
+        );
+        let order = &self.sphere_bvh.order;
+        bvh::packet_walk(
+            &self.sphere_bvh.nodes,
+            frustum,
+            lanes8,
+            &mut limit,
+            n,
+            all,
+            t_lo,
+            |child, count, lanes, limit| {
+                let mut changed = false;
+                let mut m = lanes;
+                while m != 0 {
+                    let r = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    for k in child..child + count {
+                        let i = order[k as usize];
+                        if let Some(t) = self.sphere_hit(i, &rays[r], t_min[r], limit[r], cull) {
+                            limit[r] = t;
+                            best[r] = Some((t, Hit::Sphere { index: i }));
+                            changed = true;
+                        }
+                    }
+                }
+                changed
+            },
+        );
         let mut out = [None; PACKET];
         for r in 0..n {
-            // The planes, after the triangles and spheres, as in `analytic_hit`.
-            let d = rays[r].direction;
-            for (i, p) in self.planes.iter().enumerate() {
-                let (point, normal) = (p.a, p.b);
-                if cull && normal.dot(d) > 0.0 {
-                    continue;
-                }
-                if let Some(t) = rays[r].intersect_plane(point, normal, t_min[r], limit[r]) {
-                    limit[r] = t;
-                    best[r] = Some((t, Hit::Plane { index: i as u32 }));
-                }
-            }
+            self.plane_hits(&rays[r], t_min[r], limit[r], &mut best[r], cull);
             out[r] = best[r].map(|(t, h)| (t, HitRef(h)));
         }
         out
@@ -644,6 +530,14 @@ impl<'a> Tracer<'a> {
             .iter()
             .any(|p| ray.intersect_plane(p.a, p.b, 0.0, t_max).is_some())
     }
+}
+
+/// Whether a triangle (corner, edge 1, edge 2) faces away from a ray along
+/// `direction`: culling passes such a hit through. Both walks, single rays
+/// and packets, cull triangles here.
+#[inline(always)]
+fn faces_away((_, e1, e2): (Vec3, Vec3, Vec3), direction: Vec3) -> bool {
+    e1.cross(e2).dot(direction) > 0.0
 }
 
 /// An opaque reference to a hit, resolved by the tracer when shading.
@@ -989,7 +883,14 @@ impl Context<'_> {
             }
             let mut lanes = Rays8::gather(n, |k| (rays[k], t_min[k]));
             if let Some(f) = lanes.frustum() {
-                let hits = tracer.closest_hits_packet(&f, &lanes, &rays[..n], &t_max[..n], cull);
+                let hits = crate::wide::packet::closest_hits(
+                    &tracer,
+                    &f,
+                    &lanes,
+                    &rays[..n],
+                    &t_max[..n],
+                    cull,
+                );
                 for (&i, hit) in members.iter().zip(hits) {
                     primaries[i].hit = hit;
                 }
@@ -1384,7 +1285,7 @@ mod tests {
             let Some(frustum) = lanes.frustum() else {
                 return Ok(());
             };
-            let packet = tracer.closest_hits_packet(&frustum, &lanes, &rays, &t_max, cull);
+            let packet = crate::wide::packet::closest_hits(&tracer, &frustum, &lanes, &rays, &t_max, cull);
             for (r, ray) in rays.iter().enumerate() {
                 let single = tracer.closest_hit(ray, t_min, limit, cull);
                 let key = |h: Option<(f32, HitRef)>| h.map(|(t, h)| (t.to_bits(), h.0));

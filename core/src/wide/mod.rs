@@ -1,9 +1,19 @@
-//! Explicit SIMD, in one place, with AVX2 where the CPU has it (detected at
-//! run time) and a scalar path everywhere else: the rasterizer's inner loop,
+//! Explicit SIMD, in one place — the only module of the core with `unsafe`
+//! — with AVX2/AVX where the CPU has it (detected at run time), SSE (the
+//! x86_64 baseline), and a scalar twin of every kernel. The rasterizer's:
 //! the depth test of one column of 8 samples at a time ([`scan_columns`]);
 //! which rows of a tile column are covered ([`occupancy`], for the resolve);
 //! and the illumination model for 8 points at once ([`shade()`], for Phong's
-//! samples and Gouraud's vertices).
+//! samples and Gouraud's vertices). The ray tracer's: four boxes against one
+//! ray and the traversal stack ([`boxes4`]), four triangles against one ray
+//! ([`tri4`]), and a packet of eight rays ([`packet`]: the interval test of a
+//! node, the rays' own box and triangle tests at a leaf, and
+//! [`packet::closest_hits`], the one call into the AVX-compiled packet walk).
+//!
+//! A kernel compiled for AVX or AVX2 is a safe `#[target_feature]`
+//! function: code compiled with the same feature calls it without
+//! `unsafe`, and every call from ordinary code is here, after the check
+//! ([`avx2`], [`avx`]) that the CPU has the feature.
 //!
 //! Both paths do the same IEEE-754 single-precision additions and comparisons
 //! on the same values in the same order (no fused multiply–add, no
@@ -15,8 +25,11 @@
 //! scalar loop (791 M against 743 M), so `raster::fill` keeps them scalar; the
 //! scan is for the larger triangles, where one vector step tests 8 samples.
 
+pub(crate) mod boxes4;
+pub(crate) mod packet;
 mod scalar;
 pub mod shade;
+pub(crate) mod tri4;
 
 /// Whether `ILLUME_SIMD=scalar` asked for the scalar paths: read once, then
 /// cached (0 not yet read, 1 SIMD allowed, 2 scalar only).

@@ -54,7 +54,7 @@ impl Tri4 {
     #[inline]
     pub(crate) fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Hits4 {
         #[cfg(target_arch = "x86_64")]
-        if crate::wide::sse() {
+        if super::sse() {
             // SAFETY: SSE and SSE2 are part of the x86_64 baseline.
             return unsafe { self.intersect_sse(ray, t_min, t_max) };
         }

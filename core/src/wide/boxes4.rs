@@ -2,9 +2,6 @@
 //! baseline instruction set, so no run-time detection is needed) and a scalar
 //! version that gives bit-identical results elsewhere and in the tests.
 //!
-//! This is the only module of the tracer with `unsafe`; it could move to a
-//! shared `src/wide/` once the rasterizer's SIMD module lands.
-//!
 //! # NaN
 //! A ray lying exactly in a slab's plane, parallel to it, gives `0 · ∞ = NaN`.
 //! `max(a, b)` and `min(a, b)` here return `b` unless `a` is strictly
@@ -42,7 +39,7 @@ impl RayBoxes {
     #[inline]
     pub(crate) fn intersect4(&self, boxes: &Boxes4, t_min: f32, t_max: f32) -> (u32, [f32; 4]) {
         #[cfg(target_arch = "x86_64")]
-        if crate::wide::sse() {
+        if super::sse() {
             // SAFETY: SSE is part of the x86_64 baseline.
             return unsafe { self.intersect4_sse(boxes, t_min, t_max) };
         }

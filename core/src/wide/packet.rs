@@ -16,7 +16,7 @@
 //! from above: the packet test rejects a box only when every ray's own test
 //! would reject it.
 
-use super::simd4::Boxes4;
+use super::boxes4::Boxes4;
 use glam::Vec3;
 
 /// Rays per packet.
@@ -218,14 +218,14 @@ impl Rays8 {
     }
 
     /// Scalar twin of [`Rays8::enter_avx`]: the lanes whose own box test
-    /// ([`RayBoxes::intersect4`](super::simd4::RayBoxes)) enters box `c` of
+    /// ([`RayBoxes::intersect4`](super::boxes4::RayBoxes)) enters box `c` of
     /// `boxes` within `(t_min, limit)`.
     #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
     pub(crate) fn enter_scalar(&self, boxes: &Boxes4, c: usize, limit: &[f32; PACKET]) -> u32 {
         let mut mask = 0;
         for (lane, (&t_min, &t_max)) in self.t_min.iter().zip(limit).enumerate() {
             let ray = self.ray(lane);
-            let rb = super::simd4::RayBoxes::new(ray.origin, ray.direction);
+            let rb = super::boxes4::RayBoxes::new(ray.origin, ray.direction);
             let (m, _) = rb.intersect4_scalar(boxes, t_min, t_max);
             mask |= ((m >> c) & 1) << lane;
         }
@@ -235,14 +235,16 @@ impl Rays8 {
     /// The lanes whose own box test enters box `c` of `boxes` within
     /// `(t_min, limit)`, eight at once, with the single-ray test's operations.
     ///
-    /// # Safety
-    /// The CPU must support AVX.
+    /// Compiled with AVX: callable without `unsafe` only from functions
+    /// compiled with it too (the tracer's packet walk).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     #[inline]
-    pub(crate) unsafe fn enter_avx(&self, boxes: &Boxes4, c: usize, limit: &[f32; PACKET]) -> u32 {
+    pub(crate) fn enter_avx(&self, boxes: &Boxes4, c: usize, limit: &[f32; PACKET]) -> u32 {
         use std::arch::x86_64::*;
-        // SAFETY: AVX is enabled; `Rays8` is 32-byte aligned and its rows are 8 floats.
+        // SAFETY: the loads read 8 floats at `t_min`, `limit`, `o` and `inv`, each an
+        // array of 8, `Rays8`'s 32-byte aligned (`_mm256_load_ps`), `limit` not
+        // (`_mm256_loadu_ps`).
         unsafe {
             let mut near = _mm256_load_ps(self.t_min.as_ptr());
             let mut far = _mm256_loadu_ps(limit.as_ptr());
@@ -286,12 +288,12 @@ impl Rays8 {
     /// the lanes that hit, and `t`, `u`, `v` per lane, bit for bit those of
     /// [`Ray::intersect_triangle`](crate::math::Ray::intersect_triangle).
     ///
-    /// # Safety
-    /// The CPU must support AVX.
+    /// Compiled with AVX: callable without `unsafe` only from functions
+    /// compiled with it too (the tracer's packet walk).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     #[inline]
-    pub(crate) unsafe fn triangle_avx(
+    pub(crate) fn triangle_avx(
         &self,
         p0: Vec3,
         e1: Vec3,
@@ -299,7 +301,8 @@ impl Rays8 {
         limit: &[f32; PACKET],
     ) -> (u32, [f32; PACKET], [f32; PACKET], [f32; PACKET]) {
         use std::arch::x86_64::*;
-        // SAFETY: AVX is enabled; `Rays8` is 32-byte aligned and its rows are 8 floats.
+        // SAFETY: the loads read 8 floats of `Rays8`'s 32-byte aligned rows and of
+        // `limit` (unaligned); the stores write 8 floats into arrays of 8.
         unsafe {
             let s = _mm256_set1_ps;
             let (e1x, e1y, e1z) = (s(e1.x), s(e1.y), s(e1.z));
@@ -362,9 +365,32 @@ impl Rays8 {
     }
 }
 
+/// The nearest hits of up to [`PACKET`] rays from one origin (`rays`,
+/// prepared as `lanes`, bounded by `frustum`), each in `(t_min[r], t_max[r])`;
+/// with `cull`, back faces are passed through. Each is the hit
+/// [`Tracer::closest_hit`](crate::trace::Tracer::closest_hit) finds: the
+/// whole-packet walk where the CPU has AVX (and `ILLUME_SIMD` allows it),
+/// else ray by ray.
+pub(crate) fn closest_hits(
+    tracer: &crate::trace::Tracer,
+    frustum: &Frustum,
+    lanes: &Rays8,
+    rays: &[crate::math::Ray],
+    t_max: &[f32],
+    cull: bool,
+) -> [Option<(f32, crate::trace::HitRef)>; PACKET] {
+    #[cfg(target_arch = "x86_64")]
+    if super::avx() {
+        // SAFETY: the CPU has AVX, the one feature the packet walk is compiled with.
+        return unsafe { tracer.closest_hits_packet_avx(frustum, lanes, rays, t_max, cull) };
+    }
+    let _ = frustum;
+    tracer.closest_hits_packet_scalar(lanes, rays, t_max, cull)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::super::simd4::RayBoxes;
+    use super::super::boxes4::RayBoxes;
     use super::*;
     use proptest::prelude::*;
 

@@ -13,7 +13,12 @@ use std::hint::black_box;
 use std::path::Path;
 
 fn load(path: &str) -> Scene {
-    illume::io::load_scene(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join(path).as_path()).unwrap()
+    illume::io::load_scene(
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+            .join(path)
+            .as_path(),
+    )
+    .unwrap()
 }
 
 fn dragon() -> Option<Scene> {
