@@ -253,8 +253,6 @@ impl Explanation {
     /// A readable account, labelled with the lecture's symbols.
     pub fn to_text(&self, scene: &Scene) -> String {
         let mut t = String::new();
-        let c = |v: Rgb| format!("({:.4}, {:.4}, {:.4})", v.x, v.y, v.z);
-        let d = |v: glam::Vec3| format!("({:.4}, {:.4}, {:.4})", v.x, v.y, v.z);
         let _ = writeln!(
             t,
             "pixel ({}, {}) — {:?} backend, {:?} shading, {} sample{}",
@@ -266,220 +264,261 @@ impl Explanation {
             if self.samples.len() == 1 { "" } else { "s" }
         );
         for (k, s) in self.samples.iter().enumerate() {
-            let _ = writeln!(
-                t,
-                "\nsample {k} at ({:.3}, {:.3}) in the pixel",
-                s.offset.x, s.offset.y
-            );
-            let Some(h) = &s.hit else {
-                let _ = writeln!(t, "  hits nothing: the background {}", c(s.value));
-                continue;
-            };
-            let o = &scene.objects[h.object];
-            let m = &scene.materials[o.material as usize];
-            let _ = writeln!(
-                t,
-                "  hits object {} '{}'{}{}",
-                h.object,
-                o.name,
-                h.triangle
-                    .map(|t| format!(", triangle {t}"))
-                    .unwrap_or_default(),
-                if h.back_face {
-                    " (its back face, normal turned)"
-                } else {
-                    ""
-                }
-            );
-            let _ = writeln!(t, "  P   = {}", world_text(scene, h.position));
-            let _ = writeln!(t, "  N   = {}", d(h.normal));
-            let _ = writeln!(t, "  V   = {}", d(h.to_viewer));
-            let _ = writeln!(t, "  z_o = {:.4}", h.depth);
-            let _ = writeln!(
-                t,
-                "  material '{}': k_a = {}, k_d = {}, k_s = {}, n = {}, k_r = {}, k_e = {}",
-                m.name,
-                c(m.ka),
-                c(m.kd),
-                c(m.ks),
-                m.shininess,
-                c(m.mirror),
-                c(m.emission)
-            );
-            for (what, map) in [
-                ("map_Ka", &m.maps.ambient),
-                ("map_Kd", &m.maps.diffuse),
-                ("map_Ks", &m.maps.specular),
-            ] {
-                if let Some(map) = map {
-                    let _ = writeln!(t, "    {what} {}", map.source);
-                }
-            }
-            if let Some(uv) = h.uv {
-                let _ = writeln!(t, "  (u, v) = ({:.4}, {:.4})", uv.x, uv.y);
-            }
-            if h.tint != crate::scene::Tint::NONE {
-                let _ = writeln!(
-                    t,
-                    "  textures and vertex colour at P multiply k_a by {}, k_d by {}, k_s by {}",
-                    c(h.tint.ambient),
-                    c(h.tint.diffuse),
-                    c(h.tint.specular)
-                );
-            }
-            let _ = writeln!(t, "  I_a(P) = {}", c(s.ambient_light));
-            let lights = |t: &mut String, lights: &[LightTerm], indent: &str| {
-                for l in lights {
-                    let _ = writeln!(t, "{indent}light {}:", l.index);
-                    match l.sample {
-                        None => {
-                            let _ = writeln!(t, "{indent}  at the point itself: adds nothing");
-                        }
-                        Some(ls) => {
-                            let distance = if ls.distance.is_finite() {
-                                format!("{:.4}", ls.distance)
-                            } else {
-                                "∞".into()
-                            };
-                            if matches!(scene.lights.get(l.index), Some(Light::Spot { .. })) {
-                                let _ = writeln!(
-                                    t,
-                                    "{indent}  L = {}, d = {distance}, f_att = {:.6}, f_spot = {:.6}, f_spot·f_att·I_p = {}",
-                                    d(ls.to_light),
-                                    ls.attenuation,
-                                    ls.spot,
-                                    c(ls.radiance)
-                                );
-                            } else {
-                                let _ = writeln!(
-                                    t,
-                                    "{indent}  L = {}, d = {distance}, f_att = {:.6}, f_att·I_p = {}",
-                                    d(ls.to_light),
-                                    ls.attenuation,
-                                    c(ls.radiance)
-                                );
-                            }
-                            let _ = writeln!(
-                                t,
-                                "{indent}  N·L = cos θ = {:.6} (θ = {:.2}°){}",
-                                l.n_dot_l,
-                                l.n_dot_l.clamp(-1.0, 1.0).acos().to_degrees(),
-                                if l.n_dot_l <= 0.0 {
-                                    ": behind the surface, no light"
-                                } else if !l.visible {
-                                    ": in shadow"
-                                } else {
-                                    ""
-                                }
-                            );
-                            if let Some(hl) = &l.highlight {
-                                let (name, dot) = match hl.model {
-                                    SpecularModel::Phong => ("R", "R·V"),
-                                    SpecularModel::Blinn => ("H", "N·H"),
-                                };
-                                let _ = writeln!(
-                                    t,
-                                    "{indent}  {name} = {}, {dot} = {:.6}, spec = max({dot}, 0)^n = {:.6}",
-                                    d(hl.vector),
-                                    hl.cosine,
-                                    hl.factor
-                                );
-                            }
-                            let _ = writeln!(
-                                t,
-                                "{indent}  diffuse  f_att·I_p·k_d·(N·L) = {}",
-                                c(l.diffuse)
-                            );
-                            let _ = writeln!(
-                                t,
-                                "{indent}  specular f_att·I_p·k_s·spec  = {}",
-                                c(l.specular)
-                            );
-                        }
-                    }
-                }
-            };
-            lights(&mut t, &s.lights, "  ");
-            match &s.interpolation {
-                Some(Interpolation::Flat { anchor }) => {
-                    let _ = writeln!(
-                        t,
-                        "  flat: the model at the polygon's centroid {} with its normal {}:",
-                        world_text(scene, anchor.position),
-                        d(anchor.normal)
-                    );
-                    lights(&mut t, &anchor.lights, "    ");
-                    let _ = writeln!(t, "    I = {}", c(anchor.intensity));
-                }
-                Some(Interpolation::Gouraud { weights, vertices }) => {
-                    let _ = writeln!(
-                        t,
-                        "  Gouraud: I = {:.4}·I_{} + {:.4}·I_{} + {:.4}·I_{}",
-                        weights.x,
-                        vertices[0].index,
-                        weights.y,
-                        vertices[1].index,
-                        weights.z,
-                        vertices[2].index
-                    );
-                    for v in vertices.iter() {
-                        let _ = writeln!(
-                            t,
-                            "    vertex {}: P = {}, N = {}, I = {}",
-                            v.index,
-                            world_text(scene, v.position),
-                            d(v.normal),
-                            c(v.intensity)
-                        );
-                        lights(&mut t, &v.lights, "      ");
-                    }
-                }
-                None => {}
-            }
-            let _ = writeln!(t, "  terms:");
-            let _ = writeln!(t, "    ambient  I_a·k_a         = {}", c(s.terms.ambient));
-            let _ = writeln!(t, "    diffuse  Σ               = {}", c(s.terms.diffuse));
-            let _ = writeln!(t, "    specular Σ               = {}", c(s.terms.specular));
-            let _ = writeln!(t, "    mirror   k_r·I_reflected = {}", c(s.mirror));
-            let _ = writeln!(t, "    emission k_e             = {}", c(s.terms.emission));
-            for b in &s.bounces {
-                let _ = writeln!(
-                    t,
-                    "    bounce {}: k_r = {}, sees {} along {} → {}",
-                    b.depth,
-                    c(b.reflectance),
-                    match b.hit {
-                        Some((o, _)) => format!("object {o}"),
-                        None => "the background".into(),
-                    },
-                    d(b.direction),
-                    c(b.contribution)
-                );
-            }
-            let _ = writeln!(t, "  I   = {} (before depth cueing)", c(s.intensity));
-            match &s.depth_cue {
-                Some(q) => {
-                    let _ = writeln!(
-                        t,
-                        "  depth cue: z_o = {:.4}, s_o = {:.6}, I_dc = {}: I' = s_o·I + (1 − s_o)·I_dc = {}",
-                        q.z,
-                        q.s,
-                        c(q.color),
-                        c(s.value)
-                    );
-                }
-                None => {
-                    let _ = writeln!(t, "  no depth cue: I' = I = {}", c(s.value));
-                }
-            }
+            sample_text(&mut t, scene, k, s);
         }
-        let _ = writeln!(t, "\npixel value (mean of the samples) = {}", c(self.value));
-        let _ = writeln!(t, "clamped to [0, 1]                 = {}", c(self.clamped));
+        let _ = writeln!(
+            t,
+            "\npixel value (mean of the samples) = {}",
+            rgb_text(self.value)
+        );
+        let _ = writeln!(
+            t,
+            "clamped to [0, 1]                 = {}",
+            rgb_text(self.clamped)
+        );
         let _ = writeln!(
             t,
             "8-bit ({:?})                   = [{}, {}, {}]",
             self.encoding, self.rgb8[0], self.rgb8[1], self.rgb8[2]
         );
         t
+    }
+}
+
+/// A colour as explain prints it.
+fn rgb_text(v: Rgb) -> String {
+    format!("({:.4}, {:.4}, {:.4})", v.x, v.y, v.z)
+}
+
+/// A vector as explain prints it.
+fn vec_text(v: glam::Vec3) -> String {
+    format!("({:.4}, {:.4}, {:.4})", v.x, v.y, v.z)
+}
+
+/// The lines of each light's share at a point, indented by `indent`.
+fn lights_text(t: &mut String, scene: &Scene, lights: &[LightTerm], indent: &str) {
+    for l in lights {
+        let _ = writeln!(t, "{indent}light {}:", l.index);
+        match l.sample {
+            None => {
+                let _ = writeln!(t, "{indent}  at the point itself: adds nothing");
+            }
+            Some(ls) => {
+                let distance = if ls.distance.is_finite() {
+                    format!("{:.4}", ls.distance)
+                } else {
+                    "∞".into()
+                };
+                if matches!(scene.lights.get(l.index), Some(Light::Spot { .. })) {
+                    let _ = writeln!(
+                        t,
+                        "{indent}  L = {}, d = {distance}, f_att = {:.6}, f_spot = {:.6}, f_spot·f_att·I_p = {}",
+                        vec_text(ls.to_light),
+                        ls.attenuation,
+                        ls.spot,
+                        rgb_text(ls.radiance)
+                    );
+                } else {
+                    let _ = writeln!(
+                        t,
+                        "{indent}  L = {}, d = {distance}, f_att = {:.6}, f_att·I_p = {}",
+                        vec_text(ls.to_light),
+                        ls.attenuation,
+                        rgb_text(ls.radiance)
+                    );
+                }
+                let _ = writeln!(
+                    t,
+                    "{indent}  N·L = cos θ = {:.6} (θ = {:.2}°){}",
+                    l.n_dot_l,
+                    l.n_dot_l.clamp(-1.0, 1.0).acos().to_degrees(),
+                    if l.n_dot_l <= 0.0 {
+                        ": behind the surface, no light"
+                    } else if !l.visible {
+                        ": in shadow"
+                    } else {
+                        ""
+                    }
+                );
+                if let Some(hl) = &l.highlight {
+                    let (name, dot) = match hl.model {
+                        SpecularModel::Phong => ("R", "R·V"),
+                        SpecularModel::Blinn => ("H", "N·H"),
+                    };
+                    let _ = writeln!(
+                        t,
+                        "{indent}  {name} = {}, {dot} = {:.6}, spec = max({dot}, 0)^n = {:.6}",
+                        vec_text(hl.vector),
+                        hl.cosine,
+                        hl.factor
+                    );
+                }
+                let _ = writeln!(
+                    t,
+                    "{indent}  diffuse  f_att·I_p·k_d·(N·L) = {}",
+                    rgb_text(l.diffuse)
+                );
+                let _ = writeln!(
+                    t,
+                    "{indent}  specular f_att·I_p·k_s·spec  = {}",
+                    rgb_text(l.specular)
+                );
+            }
+        }
+    }
+}
+
+/// One sample's lines of [`Explanation::to_text`].
+fn sample_text(t: &mut String, scene: &Scene, k: usize, s: &SampleRecord) {
+    let _ = writeln!(
+        t,
+        "\nsample {k} at ({:.3}, {:.3}) in the pixel",
+        s.offset.x, s.offset.y
+    );
+    let Some(h) = &s.hit else {
+        let _ = writeln!(t, "  hits nothing: the background {}", rgb_text(s.value));
+        return;
+    };
+    let o = &scene.objects[h.object];
+    let m = &scene.materials[o.material as usize];
+    let _ = writeln!(
+        t,
+        "  hits object {} '{}'{}{}",
+        h.object,
+        o.name,
+        h.triangle
+            .map(|t| format!(", triangle {t}"))
+            .unwrap_or_default(),
+        if h.back_face {
+            " (its back face, normal turned)"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(t, "  P   = {}", world_text(scene, h.position));
+    let _ = writeln!(t, "  N   = {}", vec_text(h.normal));
+    let _ = writeln!(t, "  V   = {}", vec_text(h.to_viewer));
+    let _ = writeln!(t, "  z_o = {:.4}", h.depth);
+    let _ = writeln!(
+        t,
+        "  material '{}': k_a = {}, k_d = {}, k_s = {}, n = {}, k_r = {}, k_e = {}",
+        m.name,
+        rgb_text(m.ka),
+        rgb_text(m.kd),
+        rgb_text(m.ks),
+        m.shininess,
+        rgb_text(m.mirror),
+        rgb_text(m.emission)
+    );
+    for (what, map) in [
+        ("map_Ka", &m.maps.ambient),
+        ("map_Kd", &m.maps.diffuse),
+        ("map_Ks", &m.maps.specular),
+    ] {
+        if let Some(map) = map {
+            let _ = writeln!(t, "    {what} {}", map.source);
+        }
+    }
+    if let Some(uv) = h.uv {
+        let _ = writeln!(t, "  (u, v) = ({:.4}, {:.4})", uv.x, uv.y);
+    }
+    if h.tint != crate::scene::Tint::NONE {
+        let _ = writeln!(
+            t,
+            "  textures and vertex colour at P multiply k_a by {}, k_d by {}, k_s by {}",
+            rgb_text(h.tint.ambient),
+            rgb_text(h.tint.diffuse),
+            rgb_text(h.tint.specular)
+        );
+    }
+    let _ = writeln!(t, "  I_a(P) = {}", rgb_text(s.ambient_light));
+    lights_text(t, scene, &s.lights, "  ");
+    match &s.interpolation {
+        Some(Interpolation::Flat { anchor }) => {
+            let _ = writeln!(
+                t,
+                "  flat: the model at the polygon's centroid {} with its normal {}:",
+                world_text(scene, anchor.position),
+                vec_text(anchor.normal)
+            );
+            lights_text(t, scene, &anchor.lights, "    ");
+            let _ = writeln!(t, "    I = {}", rgb_text(anchor.intensity));
+        }
+        Some(Interpolation::Gouraud { weights, vertices }) => {
+            let _ = writeln!(
+                t,
+                "  Gouraud: I = {:.4}·I_{} + {:.4}·I_{} + {:.4}·I_{}",
+                weights.x,
+                vertices[0].index,
+                weights.y,
+                vertices[1].index,
+                weights.z,
+                vertices[2].index
+            );
+            for v in vertices.iter() {
+                let _ = writeln!(
+                    t,
+                    "    vertex {}: P = {}, N = {}, I = {}",
+                    v.index,
+                    world_text(scene, v.position),
+                    vec_text(v.normal),
+                    rgb_text(v.intensity)
+                );
+                lights_text(t, scene, &v.lights, "      ");
+            }
+        }
+        None => {}
+    }
+    let _ = writeln!(t, "  terms:");
+    let _ = writeln!(
+        t,
+        "    ambient  I_a·k_a         = {}",
+        rgb_text(s.terms.ambient)
+    );
+    let _ = writeln!(
+        t,
+        "    diffuse  Σ               = {}",
+        rgb_text(s.terms.diffuse)
+    );
+    let _ = writeln!(
+        t,
+        "    specular Σ               = {}",
+        rgb_text(s.terms.specular)
+    );
+    let _ = writeln!(t, "    mirror   k_r·I_reflected = {}", rgb_text(s.mirror));
+    let _ = writeln!(
+        t,
+        "    emission k_e             = {}",
+        rgb_text(s.terms.emission)
+    );
+    for b in &s.bounces {
+        let _ = writeln!(
+            t,
+            "    bounce {}: k_r = {}, sees {} along {} → {}",
+            b.depth,
+            rgb_text(b.reflectance),
+            match b.hit {
+                Some((o, _)) => format!("object {o}"),
+                None => "the background".into(),
+            },
+            vec_text(b.direction),
+            rgb_text(b.contribution)
+        );
+    }
+    let _ = writeln!(t, "  I   = {} (before depth cueing)", rgb_text(s.intensity));
+    match &s.depth_cue {
+        Some(q) => {
+            let _ = writeln!(
+                t,
+                "  depth cue: z_o = {:.4}, s_o = {:.6}, I_dc = {}: I' = s_o·I + (1 − s_o)·I_dc = {}",
+                q.z,
+                q.s,
+                rgb_text(q.color),
+                rgb_text(s.value)
+            );
+        }
+        None => {
+            let _ = writeln!(t, "  no depth cue: I' = I = {}", rgb_text(s.value));
+        }
     }
 }

@@ -6,13 +6,12 @@
 //! [`Manifest`] checks every line's shape first, with its line number; a
 //! [`Shard`] picks the jobs k with k mod N = I; [`run`] skips jobs whose
 //! outputs exist, renders the others in parallel with parsed meshes shared
-//! through a [`MeshCache`], and appends one [`JobReport`] per job to
+//! through a [`MeshCache`](illume::io::MeshCache), and appends one [`JobReport`] per job to
 //! `report.jsonl`. A failing job is reported and the others go on.
 //!
 //! The module sits above the backends (it calls [`illume::render`]) and below
 //! the command line, which only adds the progress bar and the exit code.
 
-mod cache;
 mod manifest;
 mod run;
 mod shard;

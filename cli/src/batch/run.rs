@@ -7,10 +7,10 @@
 //! again (or a shard run twice, on two machines sharing the folder) ends
 //! with the images of one clean run.
 
-use super::cache::MeshCache;
 use super::manifest::{Job, JobSource, Manifest, ManifestError};
 use super::shard::Shard;
 use illume::NoProgress;
+use illume::io::MeshCache;
 use illume::io::{self, FileError, ImageFormat, MESH_CREASE_ANGLE_DEGREES, Warning, Warnings};
 use illume::scene::{Scene, Turntable};
 use std::fs::{File, OpenOptions};

@@ -8,6 +8,7 @@ mod exr;
 mod gltf;
 mod image_out;
 mod load;
+mod mesh_cache;
 mod mesh_scene;
 mod obj;
 mod ply;
@@ -27,6 +28,7 @@ pub use image_out::{
     try_remove_partial_files, write_image,
 };
 pub use load::{DEFAULT_SCENE_NAME, Source, default_scene, load};
+pub use mesh_cache::MeshCache;
 pub use mesh_scene::{
     FILL_LIGHT_INTENSITY, KEY_LIGHT_INTENSITY, MESH_CREASE_ANGLE_DEGREES, MESH_SCENE_AMBIENT,
     MESH_SCENE_BACKGROUND, MeshFile, default_lights, extension, is_mesh_path, load_mesh_file,

@@ -135,193 +135,15 @@ fn load_ply_with(
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let err =
         |line: Option<usize>, message: String, fix: &str| FileError::new(path, line, message, fix);
-    // Header.
-    let mut pos = 0;
-    let mut line_no = 0;
-    let mut format = None;
-    let mut elements: Vec<Element> = Vec::new();
-    loop {
-        let Some(end) = bytes[pos..].iter().position(|&b| b == b'\n') else {
-            return Err(err(
-                None,
-                "the header has no 'end_header' line".into(),
-                "check that this is a complete PLY file",
-            ));
-        };
-        let line = String::from_utf8_lossy(&bytes[pos..pos + end])
-            .trim()
-            .to_string();
-        pos += end + 1;
-        line_no += 1;
-        if line_no == 1 {
-            if line != "ply" {
-                return Err(err(
-                    Some(1),
-                    "the file does not start with 'ply'".into(),
-                    "give a PLY file",
-                ));
-            }
-            continue;
-        }
-        let words: Vec<&str> = line.split_ascii_whitespace().collect();
-        let orphan = || {
-            err(
-                Some(line_no),
-                "a property comes before any element".into(),
-                "declare 'element' first",
-            )
-        };
-        match words.as_slice() {
-            ["format", f, _] => {
-                format = Some(match *f {
-                    "ascii" => Format::Ascii,
-                    "binary_little_endian" => Format::BinaryLittle,
-                    "binary_big_endian" => Format::BinaryBig,
-                    _ => {
-                        return Err(err(
-                            Some(line_no),
-                            format!("unknown PLY format '{f}'"),
-                            "use ascii, binary_little_endian or binary_big_endian",
-                        ));
-                    }
-                })
-            }
-            ["element", name, count] => elements.push(Element {
-                name: name.to_string(),
-                count: count.parse().map_err(|_| {
-                    err(
-                        Some(line_no),
-                        format!("element count '{count}' is not a number"),
-                        "write 'element NAME COUNT'",
-                    )
-                })?,
-                properties: Vec::new(),
-                line: line_no,
-            }),
-            ["property", "list", count, item, name] => {
-                let (Some(c), Some(i)) = (Scalar::parse(count), Scalar::parse(item)) else {
-                    return Err(err(
-                        Some(line_no),
-                        format!("unknown list types '{count} {item}'"),
-                        "use PLY scalar types such as uchar and int",
-                    ));
-                };
-                push_property(
-                    &mut elements,
-                    Property {
-                        name: name.to_string(),
-                        list: Some(c),
-                        item: i,
-                    },
-                )
-                .ok_or_else(orphan)?;
-            }
-            ["property", ty, name] => {
-                let t = Scalar::parse(ty).ok_or_else(|| {
-                    err(
-                        Some(line_no),
-                        format!("unknown property type '{ty}'"),
-                        "use a PLY scalar type such as float",
-                    )
-                })?;
-                push_property(
-                    &mut elements,
-                    Property {
-                        name: name.to_string(),
-                        list: None,
-                        item: t,
-                    },
-                )
-                .ok_or_else(orphan)?;
-            }
-            ["end_header"] => break,
-            ["comment", ..] | ["obj_info", ..] | [] => {}
-            _ => {
-                return Err(err(
-                    Some(line_no),
-                    format!("unexpected header line '{line}'"),
-                    "check the PLY header",
-                ));
-            }
-        }
-    }
-    let format = format.ok_or_else(|| {
-        err(
-            None,
-            "the header has no 'format' line".into(),
-            "add 'format ascii 1.0'",
-        )
-    })?;
-    let vertex = elements
-        .iter()
-        .position(|e| e.name == "vertex")
-        .ok_or_else(|| {
-            err(
-                None,
-                "the file has no 'vertex' element".into(),
-                "give a PLY mesh with vertices and faces",
-            )
-        })?;
-    let face = elements
-        .iter()
-        .position(|e| e.name == "face")
-        .ok_or_else(|| {
-            err(
-                None,
-                "the file has no 'face' element".into(),
-                "give a PLY mesh with faces (a point cloud cannot be drawn)",
-            )
-        })?;
-    let find = |e: usize, name: &str| {
-        elements[e]
-            .properties
-            .iter()
-            .position(|p| p.name == name && p.list.is_none())
-    };
-    let (Some(px), Some(py), Some(pz)) = (find(vertex, "x"), find(vertex, "y"), find(vertex, "z"))
-    else {
-        return Err(err(
-            Some(elements[vertex].line),
-            "the vertex element lacks x, y or z".into(),
-            "declare float x, y and z",
-        ));
-    };
-    let normal_props = match (find(vertex, "nx"), find(vertex, "ny"), find(vertex, "nz")) {
-        (Some(a), Some(b), Some(c)) => Some([a, b, c]),
-        _ => None,
-    };
-    let colour_props = match (
-        find(vertex, "red").or(find(vertex, "diffuse_red")),
-        find(vertex, "green").or(find(vertex, "diffuse_green")),
-        find(vertex, "blue").or(find(vertex, "diffuse_blue")),
-    ) {
-        (Some(a), Some(b), Some(c)) => {
-            let scale = |i: usize| elements[vertex].properties[i].item.colour_scale();
-            Some([(a, scale(a)), (b, scale(b)), (c, scale(c))])
-        }
-        _ => None,
-    };
-    let uv_props = [("u", "v"), ("s", "t"), ("texture_u", "texture_v")]
-        .iter()
-        .find_map(|(u, v)| Some([find(vertex, u)?, find(vertex, v)?]));
-    let Some(indices) = elements[face]
-        .properties
-        .iter()
-        .position(|p| p.list.is_some() && (p.name == "vertex_indices" || p.name == "vertex_index"))
-    else {
-        return Err(err(
-            Some(elements[face].line),
-            "the face element has no 'vertex_indices' list".into(),
-            "declare 'property list uchar int vertex_indices'",
-        ));
-    };
-
-    let layout = VertexLayout {
-        position: [px, py, pz],
-        normal: normal_props,
-        colour: colour_props,
-        uv: uv_props,
-    };
+    let Header {
+        format,
+        elements,
+        body: pos,
+        lines: line_no,
+    } = read_header(bytes, path)?;
+    let (vertex, face, layout, indices) = vertex_layout(&elements, path)?;
+    let [px, py, pz] = layout.position;
+    let (normal_props, colour_props, uv_props) = (layout.normal, layout.colour, layout.uv);
     // Binary files in the usual layout (vertices, then faces of one index
     // list) are read in bulk; anything unusual, or wrong, goes through the
     // record reader below, which says exactly where.
@@ -566,6 +388,226 @@ fn load_ply_with(
 /// A record's line (ASCII) and how messages name it, kept for a face read
 /// before the vertices.
 type Location = (Option<usize>, String);
+
+/// A PLY header: the format, the elements with their properties, where the
+/// body starts and how many lines the header took.
+struct Header {
+    format: Format,
+    elements: Vec<Element>,
+    body: usize,
+    lines: usize,
+}
+
+/// Reads the header of a PLY file (after any byte-order mark), with the
+/// line of whatever is wrong in it.
+fn read_header(bytes: &[u8], path: &Path) -> Result<Header, FileError> {
+    let err =
+        |line: Option<usize>, message: String, fix: &str| FileError::new(path, line, message, fix);
+    let mut pos = 0;
+    let mut line_no = 0;
+    let mut format = None;
+    let mut elements: Vec<Element> = Vec::new();
+    loop {
+        let Some(end) = bytes[pos..].iter().position(|&b| b == b'\n') else {
+            return Err(err(
+                None,
+                "the header has no 'end_header' line".into(),
+                "check that this is a complete PLY file",
+            ));
+        };
+        let line = String::from_utf8_lossy(&bytes[pos..pos + end])
+            .trim()
+            .to_string();
+        pos += end + 1;
+        line_no += 1;
+        if line_no == 1 {
+            if line != "ply" {
+                return Err(err(
+                    Some(1),
+                    "the file does not start with 'ply'".into(),
+                    "give a PLY file",
+                ));
+            }
+            continue;
+        }
+        let words: Vec<&str> = line.split_ascii_whitespace().collect();
+        let orphan = || {
+            err(
+                Some(line_no),
+                "a property comes before any element".into(),
+                "declare 'element' first",
+            )
+        };
+        match words.as_slice() {
+            ["format", f, _] => {
+                format = Some(match *f {
+                    "ascii" => Format::Ascii,
+                    "binary_little_endian" => Format::BinaryLittle,
+                    "binary_big_endian" => Format::BinaryBig,
+                    _ => {
+                        return Err(err(
+                            Some(line_no),
+                            format!("unknown PLY format '{f}'"),
+                            "use ascii, binary_little_endian or binary_big_endian",
+                        ));
+                    }
+                })
+            }
+            ["element", name, count] => elements.push(Element {
+                name: name.to_string(),
+                count: count.parse().map_err(|_| {
+                    err(
+                        Some(line_no),
+                        format!("element count '{count}' is not a number"),
+                        "write 'element NAME COUNT'",
+                    )
+                })?,
+                properties: Vec::new(),
+                line: line_no,
+            }),
+            ["property", "list", count, item, name] => {
+                let (Some(c), Some(i)) = (Scalar::parse(count), Scalar::parse(item)) else {
+                    return Err(err(
+                        Some(line_no),
+                        format!("unknown list types '{count} {item}'"),
+                        "use PLY scalar types such as uchar and int",
+                    ));
+                };
+                push_property(
+                    &mut elements,
+                    Property {
+                        name: name.to_string(),
+                        list: Some(c),
+                        item: i,
+                    },
+                )
+                .ok_or_else(orphan)?;
+            }
+            ["property", ty, name] => {
+                let t = Scalar::parse(ty).ok_or_else(|| {
+                    err(
+                        Some(line_no),
+                        format!("unknown property type '{ty}'"),
+                        "use a PLY scalar type such as float",
+                    )
+                })?;
+                push_property(
+                    &mut elements,
+                    Property {
+                        name: name.to_string(),
+                        list: None,
+                        item: t,
+                    },
+                )
+                .ok_or_else(orphan)?;
+            }
+            ["end_header"] => break,
+            ["comment", ..] | ["obj_info", ..] | [] => {}
+            _ => {
+                return Err(err(
+                    Some(line_no),
+                    format!("unexpected header line '{line}'"),
+                    "check the PLY header",
+                ));
+            }
+        }
+    }
+    let format = format.ok_or_else(|| {
+        err(
+            None,
+            "the header has no 'format' line".into(),
+            "add 'format ascii 1.0'",
+        )
+    })?;
+    Ok(Header {
+        format,
+        elements,
+        body: pos,
+        lines: line_no,
+    })
+}
+
+/// Finds the vertex and face elements and which vertex properties hold the
+/// position, normal, colour and texture coordinates (and the face's index
+/// list): `(vertex, face, layout, index list)`.
+fn vertex_layout(
+    elements: &[Element],
+    path: &Path,
+) -> Result<(usize, usize, VertexLayout, usize), FileError> {
+    let err =
+        |line: Option<usize>, message: String, fix: &str| FileError::new(path, line, message, fix);
+    let vertex = elements
+        .iter()
+        .position(|e| e.name == "vertex")
+        .ok_or_else(|| {
+            err(
+                None,
+                "the file has no 'vertex' element".into(),
+                "give a PLY mesh with vertices and faces",
+            )
+        })?;
+    let face = elements
+        .iter()
+        .position(|e| e.name == "face")
+        .ok_or_else(|| {
+            err(
+                None,
+                "the file has no 'face' element".into(),
+                "give a PLY mesh with faces (a point cloud cannot be drawn)",
+            )
+        })?;
+    let find = |e: usize, name: &str| {
+        elements[e]
+            .properties
+            .iter()
+            .position(|p| p.name == name && p.list.is_none())
+    };
+    let (Some(px), Some(py), Some(pz)) = (find(vertex, "x"), find(vertex, "y"), find(vertex, "z"))
+    else {
+        return Err(err(
+            Some(elements[vertex].line),
+            "the vertex element lacks x, y or z".into(),
+            "declare float x, y and z",
+        ));
+    };
+    let normal_props = match (find(vertex, "nx"), find(vertex, "ny"), find(vertex, "nz")) {
+        (Some(a), Some(b), Some(c)) => Some([a, b, c]),
+        _ => None,
+    };
+    let colour_props = match (
+        find(vertex, "red").or(find(vertex, "diffuse_red")),
+        find(vertex, "green").or(find(vertex, "diffuse_green")),
+        find(vertex, "blue").or(find(vertex, "diffuse_blue")),
+    ) {
+        (Some(a), Some(b), Some(c)) => {
+            let scale = |i: usize| elements[vertex].properties[i].item.colour_scale();
+            Some([(a, scale(a)), (b, scale(b)), (c, scale(c))])
+        }
+        _ => None,
+    };
+    let uv_props = [("u", "v"), ("s", "t"), ("texture_u", "texture_v")]
+        .iter()
+        .find_map(|(u, v)| Some([find(vertex, u)?, find(vertex, v)?]));
+    let Some(indices) = elements[face]
+        .properties
+        .iter()
+        .position(|p| p.list.is_some() && (p.name == "vertex_indices" || p.name == "vertex_index"))
+    else {
+        return Err(err(
+            Some(elements[face].line),
+            "the face element has no 'vertex_indices' list".into(),
+            "declare 'property list uchar int vertex_indices'",
+        ));
+    };
+
+    let layout = VertexLayout {
+        position: [px, py, pz],
+        normal: normal_props,
+        colour: colour_props,
+        uv: uv_props,
+    };
+    Ok((vertex, face, layout, indices))
+}
 
 /// Which vertex properties hold what the mesh needs (indices into the
 /// vertex element's properties; colours with their type's scale).

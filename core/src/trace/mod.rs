@@ -884,7 +884,7 @@ impl Context<'_> {
             let mut lanes = Rays8::gather(n, |k| (rays[k], t_min[k]));
             if let Some(f) = lanes.frustum() {
                 let hits = crate::wide::packet::closest_hits(
-                    &tracer,
+                    tracer,
                     &f,
                     &lanes,
                     &rays[..n],

@@ -153,26 +153,12 @@ fn build(text: &str, path: &Path, meshes: MeshSource) -> Result<Scene, FileError
         MeshSource::Dir(dir) => shared_meshes(&raw, dir),
         _ => Vec::new(),
     };
-    type Cache = std::collections::HashMap<
-        (std::path::PathBuf, u32, bool),
-        (Vec<super::MeshPart>, Vec<super::Warning>),
-    >;
-    let cache: std::cell::RefCell<Cache> = Default::default();
+    let cache = super::MeshCache::new();
     let cached = |file: &Path, crease: f32, materials: bool, warnings: &super::Warnings| {
         if !shared.iter().any(|s| s == file) {
             return super::load_mesh(file, crease, materials, warnings);
         }
-        let key = (file.to_path_buf(), crease.to_bits(), materials);
-        if let Some((parts, said)) = cache.borrow().get(&key) {
-            warnings.extend(said.iter().cloned());
-            return Ok(parts.clone());
-        }
-        let (parts, said) =
-            super::Warnings::collect(|w| super::load_mesh(file, crease, materials, w));
-        warnings.extend(said.iter().cloned());
-        let parts = parts?;
-        cache.borrow_mut().insert(key, (parts.clone(), said));
-        Ok(parts)
+        cache.load(file, crease, materials, warnings)
     };
     let meshes = match meshes {
         MeshSource::Dir(dir) if !shared.is_empty() => MeshSource::Loader(dir, &cached),

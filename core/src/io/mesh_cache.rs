@@ -1,14 +1,16 @@
-//! Parsed mesh files, kept for the whole run, so that a mesh that several
-//! jobs use is read and parsed once per process and cloned for each job (a
-//! job's scene transforms its meshes in place).
+//! Parsed mesh files, kept while the cache lives, so that a mesh that
+//! several users name is read and parsed once and cloned for each (a scene
+//! transforms its meshes in place): the one mesh cache, used by a scene
+//! file's objects that share a mesh and by `illume batch` for a whole run.
 //!
-//! The first job to ask for a file loads it; the others that ask meanwhile
-//! wait for that load rather than repeat it. Waiting is safe because the
-//! runner calls the cache from its own job threads, never from inside a rayon
-//! task: a rayon worker that waits can run other tasks on its stack, and one
-//! of them could wait for the very load it sits on.
+//! The first caller to ask for a file loads it; the others that ask
+//! meanwhile wait for that load rather than repeat it. Waiting is safe when
+//! the callers are plain threads (batch's job threads) or one thread (a scene
+//! file's builder), never rayon tasks: a rayon worker that waits can run
+//! other tasks on its stack, and one of them could wait for the very load it
+//! sits on.
 
-use illume::io::{FileError, MeshPart, Warning, Warnings, load_mesh};
+use super::{FileError, MeshPart, Warning, Warnings, load_mesh};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
