@@ -324,261 +324,293 @@ fn str_or<'a>(v: Option<&'a Toml>, default: &'a str) -> &'a str {
     v.and_then(Toml::as_str).unwrap_or(default)
 }
 
+/// The names of a setting's values, as scene files spell them.
+fn names<T: illume::Choice>() -> Vec<&'static str> {
+    T::ALL.iter().map(|c| c.name()).collect()
+}
+
+/// The render and image settings: backend, shading, specular formula, samples, culling, shadows, mirror depth, background.
+fn render_controls(b: &mut Builder, t: &Table) {
+    let render = |key: &str| get(t, &["render", key]);
+    b.choice(
+        &[k("render"), k("backend")],
+        "backend",
+        str_or(render("backend"), "raster"),
+        &names::<illume::scene::Backend>(),
+    );
+    b.choice(
+        &[k("render"), k("shading")],
+        "shading method",
+        str_or(render("shading"), "phong"),
+        &names::<illume::scene::Shading>(),
+    );
+    b.choice(
+        &[k("render"), k("specular")],
+        "specular formula",
+        str_or(render("specular"), "phong"),
+        &names::<illume::scene::SpecularModel>(),
+    );
+    let samples = num(get(t, &["image", "samples"])).unwrap_or(1.0) as i64;
+    b.integer(
+        &[k("image"), k("samples")],
+        "samples per pixel",
+        samples.clamp(1, MAX_SERVE_SAMPLES as i64),
+        1,
+        MAX_SERVE_SAMPLES as i64,
+    );
+    let flag = |key: &str, default: bool| render(key).and_then(Toml::as_bool).unwrap_or(default);
+    b.boolean(
+        &[k("render"), k("cull_backfaces")],
+        "cull back faces",
+        flag("cull_backfaces", true),
+    );
+    b.boolean(
+        &[k("render"), k("shadows")],
+        "shadows (trace)",
+        flag("shadows", false),
+    );
+    let depth = num(render("max_depth")).unwrap_or(4.0) as i64;
+    b.integer(
+        &[k("render"), k("max_depth")],
+        "mirror depth (trace)",
+        depth.clamp(0, MAX_SERVE_DEPTH as i64),
+        0,
+        MAX_SERVE_DEPTH as i64,
+    );
+    let bg = triple(get(t, &["image", "background"])).unwrap_or([0.0; 3]);
+    b.color(&[k("image"), k("background")], "background", bg);
+}
+
+/// A switch for each term of the model.
+fn terms_controls(b: &mut Builder, t: &Table) {
+    b.group = "Terms".into();
+    for (key, label) in [
+        ("ambient", "ambient I_a·k_a"),
+        ("diffuse", "diffuse k_d·(N·L)"),
+        ("specular", "specular k_s·(R·V)^n"),
+        ("attenuation", "attenuation f_att(d)"),
+        ("depth_cue", "depth cue s_o"),
+        ("mirror", "mirror k_r (trace)"),
+        ("emission", "emission k_e"),
+    ] {
+        let on = get(t, &["render", "terms", key])
+            .and_then(Toml::as_bool)
+            .unwrap_or(true);
+        b.boolean(&[k("render"), k("terms"), k(key)], label, on);
+    }
+}
+
+/// The ambient intensity I_a (not for a fitted ambient field).
+fn ambient_controls(b: &mut Builder, t: &Table) {
+    b.group = "Ambient".into();
+    if get(t, &["ambient", "field"]).is_none() {
+        b.coef(
+            get(t, &["ambient", "intensity"]),
+            &[k("ambient"), k("intensity")],
+            "I_a",
+            0.2,
+            Top::Soft(1.0),
+        );
+    }
+}
+
+/// Depth cueing: on or off, z_f, z_b, s_f, s_b, I_dc, the curve and its steepness.
+fn depth_cue_controls(b: &mut Builder, t: &Table) {
+    b.group = "Depth cue".into();
+    let cue = get(t, &["depth_cue"]).and_then(Toml::as_table);
+    let far = num(get(t, &["camera", "far"])).unwrap_or(100.0);
+    let cue_num = |key: &str, default: f64| cue.and_then(|c| num(c.get(key))).unwrap_or(default);
+    b.push(
+        "depth_cue.enabled".into(),
+        "depth cueing",
+        Kind::Bool,
+        json!(cue.is_some()),
+        Target::DepthCueOn,
+    )
+    .plot = Some("depth-cue");
+    let front = cue_num("front", far * 0.1);
+    let back = cue_num("back", far * 0.5);
+    for (key, label, value, max, step) in [
+        ("front", "z_f (front)", front, Top::Soft(far), 0.1),
+        ("back", "z_b (back)", back, Top::Soft(far), 0.1),
+        (
+            "front_scale",
+            "s_f",
+            cue_num("front_scale", 1.0),
+            COEFFICIENT,
+            0.01,
+        ),
+        (
+            "back_scale",
+            "s_b",
+            cue_num("back_scale", 0.0),
+            COEFFICIENT,
+            0.01,
+        ),
+    ] {
+        b.number(&[k("depth_cue"), k(key)], label, value, 0.0, max, step)
+            .plot = Some("depth-cue");
+    }
+    let dc_color = cue.and_then(|c| triple(c.get("color"))).unwrap_or([0.0; 3]);
+    b.color(&[k("depth_cue"), k("color")], "I_dc (colour)", dc_color);
+    let curve = cue.map_or("linear", |c| str_or(c.get("curve"), "linear"));
+    b.choice(
+        &[k("depth_cue"), k("curve")],
+        "curve",
+        curve,
+        &["linear", "sigmoid", "smoothstep"],
+    )
+    .plot = Some("depth-cue");
+    let steep = cue_num("steepness", illume::scene::DEFAULT_SIGMOID_STEEPNESS as f64);
+    let c = b.push(
+        "depth_cue.steepness".into(),
+        "steepness k (sigmoid)",
+        Kind::Number,
+        json!(steep),
+        Target::Steepness,
+    );
+    c.min = Some(0.5);
+    c.max = Some(Top::Soft(40.0).end(steep));
+    c.step = Some(0.5);
+    c.plot = Some("depth-cue");
+}
+
+/// Each light's position or direction, I_p and attenuation.
+fn lights_controls(b: &mut Builder, t: &Table) {
+    let lights = get(t, &["lights"])
+        .and_then(Toml::as_array)
+        .cloned()
+        .unwrap_or_default();
+    for (i, light) in lights.iter().enumerate() {
+        let Some(l) = light.as_table() else { continue };
+        b.group = format!("Light {i}");
+        let base = [k("lights"), Seg::Index(i)];
+        let path = |key: &str| [base[0].clone(), base[1].clone(), k(key)];
+        let directional = str_or(l.get("kind"), "point") == "directional";
+        if directional {
+            let d = triple(l.get("direction")).unwrap_or([0.0, -1.0, 0.0]);
+            b.vec3(
+                &path("direction"),
+                "direction",
+                d,
+                -1.0,
+                Top::Soft(1.0),
+                0.01,
+            );
+        } else {
+            let p = triple(l.get("position")).unwrap_or([0.0; 3]);
+            b.vec3(
+                &path("position"),
+                "position",
+                p,
+                -10.0,
+                Top::Soft(10.0),
+                0.05,
+            );
+        }
+        b.coef(
+            l.get("intensity"),
+            &path("intensity"),
+            "I_p",
+            1.0,
+            Top::Soft(2.0),
+        );
+        if directional {
+            continue;
+        }
+        let att = l.get("attenuation");
+        let (form, coefs) = match att {
+            Some(Toml::String(s)) => (s.as_str(), Table::new()),
+            Some(Toml::Table(c)) => ("safe", c.clone()),
+            _ => ("none", Table::new()),
+        };
+        let c = b.push(
+            id(&path("attenuation")),
+            "f_att(d)",
+            Kind::Choice,
+            json!(form),
+            Target::AttenuationForm(i),
+        );
+        c.options = ["none", "inverse", "inverse-square", "safe"]
+            .map(String::from)
+            .to_vec();
+        c.plot = Some("attenuation");
+        for (name, default, max, step) in [
+            ("c1", 1.0, 4.0, 0.01),
+            ("c2", 0.0, 1.0, 0.001),
+            ("c3", 0.0, 1.0, 0.001),
+        ] {
+            let value = num(coefs.get(name)).unwrap_or(default);
+            let c = b.push(
+                format!("lights.{i}.attenuation.{name}"),
+                name,
+                Kind::Number,
+                json!(value),
+                Target::AttenuationCoef(i, name),
+            );
+            c.min = Some(0.0);
+            c.max = Some(Top::Soft(max).end(value));
+            c.step = Some(step);
+            c.plot = Some("attenuation");
+        }
+    }
+}
+
+/// Each material's colour and coefficients.
+fn materials_controls(b: &mut Builder, t: &Table) {
+    let materials = get(t, &["materials"])
+        .and_then(Toml::as_table)
+        .cloned()
+        .unwrap_or_default();
+    for (name, m) in &materials {
+        let Some(m) = m.as_table() else { continue };
+        b.group = format!("Material {name}");
+        let path = |key: &str| [k("materials"), k(name), k(key)];
+        b.color(
+            &path("color"),
+            "colour O_d",
+            triple(m.get("color")).unwrap_or([1.0; 3]),
+        );
+        b.coef(m.get("ka"), &path("ka"), "k_a", 0.2, COEFFICIENT);
+        b.coef(m.get("kd"), &path("kd"), "k_d", 0.8, COEFFICIENT);
+        b.coef(m.get("ks"), &path("ks"), "k_s", 0.0, COEFFICIENT);
+        let sc = triple(m.get("specular_color")).unwrap_or([1.0; 3]);
+        b.color(&path("specular_color"), "specular colour", sc);
+        b.number(
+            &path("shininess"),
+            "n (shininess)",
+            num(m.get("shininess")).unwrap_or(32.0),
+            0.0,
+            Top::Soft(200.0),
+            1.0,
+        );
+        b.coef(
+            m.get("mirror"),
+            &path("mirror"),
+            "k_r (mirror, trace)",
+            0.0,
+            COEFFICIENT,
+        );
+    }
+}
+
 impl Controls {
-    /// The controls of a scene file's TOML (already known to parse as a scene).
+    /// The controls of a scene file's TOML (already known to parse as a scene),
+    /// group by group.
     pub fn from_toml(base: Table) -> Controls {
         let mut b = Builder {
             list: Vec::new(),
             group: "Render".into(),
         };
-        let t = &base;
-        let render = |key: &str| get(t, &["render", key]);
-        b.choice(
-            &[k("render"), k("backend")],
-            "backend",
-            str_or(render("backend"), "raster"),
-            &["raster", "trace"],
-        );
-        b.choice(
-            &[k("render"), k("shading")],
-            "shading method",
-            str_or(render("shading"), "phong"),
-            &["flat", "gouraud", "phong"],
-        );
-        b.choice(
-            &[k("render"), k("specular")],
-            "specular formula",
-            str_or(render("specular"), "phong"),
-            &["phong", "blinn"],
-        );
-        let samples = num(get(t, &["image", "samples"])).unwrap_or(1.0) as i64;
-        b.integer(
-            &[k("image"), k("samples")],
-            "samples per pixel",
-            samples.clamp(1, MAX_SERVE_SAMPLES as i64),
-            1,
-            MAX_SERVE_SAMPLES as i64,
-        );
-        let flag =
-            |key: &str, default: bool| render(key).and_then(Toml::as_bool).unwrap_or(default);
-        b.boolean(
-            &[k("render"), k("cull_backfaces")],
-            "cull back faces",
-            flag("cull_backfaces", true),
-        );
-        b.boolean(
-            &[k("render"), k("shadows")],
-            "shadows (trace)",
-            flag("shadows", false),
-        );
-        let depth = num(render("max_depth")).unwrap_or(4.0) as i64;
-        b.integer(
-            &[k("render"), k("max_depth")],
-            "mirror depth (trace)",
-            depth.clamp(0, MAX_SERVE_DEPTH as i64),
-            0,
-            MAX_SERVE_DEPTH as i64,
-        );
-        let bg = triple(get(t, &["image", "background"])).unwrap_or([0.0; 3]);
-        b.color(&[k("image"), k("background")], "background", bg);
-
-        b.group = "Terms".into();
-        for (key, label) in [
-            ("ambient", "ambient I_a·k_a"),
-            ("diffuse", "diffuse k_d·(N·L)"),
-            ("specular", "specular k_s·(R·V)^n"),
-            ("attenuation", "attenuation f_att(d)"),
-            ("depth_cue", "depth cue s_o"),
-            ("mirror", "mirror k_r (trace)"),
-            ("emission", "emission k_e"),
+        for group in [
+            render_controls,
+            terms_controls,
+            ambient_controls,
+            depth_cue_controls,
+            lights_controls,
+            materials_controls,
         ] {
-            let on = get(t, &["render", "terms", key])
-                .and_then(Toml::as_bool)
-                .unwrap_or(true);
-            b.boolean(&[k("render"), k("terms"), k(key)], label, on);
-        }
-
-        b.group = "Ambient".into();
-        if get(t, &["ambient", "field"]).is_none() {
-            b.coef(
-                get(t, &["ambient", "intensity"]),
-                &[k("ambient"), k("intensity")],
-                "I_a",
-                0.2,
-                Top::Soft(1.0),
-            );
-        }
-
-        b.group = "Depth cue".into();
-        let cue = get(t, &["depth_cue"]).and_then(Toml::as_table);
-        let far = num(get(t, &["camera", "far"])).unwrap_or(100.0);
-        let cue_num =
-            |key: &str, default: f64| cue.and_then(|c| num(c.get(key))).unwrap_or(default);
-        b.push(
-            "depth_cue.enabled".into(),
-            "depth cueing",
-            Kind::Bool,
-            json!(cue.is_some()),
-            Target::DepthCueOn,
-        )
-        .plot = Some("depth-cue");
-        let front = cue_num("front", far * 0.1);
-        let back = cue_num("back", far * 0.5);
-        for (key, label, value, max, step) in [
-            ("front", "z_f (front)", front, Top::Soft(far), 0.1),
-            ("back", "z_b (back)", back, Top::Soft(far), 0.1),
-            (
-                "front_scale",
-                "s_f",
-                cue_num("front_scale", 1.0),
-                COEFFICIENT,
-                0.01,
-            ),
-            (
-                "back_scale",
-                "s_b",
-                cue_num("back_scale", 0.0),
-                COEFFICIENT,
-                0.01,
-            ),
-        ] {
-            b.number(&[k("depth_cue"), k(key)], label, value, 0.0, max, step)
-                .plot = Some("depth-cue");
-        }
-        let dc_color = cue.and_then(|c| triple(c.get("color"))).unwrap_or([0.0; 3]);
-        b.color(&[k("depth_cue"), k("color")], "I_dc (colour)", dc_color);
-        let curve = cue.map_or("linear", |c| str_or(c.get("curve"), "linear"));
-        b.choice(
-            &[k("depth_cue"), k("curve")],
-            "curve",
-            curve,
-            &["linear", "sigmoid", "smoothstep"],
-        )
-        .plot = Some("depth-cue");
-        let steep = cue_num("steepness", illume::scene::DEFAULT_SIGMOID_STEEPNESS as f64);
-        let c = b.push(
-            "depth_cue.steepness".into(),
-            "steepness k (sigmoid)",
-            Kind::Number,
-            json!(steep),
-            Target::Steepness,
-        );
-        c.min = Some(0.5);
-        c.max = Some(Top::Soft(40.0).end(steep));
-        c.step = Some(0.5);
-        c.plot = Some("depth-cue");
-
-        let lights = get(t, &["lights"])
-            .and_then(Toml::as_array)
-            .cloned()
-            .unwrap_or_default();
-        for (i, light) in lights.iter().enumerate() {
-            let Some(l) = light.as_table() else { continue };
-            b.group = format!("Light {i}");
-            let base = [k("lights"), Seg::Index(i)];
-            let path = |key: &str| [base[0].clone(), base[1].clone(), k(key)];
-            let directional = str_or(l.get("kind"), "point") == "directional";
-            if directional {
-                let d = triple(l.get("direction")).unwrap_or([0.0, -1.0, 0.0]);
-                b.vec3(
-                    &path("direction"),
-                    "direction",
-                    d,
-                    -1.0,
-                    Top::Soft(1.0),
-                    0.01,
-                );
-            } else {
-                let p = triple(l.get("position")).unwrap_or([0.0; 3]);
-                b.vec3(
-                    &path("position"),
-                    "position",
-                    p,
-                    -10.0,
-                    Top::Soft(10.0),
-                    0.05,
-                );
-            }
-            b.coef(
-                l.get("intensity"),
-                &path("intensity"),
-                "I_p",
-                1.0,
-                Top::Soft(2.0),
-            );
-            if directional {
-                continue;
-            }
-            let att = l.get("attenuation");
-            let (form, coefs) = match att {
-                Some(Toml::String(s)) => (s.as_str(), Table::new()),
-                Some(Toml::Table(c)) => ("safe", c.clone()),
-                _ => ("none", Table::new()),
-            };
-            let c = b.push(
-                id(&path("attenuation")),
-                "f_att(d)",
-                Kind::Choice,
-                json!(form),
-                Target::AttenuationForm(i),
-            );
-            c.options = ["none", "inverse", "inverse-square", "safe"]
-                .map(String::from)
-                .to_vec();
-            c.plot = Some("attenuation");
-            for (name, default, max, step) in [
-                ("c1", 1.0, 4.0, 0.01),
-                ("c2", 0.0, 1.0, 0.001),
-                ("c3", 0.0, 1.0, 0.001),
-            ] {
-                let value = num(coefs.get(name)).unwrap_or(default);
-                let c = b.push(
-                    format!("lights.{i}.attenuation.{name}"),
-                    name,
-                    Kind::Number,
-                    json!(value),
-                    Target::AttenuationCoef(i, name),
-                );
-                c.min = Some(0.0);
-                c.max = Some(Top::Soft(max).end(value));
-                c.step = Some(step);
-                c.plot = Some("attenuation");
-            }
-        }
-
-        let materials = get(t, &["materials"])
-            .and_then(Toml::as_table)
-            .cloned()
-            .unwrap_or_default();
-        for (name, m) in &materials {
-            let Some(m) = m.as_table() else { continue };
-            b.group = format!("Material {name}");
-            let path = |key: &str| [k("materials"), k(name), k(key)];
-            b.color(
-                &path("color"),
-                "colour O_d",
-                triple(m.get("color")).unwrap_or([1.0; 3]),
-            );
-            b.coef(m.get("ka"), &path("ka"), "k_a", 0.2, COEFFICIENT);
-            b.coef(m.get("kd"), &path("kd"), "k_d", 0.8, COEFFICIENT);
-            b.coef(m.get("ks"), &path("ks"), "k_s", 0.0, COEFFICIENT);
-            let sc = triple(m.get("specular_color")).unwrap_or([1.0; 3]);
-            b.color(&path("specular_color"), "specular colour", sc);
-            b.number(
-                &path("shininess"),
-                "n (shininess)",
-                num(m.get("shininess")).unwrap_or(32.0),
-                0.0,
-                Top::Soft(200.0),
-                1.0,
-            );
-            b.coef(
-                m.get("mirror"),
-                &path("mirror"),
-                "k_r (mirror, trace)",
-                0.0,
-                COEFFICIENT,
-            );
+            group(&mut b, &base);
         }
         Controls { base, list: b.list }
     }
