@@ -173,22 +173,12 @@ pub fn probe(scene: &Scene, x: u32, y: u32) -> (Rgb, Vec<SampleRecord>) {
     (film.get(x, y), records)
 }
 
-fn run(
-    scene: &Scene,
-    progress: &dyn Progress,
-    probe: Option<(u32, u32)>,
-) -> (Film, Vec<Film>, RasterStats, Vec<SampleRecord>) {
-    let image = &scene.image;
-    let view = scene.camera.view(image.width, image.height);
-    let lighting = Lighting::from_scene(scene);
-    let settings = &scene.render;
-    let mut stats = RasterStats::default();
-    let clock = std::time::Instant::now();
-
-    // Geometry: meshes as they are, spheres and planes tessellated for this view.
+/// The objects as the rasterizer draws them: meshes as they are, spheres
+/// and planes tessellated for this view (counted in `stats.tessellated`).
+fn parts<'a>(scene: &'a Scene, view: &View, stats: &mut RasterStats) -> Vec<Part<'a>> {
     let mut parts: Vec<Part> = Vec::with_capacity(scene.objects.len());
     // One tessellation budget for all spheres of the view.
-    let mut slices = sphere_slices(scene, &view).into_iter();
+    let mut slices = sphere_slices(scene, view).into_iter();
     for object in &scene.objects {
         let material = &scene.materials[object.material as usize];
         let shape = &object.shape;
@@ -199,7 +189,7 @@ fn run(
                 Cow::Owned(tessellate::sphere(center, radius, slices))
             }
             &Shape::Plane { point, normal } => {
-                let reach = tessellate::plane_reach(point, normal, &view);
+                let reach = tessellate::plane_reach(point, normal, view);
                 Cow::Owned(tessellate::plane(point, normal, view.eye, reach))
             }
         };
@@ -218,6 +208,23 @@ fn run(
             on_demand: None,
         });
     }
+    parts
+}
+
+fn run(
+    scene: &Scene,
+    progress: &dyn Progress,
+    probe: Option<(u32, u32)>,
+) -> (Film, Vec<Film>, RasterStats, Vec<SampleRecord>) {
+    let image = &scene.image;
+    let view = scene.camera.view(image.width, image.height);
+    let lighting = Lighting::from_scene(scene);
+    let settings = &scene.render;
+    let mut stats = RasterStats::default();
+    let clock = std::time::Instant::now();
+
+    // Geometry: meshes as they are, spheres and planes tessellated for this view.
+    let mut parts = parts(scene, &view, &mut stats);
     let ranges = TriangleRanges::new(parts.iter().map(|p| p.mesh.triangles.len()));
 
     // Vertex stage: clip positions. (The intensities of flat and Gouraud shading
