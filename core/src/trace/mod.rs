@@ -87,6 +87,16 @@ impl std::fmt::Display for TraceStats {
     }
 }
 
+/// The packet walk's choice at a leaf of `count` triangles (in
+/// `count.div_ceil(4)` blocks) entered by `rays` of the packet: each
+/// triangle against all eight rays at once (AVX) costs about
+/// `EIGHT_RAY_TRIANGLE_COST`, each block of four against one ray (SSE)
+/// `ONE_RAY_BLOCK_COST`, in the same units; the cheaper way is taken
+/// (`count · 6 < rays · blocks · 5`). Either gives every ray the same hit.
+const EIGHT_RAY_TRIANGLE_COST: u32 = 6;
+/// See [`EIGHT_RAY_TRIANGLE_COST`].
+const ONE_RAY_BLOCK_COST: u32 = 5;
+
 /// What a ray hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Hit {
@@ -399,7 +409,8 @@ impl<'a> Tracer<'a> {
             |child, count, lanes, limit| {
                 let mut changed = false;
                 let blocks = count.div_ceil(4);
-                if count * 6 < lanes.count_ones() * blocks * 5 {
+                let eight_rays = count * EIGHT_RAY_TRIANGLE_COST;
+                if eight_rays < lanes.count_ones() * blocks * ONE_RAY_BLOCK_COST {
                     // Eight rays against one triangle at a time, in leaf order.
                     for k in 0..count {
                         let b = (child + k / 4) as usize;
