@@ -289,18 +289,9 @@ impl Loader<'_> {
             .collect())
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn primitive(
-        &mut self,
-        mesh_index: usize,
-        mesh: &Mesh,
-        k: usize,
-        p: &Primitive,
-        world: Mat4,
-        weights: &[f32],
-        skin: Option<&[Mat4]>,
-    ) -> Result<(), FileError> {
-        let place = format!("meshes[{mesh_index}].primitives[{k}]");
+    /// Whether the primitive is drawn as triangles (modes 4 to 6): points and
+    /// lines are left out with a warning; an undefined mode is refused.
+    fn triangles_mode(&mut self, place: &str, p: &Primitive) -> Result<bool, FileError> {
         match p.mode {
             0..=3 => {
                 self.warnings.warn(
@@ -313,7 +304,7 @@ impl Loader<'_> {
                     ),
                     "left it out: illume draws triangles only",
                 );
-                return Ok(());
+                return Ok(false);
             }
             4..=6 => {}
             other => {
@@ -322,6 +313,142 @@ impl Loader<'_> {
                     format!("{place} has mode {other}, which glTF 2.0 does not define"),
                 ));
             }
+        }
+        Ok(true)
+    }
+
+    /// The texture coordinates of the set the base colour texture uses, with
+    /// its KHR_texture_transform applied (a non-finite pair becomes (0, 0)).
+    fn uvs(
+        &mut self,
+        place: &str,
+        p: &Primitive,
+        count: usize,
+    ) -> Result<Option<Vec<Vec2>>, FileError> {
+        let base = p.material.and_then(|m| self.base_texture(m));
+        Ok(match &base {
+            Some(b) => match p.attributes.get(&format!("TEXCOORD_{}", b.set)) {
+                Some(&a) => {
+                    let tp = format!("{place}.attributes.TEXCOORD_{}", b.set);
+                    let t: Vec<[f32; 2]> =
+                        self.vectors(a, &tp, Semantic::TexCoord, &["VEC2"], count)?;
+                    let transform: Option<UvTransform> = b.transform;
+                    Some(
+                        t.into_iter()
+                            .map(|uv| {
+                                let uv = Vec2::from(uv);
+                                let uv = if uv.is_finite() { uv } else { Vec2::ZERO };
+                                transform.map_or(uv, |t| t.apply(uv))
+                            })
+                            .collect(),
+                    )
+                }
+                None => None,
+            },
+            None => None,
+        })
+    }
+
+    /// COLOR_0 as linear RGB (alpha dropped, negatives clamped to 0, a
+    /// non-finite colour white).
+    fn colors(
+        &mut self,
+        place: &str,
+        p: &Primitive,
+        count: usize,
+    ) -> Result<Option<Vec<Rgb>>, FileError> {
+        Ok(match p.attributes.get("COLOR_0") {
+            Some(&a) => {
+                let cp = format!("{place}.attributes.COLOR_0");
+                let c: Vec<[f32; 4]> =
+                    self.vectors(a, &cp, Semantic::Color, &["VEC3", "VEC4"], count)?;
+                Some(
+                    c.into_iter()
+                        .map(|[r, g, b, _]| {
+                            let v = Rgb::new(r, g, b);
+                            if v.is_finite() {
+                                v.max(Rgb::ZERO)
+                            } else {
+                                Rgb::ONE
+                            }
+                        })
+                        .collect(),
+                )
+            }
+            None => None,
+        })
+    }
+
+    /// The vertices placed in the world by the node's transform or the skin's
+    /// joints (normals by the inverse transpose), and whether each vertex's
+    /// transform mirrors (one entry for a whole node).
+    #[allow(clippy::too_many_arguments)]
+    fn place_vertices(
+        &mut self,
+        place: &str,
+        p: &Primitive,
+        positions: &[Vec3],
+        normals: Option<&[Vec3]>,
+        world: Mat4,
+        skin: Option<&[Mat4]>,
+        count: usize,
+    ) -> Result<(MeshBuilder, Vec<bool>), FileError> {
+        let mut b = MeshBuilder::new();
+        // Whether each vertex's transform mirrors (and so turns its triangles' winding).
+        let mirrored: Vec<bool>;
+        match skin {
+            None => {
+                let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+                mirrored = vec![world.determinant() < 0.0];
+                b.positions = positions
+                    .iter()
+                    .map(|&p| world.transform_point3(p))
+                    .collect();
+                if let Some(n) = &normals {
+                    b.normals = n
+                        .iter()
+                        .map(|&v| (normal_matrix * v).try_normalize().unwrap_or(Vec3::Y))
+                        .collect();
+                }
+            }
+            Some(joints) => {
+                let m = self.skinning(place, p, joints, count, world)?;
+                mirrored = m.iter().map(|m| m.determinant() < 0.0).collect();
+                b.positions = positions
+                    .iter()
+                    .zip(&m)
+                    .map(|(&p, m)| m.transform_point3(p))
+                    .collect();
+                if let Some(n) = &normals {
+                    b.normals = n
+                        .iter()
+                        .zip(&m)
+                        .map(|(&v, m)| {
+                            (Mat3::from_mat4(*m).inverse().transpose() * v)
+                                .try_normalize()
+                                .unwrap_or(Vec3::Y)
+                        })
+                        .collect();
+                }
+            }
+        }
+        Ok((b, mirrored))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn primitive(
+        &mut self,
+        mesh_index: usize,
+        mesh: &Mesh,
+        k: usize,
+        p: &Primitive,
+        world: Mat4,
+        weights: &[f32],
+        skin: Option<&[Mat4]>,
+    ) -> Result<(), FileError> {
+        let place = format!("meshes[{mesh_index}].primitives[{k}]");
+        if !self.triangles_mode(&place, p)? {
+            return Ok(());
         }
         let Some(&position) = p.attributes.get("POSITION") else {
             self.warnings.warn(
@@ -374,48 +501,8 @@ impl Loader<'_> {
             );
             normals = None;
         }
-        let base = p.material.and_then(|m| self.base_texture(m));
-        let uvs: Option<Vec<Vec2>> = match &base {
-            Some(b) => match p.attributes.get(&format!("TEXCOORD_{}", b.set)) {
-                Some(&a) => {
-                    let tp = format!("{place}.attributes.TEXCOORD_{}", b.set);
-                    let t: Vec<[f32; 2]> =
-                        self.vectors(a, &tp, Semantic::TexCoord, &["VEC2"], count)?;
-                    let transform: Option<UvTransform> = b.transform;
-                    Some(
-                        t.into_iter()
-                            .map(|uv| {
-                                let uv = Vec2::from(uv);
-                                let uv = if uv.is_finite() { uv } else { Vec2::ZERO };
-                                transform.map_or(uv, |t| t.apply(uv))
-                            })
-                            .collect(),
-                    )
-                }
-                None => None,
-            },
-            None => None,
-        };
-        let colors: Option<Vec<Rgb>> = match p.attributes.get("COLOR_0") {
-            Some(&a) => {
-                let cp = format!("{place}.attributes.COLOR_0");
-                let c: Vec<[f32; 4]> =
-                    self.vectors(a, &cp, Semantic::Color, &["VEC3", "VEC4"], count)?;
-                Some(
-                    c.into_iter()
-                        .map(|[r, g, b, _]| {
-                            let v = Rgb::new(r, g, b);
-                            if v.is_finite() {
-                                v.max(Rgb::ZERO)
-                            } else {
-                                Rgb::ONE
-                            }
-                        })
-                        .collect(),
-                )
-            }
-            None => None,
-        };
+        let uvs = self.uvs(&place, p, count)?;
+        let colors = self.colors(&place, p, count)?;
         let indices: Vec<u32> = match p.indices {
             None => (0..count as u32).collect(),
             Some(a) => {
@@ -448,45 +535,15 @@ impl Loader<'_> {
             .kind(ErrorKind::OutOfRange));
         }
 
-        let mut b = MeshBuilder::new();
-        // Whether each vertex's transform mirrors (and so turns its triangles' winding).
-        let mirrored: Vec<bool>;
-        match skin {
-            None => {
-                let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
-                mirrored = vec![world.determinant() < 0.0];
-                b.positions = positions
-                    .iter()
-                    .map(|&p| world.transform_point3(p))
-                    .collect();
-                if let Some(n) = &normals {
-                    b.normals = n
-                        .iter()
-                        .map(|&v| (normal_matrix * v).try_normalize().unwrap_or(Vec3::Y))
-                        .collect();
-                }
-            }
-            Some(joints) => {
-                let m = self.skinning(&place, p, joints, count, world)?;
-                mirrored = m.iter().map(|m| m.determinant() < 0.0).collect();
-                b.positions = positions
-                    .iter()
-                    .zip(&m)
-                    .map(|(&p, m)| m.transform_point3(p))
-                    .collect();
-                if let Some(n) = &normals {
-                    b.normals = n
-                        .iter()
-                        .zip(&m)
-                        .map(|(&v, m)| {
-                            (Mat3::from_mat4(*m).inverse().transpose() * v)
-                                .try_normalize()
-                                .unwrap_or(Vec3::Y)
-                        })
-                        .collect();
-                }
-            }
-        }
+        let (mut b, mirrored) = self.place_vertices(
+            &place,
+            p,
+            &positions,
+            normals.as_deref(),
+            world,
+            skin,
+            count,
+        )?;
         if let Some(bad) = triangles
             .iter()
             .flatten()
