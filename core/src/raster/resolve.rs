@@ -225,6 +225,61 @@ impl Seen {
     }
 }
 
+/// A sample's triangle and where on it, as [`Resolver::shade_sample`]
+/// found them: the part, the triangle (local index and corners), the
+/// perspective-correct weights and the point they give, the face seen, and
+/// the primary ray through the sample.
+pub(super) struct SampleAt<'p, 'a> {
+    pub(super) part: &'p Part<'a>,
+    pub(super) local: u32,
+    pub(super) tri: [u32; 3],
+    pub(super) weights: Vec3,
+    pub(super) position: Vec3,
+    pub(super) back: bool,
+    pub(super) ray: crate::math::Ray,
+    pub(super) x: f32,
+    pub(super) y: f32,
+}
+
+impl SampleAt<'_, '_> {
+    /// The barycentric mix of three corner values.
+    #[inline(always)]
+    fn lerp<T: std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>>(
+        &self,
+        a: T,
+        b: T,
+        c: T,
+    ) -> T {
+        a * self.weights.x + b * self.weights.y + c * self.weights.z
+    }
+
+    fn hit(&self) -> ShapeHit {
+        ShapeHit::Triangle {
+            index: self.local,
+            weights: self.weights,
+        }
+    }
+
+    fn sign(&self) -> f32 {
+        if self.back { -1.0 } else { 1.0 }
+    }
+}
+
+/// What shading found at a sample, before depth cueing: the intensity, the
+/// point (moved onto a sphere's or plane's exact surface for Phong), the
+/// normal, the terms, and what explain records.
+pub(super) struct Shaded {
+    intensity: Rgb,
+    position: Vec3,
+    normal: Vec3,
+    terms: Option<TermContributions>,
+    detail: Option<(Vec<LightTerm>, TermContributions)>,
+    interpolation: Option<Interpolation>,
+    uv: Option<glam::Vec2>,
+    tint: Tint,
+    albedo: Rgb,
+}
+
 impl Resolver<'_> {
     /// Writes the tile's pixels into `rows` (the tile's rows of the image,
     /// clipped to it), each the mean of its samples, and into `terms[i]` the
@@ -589,224 +644,294 @@ impl Resolver<'_> {
         term: Option<&mut TermSample>,
     ) -> Rgb {
         let back = id & BACK_FACE != 0;
-        let gid = id & !BACK_FACE;
-        let (slot, local) = self.ranges.locate(gid);
+        let (slot, local) = self.ranges.locate(id & !BACK_FACE);
         let part = &self.parts[slot];
-        let mesh = &part.mesh;
-        let material = part.material;
-        let tri = mesh.triangles[local as usize];
-        let [p0, p1, p2] = mesh.triangle_positions(local as usize);
+        let [p0, p1, p2] = part.mesh.triangle_positions(local as usize);
         let (ray, _) = self.view.primary_ray(x, y);
         let weights = match ray.triangle_plane_hit(p0, p1 - p0, p2 - p0) {
             Some((_, u, v)) => normalized_weights(u, v),
             None => Vec3::splat(1.0 / 3.0),
         };
-        let lerp = |a: Vec3, b: Vec3, c: Vec3| a * weights.x + b * weights.y + c * weights.z;
-        let mut position = lerp(p0, p1, p2);
-        let table = if back { &part.back } else { &part.front };
-        let side_terms = if back {
-            &part.back_terms
-        } else {
-            &part.front_terms
-        };
-        let sign = if back { -1.0 } else { 1.0 };
-        let hit = ShapeHit::Triangle {
-            index: local,
+        let at = SampleAt {
+            part,
+            local,
+            tri: part.mesh.triangles[local as usize],
             weights,
+            position: p0 * weights.x + p1 * weights.y + p2 * weights.z,
+            back,
+            ray,
+            x,
+            y,
         };
+        let (recording, terms_wanted) = (record.is_some(), term.is_some());
+        let shaded = match self.shading {
+            Shading::Flat | Shading::Gouraud => {
+                self.shade_interpolated(&at, recording, terms_wanted)
+            }
+            Shading::Phong => self.shade_exact(&at, recording, terms_wanted),
+        };
+        let depth = self.view.depth(shaded.position);
+        let value = self.lighting.depth_cue(shaded.intensity, depth);
+        if let Some(t) = term {
+            *t = TermSample {
+                object: Some(slot),
+                terms: shaded.terms.unwrap_or_default(),
+                mirror: Rgb::ZERO,
+                normal: shaded.normal,
+                depth,
+                cue: self.lighting.cue_record(depth).map_or(1.0, |c| c.s),
+                albedo: shaded.albedo,
+            };
+        }
+        if let Some(r) = record {
+            self.record_sample(r, &at, slot, depth, shaded);
+        }
+        value
+    }
+
+    /// Flat and Gouraud at a sample: the intensities lit before the scan
+    /// (interpolated for Gouraud), tinted where the material has textures;
+    /// with `record`, the anchor or vertices lit again for explain.
+    fn shade_interpolated(&self, at: &SampleAt, record: bool, term: bool) -> Shaded {
+        let (part, local, tri, weights, x, y) = (at.part, at.local, at.tri, at.weights, at.x, at.y);
+        let (mesh, material, position, hit) = (&part.mesh, part.material, at.position, at.hit());
+        let (table, side_terms) = match at.back {
+            true => (&part.back, &part.back_terms),
+            false => (&part.front, &part.front_terms),
+        };
+        let sign = at.sign();
         let textured = material.maps.any();
-        let per_pixel = term.is_some() || record.is_some();
+        let per_pixel = term || record;
         let mut normal = Vec3::ZERO;
-        let mut detail: Option<(Vec<LightTerm>, TermContributions)> = None;
-        let mut terms = None;
+        let terms;
         let mut interpolation = None;
         let mut uv = None;
         let mut tint = Tint::NONE;
         let mut albedo = material.kd;
-        let intensity = match self.shading {
-            Shading::Flat | Shading::Gouraud => {
-                let flat = self.shading == Shading::Flat;
-                if record.is_some() {
-                    if flat {
-                        let (p, n) = mesh.flat_anchors()[local as usize];
-                        let t = vertex_tint(mesh, local as usize, false);
-                        let anchor = self.vertex_shade(local, p, sign * n, material, t);
-                        debug_assert!(textured || anchor.intensity == table[local as usize]);
-                        normal = anchor.normal;
-                        interpolation = Some(Interpolation::Flat { anchor });
-                    } else {
-                        let v = tri.map(|i| {
-                            let (p, n) = (mesh.positions[i as usize], mesh.normals[i as usize]);
-                            let t = vertex_tint(mesh, i as usize, true);
-                            self.vertex_shade(i, p, sign * n, material, t)
-                        });
-                        normal = lerp(v[0].normal, v[1].normal, v[2].normal).normalize_or_zero();
-                        interpolation = Some(Interpolation::Gouraud {
-                            weights,
-                            vertices: Box::new(v),
-                        });
-                    }
-                }
-                if per_pixel || textured {
-                    // A sphere's (u, v) only where a texture or a record reads it.
-                    let uv_read = textured || record.is_some();
-                    let g = part
-                        .shape
-                        .surface_at_with(position, hit, Shading::Phong, uv_read);
-                    uv = g.uv;
-                    if textured {
-                        let footprint = self.footprint(part.shape, position, hit, g.uv, x, y);
-                        tint = material.maps.tint(g.uv, footprint);
-                    }
-                    albedo = material.kd * tint.diffuse * g.color.unwrap_or(Rgb::ONE);
-                }
-                let interpolated = (term.is_some() || textured).then(|| {
-                    if flat {
-                        side_terms[local as usize]
-                    } else {
-                        let [a, b, c] = tri.map(|i| side_terms[i as usize]);
-                        TermContributions {
-                            ambient: lerp(a.ambient, b.ambient, c.ambient),
-                            diffuse: lerp(a.diffuse, b.diffuse, c.diffuse),
-                            specular: lerp(a.specular, b.specular, c.specular),
-                            emission: lerp(a.emission, b.emission, c.emission),
-                        }
-                    }
-                });
-                if term.is_some() {
-                    normal = if flat {
-                        sign * mesh.face_normal(local as usize)
-                    } else {
-                        let n = &mesh.normals;
-                        (sign * lerp(n[tri[0] as usize], n[tri[1] as usize], n[tri[2] as usize]))
-                            .normalize_or_zero()
-                    };
-                }
-                match interpolated {
-                    Some(t) if textured => {
-                        let t = t.tinted(tint, material.unlit);
-                        terms = Some(t);
-                        t.total()
-                    }
-                    other => {
-                        terms = other;
-                        if flat {
-                            table[local as usize]
-                        } else {
-                            lerp(
-                                table[tri[0] as usize],
-                                table[tri[1] as usize],
-                                table[tri[2] as usize],
-                            )
-                        }
-                    }
+        let intensity = {
+            let flat = self.shading == Shading::Flat;
+            if record {
+                if flat {
+                    let (p, n) = mesh.flat_anchors()[local as usize];
+                    let t = vertex_tint(mesh, local as usize, false);
+                    let anchor = self.vertex_shade(local, p, sign * n, material, t);
+                    debug_assert!(textured || anchor.intensity == table[local as usize]);
+                    normal = anchor.normal;
+                    interpolation = Some(Interpolation::Flat { anchor });
+                } else {
+                    let v = tri.map(|i| {
+                        let (p, n) = (mesh.positions[i as usize], mesh.normals[i as usize]);
+                        let t = vertex_tint(mesh, i as usize, true);
+                        self.vertex_shade(i, p, sign * n, material, t)
+                    });
+                    normal = at
+                        .lerp(v[0].normal, v[1].normal, v[2].normal)
+                        .normalize_or_zero();
+                    interpolation = Some(Interpolation::Gouraud {
+                        weights,
+                        vertices: Box::new(v),
+                    });
                 }
             }
-            Shading::Phong => {
-                // Spheres and planes are shaded on their exact surface.
-                let exact = match *part.shape {
-                    // A back face of the tessellation (seen through a cut by the
-                    // near plane, culling off) stands for where the ray leaves.
-                    Shape::Sphere { center, radius } => ray
-                        .sphere_roots(center, radius)
-                        .map(|(near, far)| if back { far } else { near }),
-                    Shape::Plane { point, normal } => {
-                        ray.intersect_plane(point, normal, 0.0, f32::INFINITY)
-                    }
-                    Shape::Mesh(_) => None,
-                };
-                if let Some(t) = exact {
-                    position = ray.at(t);
-                }
-                let uv_read = textured || record.is_some();
+            if per_pixel || textured {
+                // A sphere's (u, v) only where a texture or a record reads it.
+                let uv_read = textured || record;
                 let g = part
                     .shape
                     .surface_at_with(position, hit, Shading::Phong, uv_read);
-                normal = if back { -g.normal } else { g.normal };
                 uv = g.uv;
-                let footprint = if textured {
-                    self.footprint(part.shape, position, hit, g.uv, x, y)
+                if textured {
+                    let footprint = self.footprint(at.part.shape, position, hit, g.uv, x, y);
+                    tint = material.maps.tint(g.uv, footprint);
+                }
+                albedo = material.kd * tint.diffuse * g.color.unwrap_or(Rgb::ONE);
+            }
+            let interpolated = (term || textured).then(|| {
+                if flat {
+                    side_terms[local as usize]
                 } else {
-                    glam::Vec2::ZERO
+                    let [a, b, c] = tri.map(|i| side_terms[i as usize]);
+                    TermContributions {
+                        ambient: at.lerp(a.ambient, b.ambient, c.ambient),
+                        diffuse: at.lerp(a.diffuse, b.diffuse, c.diffuse),
+                        specular: at.lerp(a.specular, b.specular, c.specular),
+                        emission: at.lerp(a.emission, b.emission, c.emission),
+                    }
+                }
+            });
+            if term {
+                normal = if flat {
+                    sign * mesh.face_normal(local as usize)
+                } else {
+                    let n = &mesh.normals;
+                    (sign * at.lerp(n[tri[0] as usize], n[tri[1] as usize], n[tri[2] as usize]))
+                        .normalize_or_zero()
                 };
-                tint = material.tint_at(&g, footprint);
-                albedo = material.kd * tint.diffuse;
-                let sample = SurfaceSample {
-                    position,
-                    normal,
-                    to_viewer: -ray.direction,
-                    material,
-                    tint,
-                };
-                if record.is_some() {
-                    let mut lights = Vec::new();
-                    let terms =
-                        shade_terms_observed(&sample, self.lighting, &AlwaysVisible, &mut lights);
-                    detail = Some((lights, terms));
-                    terms.total()
-                } else if term.is_some() {
-                    let t = shade_terms(&sample, self.lighting, &AlwaysVisible);
+            }
+            match interpolated {
+                Some(t) if textured => {
+                    let t = t.tinted(tint, material.unlit);
                     terms = Some(t);
                     t.total()
-                } else {
-                    shade(&sample, self.lighting, &AlwaysVisible)
+                }
+                other => {
+                    terms = other;
+                    if flat {
+                        table[local as usize]
+                    } else {
+                        at.lerp(
+                            table[tri[0] as usize],
+                            table[tri[1] as usize],
+                            table[tri[2] as usize],
+                        )
+                    }
                 }
             }
         };
-        let depth = self.view.depth(position);
-        let value = self.lighting.depth_cue(intensity, depth);
-        if let Some(t) = term {
-            *t = TermSample {
-                object: Some(slot),
-                terms: terms.unwrap_or_default(),
-                mirror: Rgb::ZERO,
-                normal,
-                depth,
-                cue: self.lighting.cue_record(depth).map_or(1.0, |c| c.s),
-                albedo,
-            };
+        Shaded {
+            intensity,
+            position,
+            normal,
+            terms,
+            detail: None,
+            interpolation,
+            uv,
+            tint,
+            albedo,
         }
-        if let Some(r) = record {
-            r.hit = Some(HitRecord {
-                object: slot,
-                triangle: Some(local),
+    }
+
+    /// Phong at a sample: the model evaluated there with the interpolated
+    /// normal, on the exact surface of a sphere or plane.
+    fn shade_exact(&self, at: &SampleAt, record: bool, term: bool) -> Shaded {
+        let (part, ray, back, x, y) = (at.part, &at.ray, at.back, at.x, at.y);
+        let (material, hit) = (part.material, at.hit());
+        let textured = material.maps.any();
+        let mut position = at.position;
+        let mut terms = None;
+        let mut detail = None;
+        let (normal, uv, tint, albedo);
+        let intensity = {
+            // Spheres and planes are shaded on their exact surface.
+            let exact = match *at.part.shape {
+                // A back face of the tessellation (seen through a cut by the
+                // near plane, culling off) stands for where the ray leaves.
+                Shape::Sphere { center, radius } => ray
+                    .sphere_roots(center, radius)
+                    .map(|(near, far)| if back { far } else { near }),
+                Shape::Plane { point, normal } => {
+                    ray.intersect_plane(point, normal, 0.0, f32::INFINITY)
+                }
+                Shape::Mesh(_) => None,
+            };
+            if let Some(t) = exact {
+                position = ray.at(t);
+            }
+            let uv_read = textured || record;
+            let g = part
+                .shape
+                .surface_at_with(position, hit, Shading::Phong, uv_read);
+            normal = if back { -g.normal } else { g.normal };
+            uv = g.uv;
+            let footprint = if textured {
+                self.footprint(at.part.shape, position, hit, g.uv, x, y)
+            } else {
+                glam::Vec2::ZERO
+            };
+            tint = material.tint_at(&g, footprint);
+            albedo = material.kd * tint.diffuse;
+            let sample = SurfaceSample {
                 position,
                 normal,
                 to_viewer: -ray.direction,
-                depth,
-                back_face: back,
-                uv,
+                material,
                 tint,
-            });
-            r.ambient_light = ambient_at(self.lighting.ambient, position);
-            let unlit = material.unlit;
-            match (detail, &interpolation) {
-                (Some((lights, terms)), _) => {
-                    r.lights = lights;
-                    r.terms = terms;
-                }
-                (None, Some(Interpolation::Flat { anchor })) => {
-                    r.terms = anchor.terms.tinted(tint, unlit)
-                }
-                (None, Some(Interpolation::Gouraud { vertices: v, .. })) => {
-                    let mix = |f: fn(&TermContributions) -> Rgb| {
-                        lerp(f(&v[0].terms), f(&v[1].terms), f(&v[2].terms))
-                    };
-                    r.terms = TermContributions {
-                        ambient: mix(|t| t.ambient),
-                        diffuse: mix(|t| t.diffuse),
-                        specular: mix(|t| t.specular),
-                        emission: mix(|t| t.emission),
-                    }
-                    .tinted(tint, unlit);
-                }
-                (None, None) => {}
+            };
+            if record {
+                let mut lights = Vec::new();
+                let terms =
+                    shade_terms_observed(&sample, self.lighting, &AlwaysVisible, &mut lights);
+                detail = Some((lights, terms));
+                terms.total()
+            } else if term {
+                let t = shade_terms(&sample, self.lighting, &AlwaysVisible);
+                terms = Some(t);
+                t.total()
+            } else {
+                shade(&sample, self.lighting, &AlwaysVisible)
             }
-            r.interpolation = interpolation;
-            r.intensity = intensity;
-            r.depth_cue = self.lighting.cue_record(depth);
+        };
+        Shaded {
+            intensity,
+            position,
+            normal,
+            terms,
+            detail,
+            interpolation: None,
+            uv,
+            tint,
+            albedo,
         }
-        value
+    }
+
+    /// Fills explain's record of a sample from what shading found.
+    fn record_sample(
+        &self,
+        r: &mut SampleRecord,
+        at: &SampleAt,
+        slot: usize,
+        depth: f32,
+        shaded: Shaded,
+    ) {
+        let Shaded {
+            intensity,
+            position,
+            normal,
+            detail,
+            interpolation,
+            uv,
+            tint,
+            ..
+        } = shaded;
+        let (material, local, back, ray) = (at.part.material, at.local, at.back, &at.ray);
+        r.hit = Some(HitRecord {
+            object: slot,
+            triangle: Some(local),
+            position,
+            normal,
+            to_viewer: -ray.direction,
+            depth,
+            back_face: back,
+            uv,
+            tint,
+        });
+        r.ambient_light = ambient_at(self.lighting.ambient, position);
+        let unlit = material.unlit;
+        match (detail, &interpolation) {
+            (Some((lights, terms)), _) => {
+                r.lights = lights;
+                r.terms = terms;
+            }
+            (None, Some(Interpolation::Flat { anchor })) => {
+                r.terms = anchor.terms.tinted(tint, unlit)
+            }
+            (None, Some(Interpolation::Gouraud { vertices: v, .. })) => {
+                let mix = |f: fn(&TermContributions) -> Rgb| {
+                    at.lerp(f(&v[0].terms), f(&v[1].terms), f(&v[2].terms))
+                };
+                r.terms = TermContributions {
+                    ambient: mix(|t| t.ambient),
+                    diffuse: mix(|t| t.diffuse),
+                    specular: mix(|t| t.specular),
+                    emission: mix(|t| t.emission),
+                }
+                .tinted(tint, unlit);
+            }
+            (None, None) => {}
+        }
+        r.interpolation = interpolation;
+        r.intensity = intensity;
+        r.depth_cue = self.lighting.cue_record(depth);
     }
 
     /// The extent in uv units of pixel `(x, y)`'s image on the surface at a
