@@ -570,17 +570,16 @@ fn render(args: RenderArgs) -> Result<()> {
 
     let t_load = Instant::now();
     let mut scene = load(args.scene.as_deref(), &args.settings)?;
-    for choice in &args.aov {
-        let add: &[Aov] = match choice {
-            AovChoice::One(a) => std::slice::from_ref(a),
-            AovChoice::All => &Aov::ALL,
-        };
-        for a in add {
-            if !scene.render.aovs.contains(a) {
-                scene.render.aovs.push(*a);
-            }
-        }
+    // --aov adds term images as a manifest's "aovs" does.
+    let aovs = args.aov.iter().flat_map(|choice| match choice {
+        AovChoice::One(a) => std::slice::from_ref(a),
+        AovChoice::All => &Aov::ALL[..],
+    });
+    Overrides {
+        aovs: Some(aovs.copied().collect()),
+        ..Overrides::default()
     }
+    .apply(&mut scene);
     let load = t_load.elapsed();
     if !scene.render.aovs.is_empty() && to_stdout {
         return Err(bad_input(
@@ -1111,11 +1110,7 @@ fn plot(args: PlotArgs) -> Result<()> {
             Err(e) => return Err(e.into()),
         },
         None => (
-            io::parse_scene(
-                io::DEFAULT_SCENE,
-                Path::new("<embedded default scene>"),
-                None,
-            )?,
+            io::default_scene()?,
             "the embedded default scene".to_string(),
         ),
     };
