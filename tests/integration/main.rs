@@ -17,6 +17,7 @@ mod models;
 mod plot;
 mod polygons;
 mod properties;
+mod python;
 mod scenes;
 mod serve;
 mod textures;

@@ -538,7 +538,7 @@ fn encode_png(film: &Film, encoding: Encoding) -> std::io::Result<Vec<u8>> {
 /// A linear value as HDR files store it: clamped to ±`f32::MAX`, so that a
 /// huge but finite intensity (whose sum overflowed to infinity) is written as
 /// the largest finite float, never as inf, which many readers reject.
-pub(super) fn finite_for_file(v: f32) -> f32 {
+pub fn finite_for_file(v: f32) -> f32 {
     v.clamp(-f32::MAX, f32::MAX)
 }
 

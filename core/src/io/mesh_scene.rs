@@ -94,7 +94,22 @@ pub fn load_mesh_scene(
     turntable: Turntable,
     overrides: &Overrides,
 ) -> Result<Scene, FileError> {
-    let file = load_mesh_file(path)?;
+    Ok(mesh_file_scene(
+        load_mesh_file(path)?,
+        path,
+        turntable,
+        overrides,
+    ))
+}
+
+/// [`load_mesh_scene`] of a mesh file already read (a program that renders
+/// one file many times reads it once): framed for the final image size.
+pub fn mesh_file_scene(
+    file: MeshFile,
+    path: &Path,
+    turntable: Turntable,
+    overrides: &Overrides,
+) -> Scene {
     let (lights, camera) = (file.lights, file.camera);
     let far: Vec<Warning> = file
         .parts
@@ -116,7 +131,7 @@ pub fn load_mesh_scene(
     if !lights.is_empty() {
         scene.lights = lights;
     }
-    Ok(scene)
+    scene
 }
 
 /// The scene showing a loaded mesh on its own: 640 × 480, one sample per

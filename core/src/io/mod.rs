@@ -8,6 +8,7 @@ mod exr;
 mod gltf;
 mod image_out;
 mod load;
+mod memory_mesh;
 mod mesh_cache;
 mod mesh_scene;
 mod obj;
@@ -24,21 +25,22 @@ pub use crate::warning::{Warning, Warnings, printable};
 pub use ambient_samples::{fit_ambient_file, load_ambient_samples, parse_ambient_samples};
 pub use image_out::{
     ImageFormat, OutputError, OutputFile, Outputs, STALE_PARTIAL_AGE, aov_for_8bit, aov_path,
-    encode_image, png_bytes, read_png, remove_partial_files, remove_stale_partials,
-    try_remove_partial_files, write_image,
+    encode_image, finite_for_file, png_bytes, read_png, remove_partial_files,
+    remove_stale_partials, try_remove_partial_files, write_image,
 };
 pub use load::{DEFAULT_SCENE_NAME, Source, default_scene, load};
+pub use memory_mesh::{MEMORY_MESH_PREFIX, MeshArrays};
 pub use mesh_cache::MeshCache;
 pub use mesh_scene::{
     FILL_LIGHT_INTENSITY, KEY_LIGHT_INTENSITY, MESH_CREASE_ANGLE_DEGREES, MESH_SCENE_AMBIENT,
     MESH_SCENE_BACKGROUND, MeshFile, default_lights, extension, is_mesh_path, load_mesh_file,
-    load_mesh_scene, mesh_scene, reframe,
+    load_mesh_scene, mesh_file_scene, mesh_scene, reframe,
 };
 pub use obj::load_obj;
 pub use ply::{load_ply, load_ply_part};
 pub use scene_file::{
-    DEFAULT_SCENE, MAX_COEFFICIENT, MeshLoader, load_scene, load_scene_with_meshes, parse_scene,
-    parse_scene_with_meshes, read_scene_from,
+    DEFAULT_SCENE, MAX_COEFFICIENT, MeshLoader, load_scene, load_scene_with_meshes,
+    parse_program_scene, parse_scene, parse_scene_with_meshes, read_scene_from,
 };
 pub use texture::{MAX_TEXTURE_SIZE, decode_texture, load_texture};
 

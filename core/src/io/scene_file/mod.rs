@@ -33,6 +33,13 @@ pub(super) enum MeshSource<'a> {
     Embedded,
     /// Relative to this directory, read through a caller's loader (a cache).
     Loader(&'a Path, &'a MeshLoader<'a>),
+    /// A program's scene: meshes named `memory:N` from its loader, files
+    /// through the same loader relative to `dir`, or the embedded meshes
+    /// without one.
+    Program {
+        dir: Option<&'a Path>,
+        load: &'a MeshLoader<'a>,
+    },
 }
 
 impl MeshSource<'_> {
@@ -40,6 +47,7 @@ impl MeshSource<'_> {
     pub(super) fn dir(&self) -> Option<&Path> {
         match self {
             MeshSource::Dir(dir) | MeshSource::Loader(dir, _) => Some(dir),
+            MeshSource::Program { dir, .. } => *dir,
             MeshSource::Embedded => None,
         }
     }
@@ -95,6 +103,19 @@ pub fn parse_scene_with_meshes(
     meshes: &MeshLoader,
 ) -> Result<Scene, FileError> {
     build(text, name, MeshSource::Loader(dir, meshes))
+}
+
+/// [`parse_scene`] for a program that holds meshes in memory (the Python
+/// package): a mesh named `memory:N` ([`super::MEMORY_MESH_PREFIX`]) is asked
+/// of `meshes` by that name; other mesh paths are read through `meshes`
+/// relative to `dir`, or without `dir` are the embedded meshes.
+pub fn parse_program_scene(
+    text: &str,
+    name: &Path,
+    dir: Option<&Path>,
+    meshes: &MeshLoader,
+) -> Result<Scene, FileError> {
+    build(text, name, MeshSource::Program { dir, load: meshes })
 }
 
 /// Checks a scene given as text. With `dir`, mesh paths are relative to it;

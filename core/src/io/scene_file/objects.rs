@@ -282,6 +282,20 @@ fn load_object_mesh(
         }
     };
     match source {
+        // A mesh a program holds in memory: its loader answers for the name.
+        MeshSource::Program { load, .. }
+            if mesh_path
+                .get_ref()
+                .starts_with(crate::io::MEMORY_MESH_PREFIX) =>
+        {
+            let (parts, said) = Warnings::collect(|w| load(&rel, crease, materials, w));
+            ctx.warnings.extend(said);
+            parts.map_err(wrap)
+        }
+        MeshSource::Program { dir, load } => {
+            let files = dir.map_or(MeshSource::Embedded, |dir| MeshSource::Loader(dir, load));
+            load_object_mesh(ctx, mesh_path, &files, crease, materials)
+        }
         MeshSource::Dir(dir) | MeshSource::Loader(dir, _) => {
             let full = dir.join(&rel);
             if full.is_dir() {
