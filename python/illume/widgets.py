@@ -36,14 +36,24 @@ def _terms_controls(scene: Scene) -> List[Tuple[List[Any], str, Any]]:
     return controls
 
 
-def _scalar(value: Any, default: float) -> float:
+def _number(path: List[Any], label: str, value: Any, hi: float, step: float, cap: Optional[float] = None) -> Tuple[List[Any], str, Any]:
+    """A slider for a scalar, or for an RGB triple a multiplier of it (so
+    that its hue stays as the scene gives it). The slider's value lies on
+    its step grid, so the page never snaps it to a different one."""
     if isinstance(value, (list, tuple)):
-        return float(sum(value) / len(value)) if value else default
-    return default if value is None else float(value)
+        base = [float(c) for c in value]
+        top = max(base) if base else 0.0
+        most = 2.0 if cap is None or top <= 0 else min(2.0, cap / top)
+        scale = lambda f, base=base: [c * f for c in base]  # noqa: E731
+        return (path, label + " ×", ("float", 1.0, 0.0, most, 0.01, scale))
+    v = float(value)
+    while abs(round(v / step) * step - v) > 1e-9 * max(1.0, abs(v)) and step > 1e-6:
+        step /= 10
+    return (path, label, ("float", v, 0.0, max(hi, v), step, None))
 
 
 def _controls(scene: Scene) -> List[Tuple[List[Any], str, Any]]:
-    """(key path, label, (kind, value, min, max, step)) for every control."""
+    """(key path, label, (kind, value, ...)) for every control."""
     from ._illume import choices
 
     names = choices()
@@ -56,21 +66,25 @@ def _controls(scene: Scene) -> List[Tuple[List[Any], str, Any]]:
     c += _terms_controls(scene)
     if not scene._doc.is_mesh_file():
         if scene._doc.get(["ambient", "field"]) is None:
-            c.append((["ambient", "intensity"], "I_a ambient light", ("float", _scalar(scene.ambient.intensity, 0.2), 0.0, 1.0, 0.01)))
+            c.append(_number(["ambient", "intensity"], "I_a ambient light", scene.ambient.intensity, 1.0, 0.01))
         for name in scene.materials:
             m = scene.materials[name]
-            for key, label, hi in (("ka", "k_a", 1.0), ("kd", "k_d", 1.0), ("ks", "k_s", 1.0), ("shininess", "n", 256.0), ("mirror", "k_r", 1.0)):
-                value = _scalar(getattr(m, key), 0.0)
-                c.append((["materials", name, key], f"{name}: {label}", ("float", value, 0.0, max(hi, value), 0.01 if hi == 1.0 else 1.0)))
+            for key, label, hi, step, cap in (
+                ("ka", "k_a", 1.0, 0.01, 1.0),
+                ("kd", "k_d", 1.0, 0.01, 1.0),
+                ("ks", "k_s", 1.0, 0.01, 1.0),
+                ("shininess", "n", 256.0, 1.0, None),
+                ("mirror", "k_r", 1.0, 0.01, 1.0),
+            ):
+                c.append(_number(["materials", name, key], f"{name}: {label}", getattr(m, key), hi, step, cap))
         for i, light in enumerate(scene.lights):
-            value = _scalar(light.intensity, 1.0)
-            c.append((["lights", i, "intensity"], f"light {i}: I_p", ("float", value, 0.0, max(2.0, 2 * value), 0.01)))
+            c.append(_number(["lights", i, "intensity"], f"light {i}: I_p", light.intensity, 2.0, 0.01))
         if scene.depth_cue is not None:
             cue = scene.depth_cue
             front, back = float(cue.front), float(cue.back)
             span = max(back - front, 1.0)
-            c.append((["depth_cue", "front"], "z_f depth-cue front", ("float", front, 0.0, back + span, 0.05)))
-            c.append((["depth_cue", "back"], "z_b depth-cue back", ("float", back, 0.0, back + 2 * span, 0.05)))
+            c.append(_number(["depth_cue", "front"], "z_f depth-cue front", front, back + span, 0.05))
+            c.append(_number(["depth_cue", "back"], "z_b depth-cue back", back, back + 2 * span, 0.05))
     return c
 
 
@@ -102,12 +116,12 @@ class Explorer:
             control.add_class("illume-control")
             control.add_class("illume-" + key.replace(".", "-").replace("_", "-"))
             self.sliders[key] = control
-            control.observe(self._changed(path, spec[0]), names="value")
+            control.observe(self._changed(path, spec[0], spec[5] if spec[0] == "float" else None), names="value")
             if spec[0] == "float":
                 # While dragging (continuous updates), a preview; on release, the full image.
                 control.continuous_update = True
             rows.append(control)
-        controls = w.VBox(rows, layout=w.Layout(width="380px", overflow_y="auto", max_height=f"{max(self.scene.image.height, 400)}px"))
+        controls = w.VBox(rows, layout=w.Layout(width="400px", min_width="400px", flex="0 0 400px", overflow_y="auto", max_height=f"{max(self.scene.image.height, 400)}px"))
         self.widget = w.HBox([controls, w.VBox([self.image, self.status, self.explanation])])
         self._clicks = None
         try:
@@ -123,18 +137,19 @@ class Explorer:
     def _make(w: Any, label: str, spec: Any) -> Any:
         kind = spec[0]
         style = {"description_width": "150px"}
-        layout = w.Layout(width="370px")
+        layout = w.Layout(width="380px")
         if kind == "choice":
             return w.Dropdown(options=list(spec[2]), value=spec[1], description=label, style=style, layout=layout)
         if kind == "bool":
             return w.Checkbox(value=spec[1], description=label, style=style, layout=layout, indent=False)
-        _, value, lo, hi, step = spec
+        _, value, lo, hi, step, _scale = spec
         return w.FloatSlider(value=value, min=lo, max=hi, step=step, description=label, style=style, layout=layout, readout_format=".2f")
 
-    def _changed(self, path: List[Any], kind: str) -> Callable[[Dict[str, Any]], None]:
+    def _changed(self, path: List[Any], kind: str, scale: Optional[Callable[[float], Any]] = None) -> Callable[[Dict[str, Any]], None]:
         def on_change(change: Dict[str, Any]) -> None:
+            value = change["new"] if scale is None else scale(change["new"])
             try:
-                self.scene._doc.set(path, change["new"])
+                self.scene._doc.set(path, value)
             except Error as e:
                 self.status.value = f"<span style='color:#b00'>{html.escape(str(e))}</span>"
                 return

@@ -32,9 +32,16 @@ def test_notebook_runs_and_shows_images(path: Path):
         for o in c.get("outputs", [])
         if "image/png" in o.get("data", {})
     ]
+    widgets = [
+        o
+        for c in nb.cells
+        for o in c.get("outputs", [])
+        if "application/vnd.jupyter.widget-view+json" in o.get("data", {})
+    ]
     errors = [o for c in nb.cells for o in c.get("outputs", []) if o.get("output_type") == "error"]
     assert not errors
-    assert images, f"{path.name} shows no image"
+    # A widget's image lives in the widget, not the output: test_widget_browser looks at it.
+    assert images or widgets, f"{path.name} shows no image"
     for o in images:
         import base64
 
