@@ -192,9 +192,8 @@ fn settings_background(
         .get("image")
         .and_then(Value::as_table)
         .is_some_and(|t| t.contains_key("background"));
-    Ok(set
-        .then(|| settings_scene(settings, name).map(|s| s.image.background))
-        .transpose()?)
+    set.then(|| settings_scene(settings, name).map(|s| s.image.background))
+        .transpose()
 }
 
 /// The settings as a scene file of their own, checked by its builder.
@@ -316,10 +315,10 @@ fn to_toml(value: &Bound<'_, PyAny>, path: &str) -> PyResult<Value> {
         ));
     }
     // numpy arrays and scalars, and other sequences.
-    if let Ok(list) = value.call_method0("tolist") {
-        if !list.is(value) {
-            return to_toml(&list, path);
-        }
+    if let Ok(list) = value.call_method0("tolist")
+        && !list.is(value)
+    {
+        return to_toml(&list, path);
     }
     Err(Raise::input(
         format!(

@@ -526,17 +526,17 @@ pub fn fit_ambient_samples(
         .enumerate()
         .map(|(i, s)| {
             if !s.iter().all(|v| v.is_finite()) || s[3..].iter().any(|&v| v < 0.0) {
-                return Err(Raise::input(
+                return Err(PyErr::from(Raise::input(
                     format!("sample {i} ({s:?}) is not finite or has a negative intensity"),
                     "give finite positions and intensities ≥ 0",
-                ));
+                )));
             }
             Ok(AmbientSample {
                 position: glam::DVec3::new(s[0], s[1], s[2]).as_vec3(),
                 intensity: glam::DVec3::new(s[3], s[4], s[5]).as_vec3(),
             })
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<PyResult<_>>()?;
     let f = fit_ambient_field(&samples, kind).map_err(|e| Raise::input(e.to_string(), e.fix()))?;
     Ok(fit_parts(&f))
 }
