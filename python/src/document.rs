@@ -103,6 +103,58 @@ impl Inner {
         }
     }
 
+    /// [`Inner::build`] after a change to the table `changed`, reusing the
+    /// previous scene's materials and objects (its meshes) when the change
+    /// cannot alter them: a camera, light, image, render, ambient or depth-cue
+    /// key, the scene's origin unchanged (and for the camera, no spheres,
+    /// whose precision warning depends on the eye). The changed tables are
+    /// checked by the same builder, on the document without its materials and
+    /// objects, so the messages are the scene file's.
+    fn rebuild(&self, previous: &Scene, changed: &str) -> Result<Scene, FileError> {
+        let reusable = matches!(
+            changed,
+            "image" | "render" | "lights" | "ambient" | "depth_cue" | "camera"
+        ) && !(changed == "camera"
+            && previous
+                .objects
+                .iter()
+                .any(|o| matches!(o.shape, illume::scene::Shape::Sphere { .. })));
+        let Source::Toml { doc, dir } = &self.source else {
+            return self.build(&Overrides::default());
+        };
+        if !reusable {
+            return self.build(&Overrides::default());
+        }
+        let mut settings = doc.clone();
+        settings.remove("materials");
+        settings.remove("objects");
+        let text = toml::to_string(&settings).map_err(|e| {
+            FileError::new(&self.name, None, format!("cannot write the scene: {e}"), "")
+        })?;
+        let s = self.parse(&text, dir.as_deref())?;
+        if s.origin != previous.origin {
+            return self.build(&Overrides::default());
+        }
+        let mut warnings = previous.warnings.clone();
+        for w in s.warnings {
+            if !warnings.contains(&w) {
+                warnings.push(w);
+            }
+        }
+        Ok(Scene {
+            image: s.image,
+            camera: s.camera,
+            render: s.render,
+            ambient: s.ambient,
+            depth_cue: s.depth_cue,
+            lights: s.lights,
+            materials: previous.materials.clone(),
+            objects: previous.objects.clone(),
+            warnings,
+            origin: s.origin,
+        })
+    }
+
     fn parse(&self, text: &str, dir: Option<&Path>) -> Result<Scene, FileError> {
         let load = |path: &Path, crease: f32, materials: bool, warnings: &Warnings| {
             let name = path.to_string_lossy();
@@ -479,8 +531,9 @@ impl Document {
     ) -> PyResult<()> {
         let mut next = self.lock().clone();
         change(&mut next).map_err(|m| Raise::input(m, "").key(key))?;
+        let table = key.split(['.', '[']).next().unwrap_or("");
         let scene = next
-            .build(&Overrides::default())
+            .rebuild(&next.scene, table)
             .map_err(|e| Raise::file(&e, false).key(key))?;
         next.scene = Arc::new(scene);
         *self.lock() = next;

@@ -344,3 +344,26 @@ def test_from_dict_and_to_toml_round_trip():
     assert scene.to_dict()["materials"]["red"]["color"] == [1, 0, 0]
     with pytest.raises(illume.InputError, match="unknown field"):
         illume.Scene.from_dict({"imgae": {}})
+
+
+def test_changes_that_keep_the_objects_render_as_a_fresh_load():
+    # Camera, light, image, render, ambient and depth-cue changes reuse the
+    # built meshes; the image must be the one the same document gives loaded afresh.
+    scene = illume.Scene.default()
+    vertices, faces = square()
+    scene.add_mesh(vertices * 0.5 + [2.5, 0.5, 1.0], faces, material="gold")
+    scene.camera.eye = (1.0, 2.0, 7.0)
+    scene.lights[0].intensity = [0.5, 0.6, 0.7]
+    scene.lights.append({"position": [0, 5, 0], "intensity": 0.3})
+    scene.image.samples = 4
+    scene.render.shading = "gouraud"
+    scene.ambient = 0.1
+    scene.depth_cue = {"front": 3.0, "back": 12.0, "color": [0.2, 0.2, 0.3]}
+    fresh = pickle.loads(pickle.dumps(scene))  # rebuilt from its TOML and arrays
+    for backend in ("raster", "trace"):
+        a = illume.render(scene, width=96, height=54, backend=backend).image
+        b = illume.render(fresh, width=96, height=54, backend=backend).image
+        assert a.tobytes() == b.tobytes(), backend
+    # A refused camera value is refused as before.
+    with pytest.raises(illume.InputError, match="near"):
+        scene.camera.near = -1.0
