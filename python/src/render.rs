@@ -67,6 +67,9 @@ fn run<T: Send>(
                 });
                 e
             };
+            // Read before the report, so that the last report after the
+            // render ends has the final count.
+            let finished = handle.is_finished();
             if let Some(cb) = progress {
                 let now = (
                     watch.done.load(Ordering::Relaxed),
@@ -79,7 +82,7 @@ fn run<T: Send>(
                     }
                 }
             }
-            if handle.is_finished() {
+            if finished {
                 break;
             }
             if let Err(e) = py.check_signals() {
