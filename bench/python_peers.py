@@ -80,10 +80,13 @@ def cli_frame(mesh: str, width: int, height: int, repeat: int):
 
 def pyrender_setup(mesh_path: str, width: int, height: int):
     os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+    if not hasattr(np, "infty"):  # pyrender 0.1.45 still says np.infty (gone in numpy 2)
+        np.infty = np.inf
     import pyrender
     import trimesh
 
-    tm = trimesh.load(mesh_path, force="mesh")
+    # process=False keeps the file's vertices, as illume reads them.
+    tm = trimesh.load(mesh_path, force="mesh", process=False)
     scene = pyrender.Scene(bg_color=[0.1, 0.1, 0.12, 1.0], ambient_light=[0.18, 0.18, 0.2])
     scene.add(pyrender.Mesh.from_trimesh(tm, smooth=True))
     renderer = pyrender.OffscreenRenderer(width, height)
@@ -106,7 +109,9 @@ def pyrender_frame(mesh: str, width: int, height: int, repeat: int, eye, target,
     pyrender, _tm, scene, renderer = pyrender_setup(mesh, width, height)
     pose = look_at(eye, target)
     cam = scene.add(pyrender.PerspectiveCamera(yfov=math.radians(fov_deg), aspectRatio=width / height), pose=pose)
-    scene.add(pyrender.DirectionalLight(intensity=3.0), pose=pose)
+    # Two directional lights, as illume's mesh scenes have (the cost does not depend on their direction).
+    scene.add(pyrender.DirectionalLight(color=[0.95, 0.88, 0.78], intensity=math.pi), pose=pose)
+    scene.add(pyrender.DirectionalLight(color=[0.28, 0.34, 0.45], intensity=math.pi), pose=pose)
     renderer.render(scene)
     times = []
     for _ in range(repeat):
@@ -132,7 +137,7 @@ def thumbnails_python(mesh: str, count: int, size: int):
     import trimesh
 
     t0 = time.perf_counter()
-    tm = trimesh.load(mesh, force="mesh")
+    tm = trimesh.load(mesh, force="mesh", process=False)
     framed = illume.Scene.load(mesh)  # illume's own framing, for the same views as batch
     framed.image.width = size
     framed.image.height = size
@@ -144,7 +149,10 @@ def thumbnails_python(mesh: str, count: int, size: int):
             "camera": {"eye": eye.tolist(), "target": target.tolist(), "fov": framed.camera.fov, "near": framed.camera.near, "far": framed.camera.far},
             "render": {"cull_backfaces": False},
             "ambient": {"intensity": [0.18, 0.18, 0.2]},
-            "lights": [{"kind": "directional", "direction": [-0.5, -1.0, -0.6], "intensity": 0.9}],
+            "lights": [
+                {"kind": "directional", "direction": [-0.5, -1.0, -0.6], "intensity": [0.95, 0.88, 0.78]},
+                {"kind": "directional", "direction": [0.8, -0.15, -0.6], "intensity": [0.28, 0.34, 0.45]},
+            ],
         }
     )
     scene.add_mesh(tm.vertices, tm.faces)
@@ -162,7 +170,8 @@ def thumbnails_python(mesh: str, count: int, size: int):
 def thumbnails_pyrender(mesh: str, count: int, size: int, eye, target, fov_deg: float):
     pyrender, _tm, scene, renderer = pyrender_setup(mesh, size, size)
     cam = scene.add(pyrender.PerspectiveCamera(yfov=math.radians(fov_deg)), pose=look_at(eye, target))
-    light = scene.add(pyrender.DirectionalLight(intensity=3.0), pose=look_at(eye, target))
+    light = scene.add(pyrender.DirectionalLight(color=[0.95, 0.88, 0.78], intensity=math.pi), pose=look_at(eye, target))
+    fill = scene.add(pyrender.DirectionalLight(color=[0.28, 0.34, 0.45], intensity=math.pi), pose=look_at(eye, target))
     offset = np.asarray(eye) - np.asarray(target)
     t = time.perf_counter()
     for k in range(count):
@@ -172,6 +181,7 @@ def thumbnails_pyrender(mesh: str, count: int, size: int, eye, target, fov_deg: 
         pose = look_at(e, target)
         scene.set_pose(cam, pose)
         scene.set_pose(light, pose)
+        scene.set_pose(fill, pose)
         renderer.render(scene)
     renderer.delete()
     return time.perf_counter() - t
