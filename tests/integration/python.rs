@@ -41,34 +41,17 @@ fn python_env() -> Result<PathBuf, String> {
             "python3 -m venv target/python-env",
         )?;
     }
-    run(
-        Command::new(&python)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "-q",
-                "--disable-pip-version-check",
-                "-r",
-            ])
-            .arg(repo.join(REQUIREMENTS)),
-        "pip install -r python/requirements-test.txt",
-    )?;
+    let pip = |args: &[&str]| {
+        let mut cmd = Command::new(&python);
+        cmd.args(["-m", "pip", "install", "-q", "--disable-pip-version-check"])
+            .args(args)
+            .current_dir(&repo);
+        run(&mut cmd, &format!("pip install {}", args.join(" ")))
+    };
+    pip(&["-r", REQUIREMENTS])?;
     // What the README tells a user to run: builds the extension with maturin
     // (in the workspace's target/, reusing the core this test run built).
-    run(
-        Command::new(&python)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "-q",
-                "--disable-pip-version-check",
-                "./python",
-            ])
-            .current_dir(&repo),
-        "pip install ./python",
-    )?;
+    pip(&["./python"])?;
     Ok(python)
 }
 
