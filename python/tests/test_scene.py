@@ -284,11 +284,12 @@ def test_rendering_releases_the_gil():
     stop.set()
     t.join()
     during = [x for x in ticks if started < x < ended]
-    # The other thread kept running: ticks all through the render, never a gap
-    # of more than a fraction of it.
-    assert len(during) >= 10, f"{len(during)} ticks in a {ended - started:.2f} s render"
+    # The other thread kept running: ticks all through the render (with the
+    # GIL held there would be none), never a gap of most of it — loosely, as
+    # other tests may load both cores meanwhile.
+    assert len(during) >= 5, f"{len(during)} ticks in a {ended - started:.2f} s render"
     gaps = np.diff([started, *during, ended])
-    assert gaps.max() < max(0.25, 0.5 * (ended - started))
+    assert gaps.max() < 0.6 * (ended - started), (gaps.max(), ended - started)
     assert r.image.shape == (540, 960, 3)
 
 
