@@ -197,6 +197,7 @@ def main():
     ap.add_argument("--size", type=int, default=64)
     ap.add_argument("--rounds", type=int, default=2, help="alternate the tools this many times")
     ap.add_argument("--no-pyrender", action="store_true")
+    ap.add_argument("--frames-only", action="store_true", help="only the 1920×1080 frame case")
     args = ap.parse_args()
 
     import illume
@@ -213,6 +214,8 @@ def main():
         if not args.no_pyrender:
             pr, _ = pyrender_frame(args.mesh, args.width, args.height, args.repeat, eye, target, fov)
             results.setdefault("pyrender_frame", []).append(emit(tool="pyrender", case="frame", round=round_, seconds=pr)["seconds"])
+        if args.frames_only:
+            continue
         b = thumbnails_batch(args.mesh, args.count, args.size)
         results.setdefault("batch_thumbs", []).append(emit(tool="illume-batch", case="thumbnails", round=round_, seconds=b, count=args.count)["seconds"])
         p, load = thumbnails_python(args.mesh, args.count, args.size)
@@ -221,9 +224,12 @@ def main():
             q = thumbnails_pyrender(args.mesh, args.count, args.size, eye, target, fov)
             results.setdefault("pyrender_thumbs", []).append(emit(tool="pyrender", case="thumbnails", round=round_, seconds=q, count=args.count)["seconds"])
     med = {k: statistics.median(v) for k, v in results.items()}
-    ratios = {"python/cli frame": med["py_frame"] / med["cli_frame"], "python loop/batch thumbnails": med["py_thumbs"] / med["batch_thumbs"]}
+    ratios = {"python/cli frame": med["py_frame"] / med["cli_frame"]}
+    if "batch_thumbs" in med:
+        ratios["python loop/batch thumbnails"] = med["py_thumbs"] / med["batch_thumbs"]
     if "pyrender_frame" in med:
         ratios["python/pyrender frame"] = med["py_frame"] / med["pyrender_frame"]
+    if "pyrender_thumbs" in med:
         ratios["python/pyrender thumbnails"] = med["py_thumbs"] / med["pyrender_thumbs"]
     emit(summary={k: round(v, 4) for k, v in med.items()}, ratios={k: round(v, 3) for k, v in ratios.items()})
 

@@ -32,8 +32,14 @@ enum Source {
         path: PathBuf,
         file: Arc<MeshFile>,
         settings: Table,
+        /// The last framed scene, by the settings and the render's overrides
+        /// it was framed for (a render at the same size and settings reuses it).
+        framed: Arc<Mutex<Option<Framed>>>,
     },
 }
+
+/// A mesh file's scene framed for these settings and overrides.
+type Framed = (Table, Overrides, Arc<Scene>);
 
 /// A scene for the Python package (`illume.Scene` wraps it).
 #[pyclass(module = "illume._illume", frozen)]
@@ -90,6 +96,7 @@ impl Inner {
                 path,
                 file,
                 settings,
+                ..
             } => {
                 let mut o = settings_overrides(settings, &self.name)?;
                 merge(&mut o, overrides);
@@ -558,7 +565,20 @@ impl Inner2 {
                 o.apply(&mut scene);
                 Ok(scene)
             }
-            Source::MeshFile { .. } => self.0.build(o),
+            Source::MeshFile {
+                settings, framed, ..
+            } => {
+                let mut last = framed.lock().unwrap_or_else(|e| e.into_inner());
+                if let Some((s, seen, scene)) = last.as_ref()
+                    && s == settings
+                    && seen == o
+                {
+                    return Ok(Scene::clone(scene));
+                }
+                let scene = self.0.build(o)?;
+                *last = Some((settings.clone(), o.clone(), Arc::new(scene.clone())));
+                Ok(scene)
+            }
         }
     }
 
@@ -581,6 +601,7 @@ impl Document {
                         path: path.clone(),
                         file: Arc::new(file),
                         settings: Table::new(),
+                        framed: Arc::default(),
                     };
                     return Inner::new(source, path.clone(), Vec::new());
                 }
