@@ -262,7 +262,8 @@ class Scene:
     def from_toml(cls, text: str, base: Optional[PathLike] = None, name: str = "<toml>") -> "Scene":
         """A scene from the text of a scene file. Mesh, texture and samples
         paths are relative to ``base`` (default: the current folder)."""
-        base = os.getcwd() if base is None else os.fspath(base)
+        # Absolute, so that a later os.chdir does not move the files it names.
+        base = os.getcwd() if base is None else os.path.abspath(os.fspath(base))
         return cls(_illume.Document.from_toml(text, name, base))
 
     @classmethod

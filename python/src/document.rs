@@ -606,7 +606,10 @@ impl Document {
                     return Inner::new(source, path.clone(), Vec::new());
                 }
                 let text = io::read_text(&path)?;
-                let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+                // Absolute, so that a later os.chdir does not move the meshes.
+                let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
+                let parent = parent.unwrap_or(Path::new("."));
+                let dir = std::path::absolute(parent).unwrap_or_else(|_| parent.to_path_buf());
                 from_text(&text, &path, Some(dir))
             })
             .map_err(|e| Raise::file(&e, true))?;

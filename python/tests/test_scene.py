@@ -368,3 +368,16 @@ def test_changes_that_keep_the_objects_render_as_a_fresh_load():
     # A refused camera value is refused as before.
     with pytest.raises(illume.InputError, match="near"):
         scene.camera.near = -1.0
+
+
+def test_a_later_chdir_does_not_move_the_meshes(tmp, monkeypatch):
+    vertices, faces = square()
+    write_ply(tmp / "pyramid.ply", vertices, faces)
+    (tmp / "s.toml").write_text(BASE.replace('sphere = { center = [0, 0.5, 0], radius = 1 }', 'mesh = "pyramid.ply"'))
+    monkeypatch.chdir(tmp)
+    scene = illume.Scene.load("s.toml")
+    relative = illume.Scene.from_toml((tmp / "s.toml").read_text(), base=".")
+    monkeypatch.chdir(REPO)
+    scene.materials["gold"].ks = 0.2  # rebuilt: the mesh is found where it was
+    relative.materials["gold"].ks = 0.2
+    assert illume.render(scene).image.tobytes() == illume.render(relative).image.tobytes()
