@@ -98,11 +98,11 @@ impl Inner {
                 settings,
                 ..
             } => {
-                let mut o = settings_overrides(settings, &self.name)?;
+                let (mut o, background) = settings_overrides(settings, &self.name)?;
                 merge(&mut o, overrides);
                 let mut scene =
                     io::mesh_file_scene(MeshFile::clone(file), path, Turntable::STILL, &o);
-                if let Some(bg) = settings_background(settings, &self.name)? {
+                if let Some(bg) = background {
                     scene.image.background = bg;
                 }
                 Ok(scene)
@@ -203,9 +203,13 @@ fn placeholder() -> Scene {
     io::parse_scene("", Path::new("<empty>"), None).expect("an empty scene file is valid")
 }
 
-/// The overrides a mesh file's `[image]` and `[render]` keys make, checked as
-/// a scene file's keys are (so with the scene file's messages).
-fn settings_overrides(settings: &Table, name: &Path) -> Result<Overrides, FileError> {
+/// The overrides a mesh file's `[image]` and `[render]` keys make, and the
+/// background if they set one, checked as a scene file's keys are (so with
+/// the scene file's messages).
+fn settings_overrides(
+    settings: &Table,
+    name: &Path,
+) -> Result<(Overrides, Option<illume::math::Rgb>), FileError> {
     let scene = settings_scene(settings, name)?;
     let mut o = Overrides::default();
     let has = |table: &str, key: &str| {
@@ -240,19 +244,8 @@ fn settings_overrides(settings: &Table, name: &Path) -> Result<Overrides, FileEr
         o.terms.mirror = term("mirror", t.mirror);
         o.terms.emission = term("emission", t.emission);
     }
-    Ok(o)
-}
-
-fn settings_background(
-    settings: &Table,
-    name: &Path,
-) -> Result<Option<illume::math::Rgb>, FileError> {
-    let set = settings
-        .get("image")
-        .and_then(Value::as_table)
-        .is_some_and(|t| t.contains_key("background"));
-    set.then(|| settings_scene(settings, name).map(|s| s.image.background))
-        .transpose()
+    let background = has("image", "background").then_some(scene.image.background);
+    Ok((o, background))
 }
 
 /// The settings as a scene file of their own, checked by its builder.

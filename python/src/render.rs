@@ -567,15 +567,10 @@ fn fit_kind(fit: &str) -> PyResult<illume::illumination::FitKind> {
 }
 
 fn fit_parts(f: &illume::illumination::AmbientFit) -> (Vec<Vec<f64>>, Vec<f64>, Vec<f64>, usize) {
+    let row = |c: &[f32]| c.iter().map(|&v| short(v)).collect::<Vec<f64>>();
     let channels: Vec<Vec<f64>> = match &f.field {
-        illume::scene::AmbientField::Linear(c) => c
-            .iter()
-            .map(|c| c.iter().map(|&v| short(v)).collect())
-            .collect(),
-        illume::scene::AmbientField::Quadratic(c) => c
-            .iter()
-            .map(|c| c.iter().map(|&v| short(v)).collect())
-            .collect(),
+        illume::scene::AmbientField::Linear(c) => c.iter().map(|c| row(c)).collect(),
+        illume::scene::AmbientField::Quadratic(c) => c.iter().map(|c| row(c)).collect(),
     };
     let r = &f.residual;
     (channels, rgb(r.rms), rgb(r.max_abs), r.samples)
