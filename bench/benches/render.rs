@@ -1,5 +1,6 @@
-//! Criterion benchmarks: rasterizing and tracing scenes, and building and
-//! querying the BVH against a linear scan (the naive baseline).
+//! Criterion benchmarks: rasterizing and tracing scenes, building and
+//! querying the BVH against a linear scan (the naive baseline), and the
+//! smooth normals of an indexed mesh without them (as a scanner's PLY is).
 //!
 //! `cargo bench`; the dragon benchmarks run only when ../shared is present.
 
@@ -192,5 +193,66 @@ fn bvh(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rasterize, trace, bvh);
+/// `mktorus`'s bumpy torus with about `target` triangles, indexed, without
+/// normals.
+fn torus(target: usize) -> illume::scene::IndexedTriangles {
+    use std::f64::consts::PI;
+    let nv = ((target as f64 / 6.0).sqrt().round() as usize).max(3);
+    let nu = 3 * nv;
+    let positions = (0..nv * nu)
+        .map(|k| {
+            let (u, v) = (
+                2.0 * PI * (k % nu) as f64 / nu as f64,
+                2.0 * PI * (k / nu) as f64 / nv as f64,
+            );
+            let r = 0.25 * (1.0 + 0.12 * (7.0 * u).sin() * (5.0 * v).sin());
+            let rr = 0.7 + r * v.cos();
+            Vec3::new(
+                (rr * u.cos()) as f32,
+                (r * v.sin()) as f32,
+                (-rr * u.sin()) as f32,
+            )
+        })
+        .collect();
+    let index = |j: usize, i: usize| ((j % nv) * nu + (i % nu)) as u32;
+    let triangles = (0..nv * nu)
+        .flat_map(|k| {
+            let (j, i) = (k / nu, k % nu);
+            let (a, b, c, d) = (
+                index(j, i),
+                index(j, i + 1),
+                index(j + 1, i),
+                index(j + 1, i + 1),
+            );
+            [[a, b, d], [a, d, c]]
+        })
+        .collect();
+    illume::scene::IndexedTriangles {
+        positions,
+        triangles,
+        ..Default::default()
+    }
+}
+
+/// Smooth, crease-aware normals of an indexed mesh (the target is 50M
+/// triangles/s on two cores: 0.2 s for the 10M here). The command line's
+/// allocator backs large buffers with transparent huge pages; run as
+/// `GLIBC_TUNABLES=glibc.malloc.hugetlb=1 cargo bench -p illume-bench -- normals`
+/// for glibc to do the same here (page faults are a third of the time).
+fn normals(c: &mut Criterion) {
+    let mut group = c.benchmark_group("normals");
+    group.sample_size(10);
+    let mesh = torus(10_000_000);
+    group.throughput(criterion::Throughput::Elements(mesh.triangles.len() as u64));
+    group.bench_function("torus_10m", |b| {
+        b.iter_batched(
+            || mesh.clone(),
+            |m| m.build(black_box(60.0)),
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    group.finish();
+}
+
+criterion_group!(benches, rasterize, trace, bvh, normals);
 criterion_main!(benches);

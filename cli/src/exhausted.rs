@@ -1,7 +1,8 @@
 //! The global allocator of the `illume` program: the system's, except that
 //! an allocation it cannot satisfy ends the process as a resource failure
-//! (exit 1, a message, no partial file). With `main.rs`'s `mallopt` call,
-//! the only `unsafe` outside the core's `wide/`.
+//! (exit 1, a message, no partial file), and that large buffers are backed
+//! by transparent huge pages. With `main.rs`'s `mallopt` call, the only
+//! `unsafe` outside the core's `wide/`.
 
 use crate::JSON_ERRORS;
 use illume::io;
@@ -20,6 +21,35 @@ struct ExitWhenExhausted;
 
 use std::alloc::GlobalAlloc;
 
+/// Buffers from this size on ask for transparent huge pages.
+const HUGE_FROM: usize = 8 << 20;
+
+/// Asks the kernel to back the 2 MiB-aligned interior of a large buffer
+/// with transparent huge pages (where the system's setting is `madvise`, as
+/// on Debian, they are otherwise never used). A first touch then maps 2 MiB
+/// at once instead of 4 KiB: the faults of a 100M-triangle mesh's arrays
+/// (gigabytes, each page zeroed by the kernel on its fault) cost a fraction.
+/// Where the kernel has no huge pages free it maps small ones, as before; an
+/// error is ignored (the advice changes speed, never contents).
+fn huge_pages(p: *mut u8, size: usize) {
+    #[cfg(target_os = "linux")]
+    if size >= HUGE_FROM {
+        const HUGE: usize = 2 << 20;
+        let start = (p as usize).next_multiple_of(HUGE);
+        let end = (p as usize + size) / HUGE * HUGE;
+        if end > start {
+            // SAFETY: madvise changes how the kernel backs pages this process
+            // owns (the range lies inside the buffer just allocated); it
+            // reads and writes no memory.
+            unsafe {
+                libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (p, size);
+}
+
 #[global_allocator]
 static ALLOCATOR: ExitWhenExhausted = ExitWhenExhausted;
 
@@ -33,6 +63,7 @@ unsafe impl GlobalAlloc for ExitWhenExhausted {
         if p.is_null() {
             exhausted(layout.size());
         }
+        huge_pages(p, layout.size());
         p
     }
 
@@ -42,6 +73,7 @@ unsafe impl GlobalAlloc for ExitWhenExhausted {
         if p.is_null() {
             exhausted(layout.size());
         }
+        huge_pages(p, layout.size());
         p
     }
 
@@ -56,6 +88,7 @@ unsafe impl GlobalAlloc for ExitWhenExhausted {
         if p.is_null() {
             exhausted(new_size);
         }
+        huge_pages(p, new_size);
         p
     }
 }

@@ -255,7 +255,8 @@ pub fn load_mesh(
             }
             file.read_to_end(&mut bytes)
                 .map_err(|e| read_error(path, &e))?;
-            let (mesh, origin) = ply::load_ply_part(&bytes, path, crease_angle_degrees, warnings)?;
+            let (mesh, origin) =
+                ply::load_ply_file_bytes(bytes, path, crease_angle_degrees, warnings)?;
             Ok(vec![MeshPart {
                 name: path
                     .file_stem()

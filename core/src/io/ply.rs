@@ -11,7 +11,7 @@
 
 use super::{FileError, Warnings};
 use crate::math::Rgb;
-use crate::scene::{Mesh, MeshBuilder};
+use crate::scene::{IndexedTriangles, Mesh, MeshBuilder};
 use glam::{Vec2, Vec3};
 use std::path::Path;
 
@@ -117,9 +117,42 @@ pub fn load_ply_part(
     )
 }
 
+/// [`load_ply_part`] of a file read whole, which is dropped as soon as its
+/// vertices and faces are read (before the normals are computed), so a large
+/// file and its mesh are not held at once for longer than the reading.
+pub fn load_ply_file_bytes(
+    bytes: Vec<u8>,
+    path: &Path,
+    crease_angle_degrees: f32,
+    warnings: &Warnings,
+) -> Result<(Mesh, glam::DVec3), FileError> {
+    match read_bulk(&bytes, path, Some(ASCII_PIECE))? {
+        Some((bulk, origin)) => {
+            drop(bytes);
+            Ok((bulk.build(crease_angle_degrees), origin))
+        }
+        None => read_records(&bytes, path, crease_angle_degrees, warnings),
+    }
+}
+
 /// The size (bytes, rounded up to a line end) of the pieces of an ASCII
 /// file that are parsed in parallel.
 const ASCII_PIECE: usize = 1 << 20;
+
+/// What the bulk readers read: indexed triangles, or polygons.
+enum Bulk {
+    Triangles(IndexedTriangles),
+    Polygons(MeshBuilder),
+}
+
+impl Bulk {
+    fn build(self, crease_angle_degrees: f32) -> Mesh {
+        match self {
+            Bulk::Triangles(t) => t.build(crease_angle_degrees).0,
+            Bulk::Polygons(b) => b.build(crease_angle_degrees).0,
+        }
+    }
+}
 
 /// [`load_ply`], with the ASCII piece size given: `None` reads ASCII files
 /// with the record reader only (the tests compare the two).
@@ -128,6 +161,70 @@ fn load_ply_with(
     path: &Path,
     crease_angle_degrees: f32,
     ascii_piece: Option<usize>,
+    warnings: &Warnings,
+) -> Result<(Mesh, glam::DVec3), FileError> {
+    match read_bulk(bytes, path, ascii_piece)? {
+        Some((bulk, origin)) => Ok((bulk.build(crease_angle_degrees), origin)),
+        None => read_records(bytes, path, crease_angle_degrees, warnings),
+    }
+}
+
+/// A file in the usual layout read in bulk (binary: vertices, then faces of
+/// one index list; ASCII: the same, with other elements only if they have
+/// no records), or `None` for the record reader (anything unusual, or
+/// wrong: it says exactly where).
+fn read_bulk(
+    bytes: &[u8],
+    path: &Path,
+    ascii_piece: Option<usize>,
+) -> Result<Option<(Bulk, glam::DVec3)>, FileError> {
+    let origin_of = |o: Option<[f64; 3]>| o.map_or(glam::DVec3::ZERO, glam::DVec3::from);
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let Header {
+        format,
+        elements,
+        body: pos,
+        ..
+    } = read_header(bytes, path)?;
+    let (vertex, face, layout, _) = vertex_layout(&elements, path)?;
+    if format != Format::Ascii
+        && vertex + 1 == face
+        && elements[..vertex].iter().all(|e| e.properties.is_empty())
+        && let Some((bulk, origin)) = bulk_binary(
+            &bytes[pos..],
+            format == Format::BinaryLittle,
+            &elements[vertex],
+            &elements[face],
+            layout,
+        )
+    {
+        return Ok(Some((bulk, origin_of(origin))));
+    }
+    if format == Format::Ascii
+        && let Some(piece) = ascii_piece
+        && vertex + 1 == face
+        && elements[..vertex].iter().all(|e| e.count == 0)
+        && elements[face + 1..].iter().all(|e| e.count == 0)
+        && let Some((bulk, origin)) = bulk_ascii(
+            &bytes[pos..],
+            piece,
+            &elements[vertex],
+            &elements[face],
+            layout,
+        )
+    {
+        #[cfg(test)]
+        BULK_ASCII_READS.with(|n| n.set(n.get() + 1));
+        return Ok(Some((bulk, origin_of(origin))));
+    }
+    Ok(None)
+}
+
+/// The record reader: every file, with the line or record of any problem.
+fn read_records(
+    bytes: &[u8],
+    path: &Path,
+    crease_angle_degrees: f32,
     warnings: &Warnings,
 ) -> Result<(Mesh, glam::DVec3), FileError> {
     let origin_of = |o: Option<[f64; 3]>| o.map_or(glam::DVec3::ZERO, glam::DVec3::from);
@@ -144,43 +241,6 @@ fn load_ply_with(
     let (vertex, face, layout, indices) = vertex_layout(&elements, path)?;
     let [px, py, pz] = layout.position;
     let (normal_props, colour_props, uv_props) = (layout.normal, layout.colour, layout.uv);
-    // Binary files in the usual layout (vertices, then faces of one index
-    // list) are read in bulk; anything unusual, or wrong, goes through the
-    // record reader below, which says exactly where.
-    if format != Format::Ascii
-        && vertex + 1 == face
-        && elements[..vertex].iter().all(|e| e.properties.is_empty())
-        && let Some((builder, origin)) = bulk_binary(
-            &bytes[pos..],
-            format == Format::BinaryLittle,
-            &elements[vertex],
-            &elements[face],
-            layout,
-        )
-    {
-        return Ok((builder.build(crease_angle_degrees).0, origin_of(origin)));
-    }
-    // ASCII files in the same layout (elements other than vertex and face
-    // only if they have no records) are cut into pieces at line ends and
-    // parsed in parallel; again anything wrong or unusual goes to the record
-    // reader, for its message.
-    if format == Format::Ascii
-        && let Some(piece) = ascii_piece
-        && vertex + 1 == face
-        && elements[..vertex].iter().all(|e| e.count == 0)
-        && elements[face + 1..].iter().all(|e| e.count == 0)
-        && let Some((builder, origin)) = bulk_ascii(
-            &bytes[pos..],
-            piece,
-            &elements[vertex],
-            &elements[face],
-            layout,
-        )
-    {
-        #[cfg(test)]
-        BULK_ASCII_READS.with(|n| n.set(n.get() + 1));
-        return Ok((builder.build(crease_angle_degrees).0, origin_of(origin)));
-    }
     // The first vertex decides the origin (far from the file's, that vertex).
     let mut origin: Option<Option<[f64; 3]>> = None;
     let mut builder = MeshBuilder::new();
@@ -659,7 +719,7 @@ fn bulk_binary(
     vertex: &Element,
     face: &Element,
     layout: VertexLayout,
-) -> Option<(MeshBuilder, Option<[f64; 3]>)> {
+) -> Option<(Bulk, Option<[f64; 3]>)> {
     use rayon::prelude::*;
     let VertexLayout {
         position: [px, py, pz],
@@ -725,6 +785,23 @@ fn bulk_binary(
     let list = &face.properties[0];
     let (count_type, item) = (list.list?, list.item);
     let (cs, is) = (count_type.size(), item.size());
+    // Triangles only (every count 3, so every record the same size): read in
+    // parallel, straight into the mesh's triangles.
+    if face.count > 0
+        && let Some(records) = data.get(bytes..bytes + face.count.checked_mul(cs + 3 * is)?)
+        && let Some(triangles) = binary_triangles(records, count_type, item, little, vertex.count)
+    {
+        return Some((
+            Bulk::Triangles(IndexedTriangles {
+                positions: b.positions,
+                triangles,
+                normals: b.normals,
+                uvs: b.uvs,
+                colors: b.colors,
+            }),
+            origin,
+        ));
+    }
     let mut at = bytes;
     let n = vertex.count as f64;
     let mut corners: Vec<u32> = Vec::with_capacity(8);
@@ -753,7 +830,62 @@ fn bulk_binary(
             0,
         );
     }
-    (b.polygon_count() > 0).then_some((b, origin))
+    (b.polygon_count() > 0).then_some((Bulk::Polygons(b), origin))
+}
+
+/// Face records that are all triangles (count 3), read in parallel; `None`
+/// if any is not a triangle or has an index out of `0..n_vertices`.
+fn binary_triangles(
+    records: &[u8],
+    count_type: Scalar,
+    item: Scalar,
+    little: bool,
+    n_vertices: usize,
+) -> Option<Vec<[u32; 3]>> {
+    use rayon::prelude::*;
+    let (cs, is) = (count_type.size(), item.size());
+    let size = cs + 3 * is;
+    let mut triangles = vec![[0u32; 3]; records.len() / size];
+    let n = n_vertices as f64;
+    // The usual file: a uchar count, 32-bit indices, this machine's byte order.
+    let common = count_type == Scalar::U8
+        && matches!(item, Scalar::I32 | Scalar::U32)
+        && little == cfg!(target_endian = "little");
+    let ok = triangles
+        .par_chunks_mut(1 << 14)
+        .zip(records.par_chunks(size << 14))
+        .all(|(out, records)| {
+            out.iter_mut()
+                .zip(records.chunks_exact(size))
+                .all(|(t, r)| {
+                    if common {
+                        let at = |k: usize| {
+                            u32::from_ne_bytes([
+                                r[1 + 4 * k],
+                                r[2 + 4 * k],
+                                r[3 + 4 * k],
+                                r[4 + 4 * k],
+                            ])
+                        };
+                        *t = [at(0), at(1), at(2)];
+                        // A negative int is above every u32 vertex count.
+                        r[0] == 3 && t.iter().all(|&i| (i as usize) < n_vertices)
+                    } else {
+                        if binary_scalar(r, count_type, little) != 3.0 {
+                            return false;
+                        }
+                        for (k, i) in t.iter_mut().enumerate() {
+                            let v = binary_scalar(&r[cs + k * is..], item, little);
+                            if !(0.0..n).contains(&v) || v.fract() != 0.0 {
+                                return false;
+                            }
+                            *i = v as u32;
+                        }
+                        true
+                    }
+                })
+        });
+    ok.then_some(triangles)
 }
 
 #[cfg(test)]
@@ -903,7 +1035,7 @@ fn bulk_ascii(
     vertex: &Element,
     face: &Element,
     layout: VertexLayout,
-) -> Option<(MeshBuilder, Option<[f64; 3]>)> {
+) -> Option<(Bulk, Option<[f64; 3]>)> {
     use rayon::prelude::*;
     let VertexLayout {
         position: [px, py, pz],
@@ -1009,6 +1141,31 @@ fn bulk_ascii(
         b.colors.extend_from_slice(&p.colors);
         b.uvs.extend_from_slice(&p.uvs);
     }
+    if b.positions.len() != n_vertices {
+        return None;
+    }
+    // Triangles only (each face's record `3 a b c`): indexed as they are.
+    let triangles_only = parsed
+        .par_iter()
+        .all(|p| p.faces.len() % 4 == 0 && p.faces.chunks_exact(4).all(|f| f[0] == 3));
+    if triangles_only {
+        let mut triangles = Vec::with_capacity(face.count);
+        for p in &parsed {
+            triangles.extend(p.faces.chunks_exact(4).map(|f| [f[1], f[2], f[3]]));
+        }
+        if triangles.len() != face.count {
+            return None;
+        }
+        drop(parsed);
+        let mesh = IndexedTriangles {
+            positions: b.positions,
+            triangles,
+            normals: b.normals,
+            uvs: b.uvs,
+            colors: b.colors,
+        };
+        return Some((Bulk::Triangles(mesh), origin));
+    }
     let (with_normals, with_uvs) = (normal_props.is_some(), uv_props.is_some());
     for p in &parsed {
         let mut faces = &p.faces[..];
@@ -1023,7 +1180,7 @@ fn bulk_ascii(
             faces = rest;
         }
     }
-    (b.positions.len() == n_vertices && b.polygon_count() == face.count).then_some((b, origin))
+    (b.polygon_count() == face.count).then_some((Bulk::Polygons(b), origin))
 }
 
 fn push_property(elements: &mut [Element], p: Property) -> Option<()> {

@@ -8,6 +8,7 @@
 //! groups) or, otherwise, when their normals differ by less than the crease
 //! angle, so a cube stays sharp and a sphere smooth.
 
+use super::indexed::IndexedTriangles;
 use super::triangulate;
 use crate::math::{Aabb, Rgb, Transform};
 use glam::{Vec2, Vec3};
@@ -156,7 +157,57 @@ impl MeshBuilder {
     /// Cuts the polygons into triangles (a fan if convex, else ear clipping:
     /// `scene::triangulate`) and computes missing normals with the given
     /// crease angle (degrees) unless the file has smoothing groups.
-    pub fn build(mut self, crease_angle_degrees: f32) -> (Mesh, NormalSource) {
+    pub fn build(self, crease_angle_degrees: f32) -> (Mesh, NormalSource) {
+        if self.is_indexed() {
+            self.into_indexed().build(crease_angle_degrees)
+        } else {
+            self.build_corners(crease_angle_degrees)
+        }
+    }
+
+    /// Whether the polygons are an [`IndexedTriangles`] already: triangles
+    /// only, no smoothing groups, and each corner's normal and texture
+    /// coordinate (if any) those of its position.
+    fn is_indexed(&self) -> bool {
+        let n = self.positions.len();
+        let same = |corner: &[u32], len: usize| {
+            len == n && corner.len() == self.corner_position.len() && corner == self.corner_position
+        };
+        let normals_ok = self.corner_normal.iter().all(|&c| c == NO_NORMAL)
+            || same(&self.corner_normal, self.normals.len());
+        let uvs_ok = self.corner_uv.is_empty() || same(&self.corner_uv, self.uvs.len());
+        !self.has_smoothing
+            && self.face_polygon.is_empty()
+            && self.corner_position.len() == 3 * self.polygon_start.len()
+            && normals_ok
+            && uvs_ok
+    }
+
+    /// The [`IndexedTriangles`] of polygons that [`is_indexed`](Self::is_indexed).
+    fn into_indexed(self) -> IndexedTriangles {
+        let with_normals = !self.corner_normal.is_empty() && self.corner_normal[0] != NO_NORMAL;
+        let with_uvs = !self.corner_uv.is_empty();
+        IndexedTriangles {
+            triangles: self
+                .corner_position
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect(),
+            positions: self.positions,
+            normals: if with_normals {
+                self.normals
+            } else {
+                Vec::new()
+            },
+            uvs: if with_uvs { self.uvs } else { Vec::new() },
+            colors: self.colors,
+        }
+    }
+
+    /// [`MeshBuilder::build`] by corners: any polygons, smoothing groups and
+    /// attributes indexed apart (the way of OBJ files); also the reference
+    /// the indexed path is tested against.
+    pub(super) fn build_corners(mut self, crease_angle_degrees: f32) -> (Mesh, NormalSource) {
         let n_poly = self.polygon_start.len();
         let corner_end = |i: usize| {
             if i + 1 < n_poly {

@@ -8,6 +8,7 @@
 
 pub(crate) mod camera;
 mod framing;
+mod indexed;
 mod mesh;
 mod overrides;
 mod surface;
@@ -20,6 +21,7 @@ pub use framing::{
     FRAMING_AZIMUTH_DEGREES, FRAMING_ELEVATION_DEGREES, FRAMING_FOV_Y_DEGREES, FRAMING_MARGIN,
     Turntable, bounding_sphere, frame_bounds, framing_direction,
 };
+pub use indexed::IndexedTriangles;
 pub use mesh::{Mesh, MeshBuilder, NormalSource, ulp};
 pub use overrides::{MAX_DEPTH, MAX_IMAGE_SIZE, MAX_SAMPLES, Overrides, TermOverrides};
 pub use surface::{ShapeHit, SurfaceGeometry, TriangleRanges, plane_uv, sphere_uv};
