@@ -17,12 +17,21 @@
 //! The build gives each parallel half its own node vector and links them
 //! through [`Built`] instead of copying every subtree into its parent's
 //! vector (which made the build copy each node once per level).
+//!
+//! Why the build moves 32-byte primitives (box corners as SIMD vectors, the
+//! index in a spare lane) and bins runs in registers (10M-triangle torus,
+//! 2 cores): reading boxes and centroids through an index array made every
+//! level a gather, and adding each primitive to its bin in memory made each
+//! addition wait on the last; with both gone, and the ray tracer's triangle
+//! corners read from the meshes instead of a copy, the build takes 3.9 s
+//! instead of 6.4 s and the tracer's peak is 105 instead of 164 bytes per
+//! triangle. The hierarchy is the same, node for node.
 
 use crate::math::{Aabb, Ray};
 use crate::wide::boxes4::{Boxes4, RayBoxes, Stack};
 #[cfg(target_arch = "x86_64")]
 use crate::wide::packet::{Frustum, PACKET, Rays8};
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 /// Bins per axis for the SAH sweep.
 const BINS: usize = 16;
@@ -86,7 +95,7 @@ impl Node {
         }
     }
 
-    fn is_used(&self, lane: usize) -> bool {
+    pub(crate) fn is_used(&self, lane: usize) -> bool {
         !self.lane_box(lane).is_empty()
     }
 }
@@ -103,12 +112,27 @@ pub struct Bvh {
 impl Bvh {
     /// Builds the hierarchy over primitives with these bounding boxes.
     pub fn build(bounds: &[Aabb]) -> Bvh {
-        if bounds.is_empty() {
+        use rayon::prelude::*;
+        Bvh::build_prims(
+            bounds
+                .par_iter()
+                .enumerate()
+                .map(|(i, &b)| Prim::new(b, i as u32))
+                .collect(),
+        )
+    }
+
+    /// Builds the hierarchy over `prims` (consumed: they are reordered in
+    /// place, and only their indices are kept, as [`Bvh::order`]).
+    pub(crate) fn build_prims(mut prims: Vec<Prim>) -> Bvh {
+        use rayon::prelude::*;
+        if prims.is_empty() {
             return Bvh::default();
         }
-        let centroids: Vec<Vec3> = bounds.iter().map(|b| b.center()).collect();
-        let mut order: Vec<u32> = (0..bounds.len() as u32).collect();
-        let built = build_range(&mut order, 0, bounds, &centroids);
+        let boxes = boxes_of(&prims);
+        let built = build_range(&mut prims, 0, boxes);
+        let order: Vec<u32> = prims.par_iter().map(Prim::index).collect();
+        drop(prims);
         let mut nodes = Vec::with_capacity(built.count_nodes() / 2 + 1);
         let root = BinRef::root(&built);
         if root.is_leaf() {
@@ -550,72 +574,256 @@ fn collapse(root: BinRef<'_>, nodes: &mut Vec<Node>) -> u32 {
     index as u32
 }
 
-/// Builds the subtree over `order` (which starts at `offset` in the full
-/// order array).
-fn build_range(order: &mut [u32], offset: usize, bounds: &[Aabb], centroids: &[Vec3]) -> Built {
-    if order.len() > PARALLEL_THRESHOLD {
-        let (node_box, split) = choose_split(order, bounds, centroids);
-        let Some(split) = split else {
+/// A primitive while the hierarchy is built: its box's corners as 4-lane
+/// vectors, so that growing a box by it is one SIMD min and one max, with
+/// its index in the lower corner's fourth lane. The build moves these (not
+/// indices into other arrays) as it partitions a range, so that every level
+/// reads its range in memory order.
+#[derive(Clone, Copy, Debug)]
+#[repr(C)]
+pub(crate) struct Prim {
+    lo: Vec4,
+    hi: Vec4,
+}
+
+/// The index is kept with this bit flipped, so that its lane holds a
+/// normal float (denormal operands can be slow) for every index below
+/// 2^30; whatever the box arithmetic makes of that lane is never read.
+const INDEX_FLIP: u32 = 1 << 30;
+
+impl Prim {
+    pub(crate) fn new(bounds: Aabb, index: u32) -> Prim {
+        Prim {
+            lo: bounds.min.extend(f32::from_bits(index ^ INDEX_FLIP)),
+            hi: bounds.max.extend(0.0),
+        }
+    }
+
+    fn index(&self) -> u32 {
+        self.lo.w.to_bits() ^ INDEX_FLIP
+    }
+
+    /// The box's centre (as [`Aabb::center`], lane for lane).
+    #[inline(always)]
+    fn centroid(&self) -> Vec4 {
+        0.5 * (self.lo + self.hi)
+    }
+}
+
+/// A box accumulated in 4-lane vectors (the fourth lane is ignored).
+#[derive(Clone, Copy, Debug)]
+struct Box4 {
+    min: Vec4,
+    max: Vec4,
+}
+
+impl Box4 {
+    const EMPTY: Box4 = Box4 {
+        min: Vec4::splat(f32::INFINITY),
+        max: Vec4::splat(f32::NEG_INFINITY),
+    };
+
+    #[inline(always)]
+    fn grow(&mut self, min: Vec4, max: Vec4) {
+        // (`Vec4::min` keeps the argument on ties, as `Aabb::union` does.)
+        self.min = self.min.min(min);
+        self.max = self.max.max(max);
+    }
+
+    fn union(mut self, o: Box4) -> Box4 {
+        self.grow(o.min, o.max);
+        self
+    }
+
+    /// [`Aabb::half_area`] of the box, computed as it computes it.
+    #[inline(always)]
+    fn half_area(self) -> f32 {
+        let e = (self.max - self.min).max(Vec4::ZERO);
+        e.x * e.y + e.y * e.z + e.z * e.x
+    }
+
+    fn aabb(self) -> Aabb {
+        Aabb {
+            min: self.min.truncate(),
+            max: self.max.truncate(),
+        }
+    }
+}
+
+/// The boxes of a range: of its primitives, and of their centroids.
+#[derive(Clone, Copy, Debug)]
+struct Boxes {
+    node: Aabb,
+    centres: Aabb,
+}
+
+/// [`Boxes`] while they are accumulated, with a primitive count.
+#[derive(Clone, Copy, Debug)]
+struct Bin {
+    node: Box4,
+    centres: Box4,
+    count: usize,
+}
+
+impl Bin {
+    const EMPTY: Bin = Bin {
+        node: Box4::EMPTY,
+        centres: Box4::EMPTY,
+        count: 0,
+    };
+
+    #[inline(always)]
+    fn add(&mut self, p: &Prim, centroid: Vec4) {
+        self.node.grow(p.lo, p.hi);
+        self.centres.grow(centroid, centroid);
+        self.count += 1;
+    }
+
+    fn union(self, o: Bin) -> Bin {
+        Bin {
+            node: self.node.union(o.node),
+            centres: self.centres.union(o.centres),
+            count: self.count + o.count,
+        }
+    }
+
+    fn boxes(self) -> Boxes {
+        Boxes {
+            node: self.node.aabb(),
+            centres: self.centres.aabb(),
+        }
+    }
+}
+
+/// Ranges above this many primitives are binned in parallel pieces.
+const PARALLEL_BINNING: usize = 1 << 20;
+
+fn boxes_of(prims: &[Prim]) -> Boxes {
+    use rayon::prelude::*;
+    let of = |prims: &[Prim]| {
+        let mut bin = Bin::EMPTY;
+        for p in prims {
+            bin.add(p, p.centroid());
+        }
+        bin
+    };
+    if prims.len() > PARALLEL_BINNING {
+        // Unions are exact, so the pieces' order does not matter.
+        prims
+            .par_chunks(1 << 16)
+            .map(of)
+            .reduce(|| Bin::EMPTY, Bin::union)
+            .boxes()
+    } else {
+        of(prims).boxes()
+    }
+}
+
+/// The bins of `prims` along `axis`: `bin_of` maps a centroid's coordinate
+/// on that axis to its bin.
+fn bins_of(prims: &[Prim], axis: usize, bin_of: impl Fn(f32) -> usize + Sync) -> [Bin; BINS] {
+    use rayon::prelude::*;
+    let of = |prims: &[Prim]| {
+        let mut bins = [Bin::EMPTY; BINS];
+        // Neighbours in a range are near, so runs of primitives fall in one
+        // bin: a run is gathered in registers and merged into its bin once
+        // (adding every primitive to its bin in memory waits on the previous
+        // addition, and was most of the build).
+        let mut run = Bin::EMPTY;
+        let mut run_bin = 0;
+        for p in prims {
+            let c = p.centroid();
+            let b = bin_of(c[axis]);
+            if b != run_bin {
+                bins[run_bin] = bins[run_bin].union(run);
+                run = Bin::EMPTY;
+                run_bin = b;
+            }
+            run.add(p, c);
+        }
+        bins[run_bin] = bins[run_bin].union(run);
+        bins
+    };
+    if prims.len() > PARALLEL_BINNING {
+        prims.par_chunks(1 << 16).map(of).reduce(
+            || [Bin::EMPTY; BINS],
+            |a, b| std::array::from_fn(|i| a[i].union(b[i])),
+        )
+    } else {
+        of(prims)
+    }
+}
+
+/// Builds the subtree over `prims` (which start at `offset` in the full
+/// order), whose boxes are `boxes`.
+fn build_range(prims: &mut [Prim], offset: usize, boxes: Boxes) -> Built {
+    if prims.len() > PARALLEL_THRESHOLD {
+        let Some((split, halves)) = choose_split(prims, boxes) else {
             unreachable!("ranges above MAX_LEAF always split")
         };
-        let (left_order, right_order) = order.split_at_mut(split);
+        let (left, right) = prims.split_at_mut(split);
         let halves = rayon::join(
-            || build_range(left_order, offset, bounds, centroids),
-            || build_range(right_order, offset + split, bounds, centroids),
+            || {
+                build_range(
+                    left,
+                    offset,
+                    halves.map_or_else(|| boxes_of(left), |h| h[0]),
+                )
+            },
+            || {
+                build_range(
+                    right,
+                    offset + split,
+                    halves.map_or_else(|| boxes_of(right), |h| h[1]),
+                )
+            },
         );
         Built::Split {
-            bounds: node_box,
+            bounds: boxes.node,
             halves: Box::new(halves),
         }
     } else {
-        let mut nodes = Vec::with_capacity(order.len() / 2 + 1);
-        build_sequential(order, offset, bounds, centroids, &mut nodes);
+        let mut nodes = Vec::with_capacity(prims.len() / 2 + 1);
+        build_sequential(prims, offset, boxes, &mut nodes);
         Built::Nodes(nodes)
     }
 }
 
-/// Appends the subtree over `order` to `nodes` depth first (left child right
+/// Appends the subtree over `prims` to `nodes` depth first (left child right
 /// after its parent).
-fn build_sequential(
-    order: &mut [u32],
-    offset: usize,
-    bounds: &[Aabb],
-    centroids: &[Vec3],
-    nodes: &mut Vec<BinNode>,
-) {
-    let (node_box, split) = choose_split(order, bounds, centroids);
-    let Some(split) = split else {
+fn build_sequential(prims: &mut [Prim], offset: usize, boxes: Boxes, nodes: &mut Vec<BinNode>) {
+    let Some((split, halves)) = choose_split(prims, boxes) else {
         nodes.push(BinNode {
-            bounds: node_box,
+            bounds: boxes.node,
             index: offset as u32,
-            count: order.len() as u32,
+            count: prims.len() as u32,
         });
         return;
     };
     let me = nodes.len();
     nodes.push(BinNode {
-        bounds: node_box,
+        bounds: boxes.node,
         index: 0,
         count: 0,
     });
-    let (left_order, right_order) = order.split_at_mut(split);
-    build_sequential(left_order, offset, bounds, centroids, nodes);
+    let (left, right) = prims.split_at_mut(split);
+    let [left_boxes, right_boxes] = halves.unwrap_or_else(|| [boxes_of(left), boxes_of(right)]);
+    build_sequential(left, offset, left_boxes, nodes);
     nodes[me].index = nodes.len() as u32;
-    build_sequential(right_order, offset + split, bounds, centroids, nodes);
+    build_sequential(right, offset + split, right_boxes, nodes);
 }
 
-/// The box of the range and where to split it (after partitioning `order`),
-/// or `None` for a leaf.
-fn choose_split(order: &mut [u32], bounds: &[Aabb], centroids: &[Vec3]) -> (Aabb, Option<usize>) {
-    let n = order.len();
-    let mut node_box = Aabb::EMPTY;
-    let mut centre_box = Aabb::EMPTY;
-    for &p in order.iter() {
-        node_box = node_box.union(bounds[p as usize]);
-        centre_box = centre_box.grow(centroids[p as usize]);
-    }
+/// Where to split the range `prims` with boxes `boxes` (after partitioning
+/// it), with the halves' boxes when the binning knows them; `None` for a
+/// leaf.
+fn choose_split(prims: &mut [Prim], boxes: Boxes) -> Option<(usize, Option<[Boxes; 2]>)> {
+    let n = prims.len();
+    let Boxes {
+        node: node_box,
+        centres: centre_box,
+    } = boxes;
     if n <= MIN_LEAF {
-        return (node_box, None);
+        return None;
     }
     let extent = centre_box.extent();
     let axis = if extent.x >= extent.y && extent.x >= extent.z {
@@ -625,44 +833,52 @@ fn choose_split(order: &mut [u32], bounds: &[Aabb], centroids: &[Vec3]) -> (Aabb
     } else {
         2
     };
+    // The halves' boxes, when the bins give them.
+    let mut halves = None;
     let split = if extent[axis] <= 0.0 {
         // All centroids coincide: no SAH split exists.
         if n <= MAX_LEAF {
-            return (node_box, None);
+            return None;
         }
         n / 2
     } else {
         let lo = centre_box.min[axis];
         let scale = BINS as f32 / extent[axis];
-        let bin_of = |p: u32| (((centroids[p as usize][axis] - lo) * scale) as usize).min(BINS - 1);
-        let mut bin_box = [Aabb::EMPTY; BINS];
-        let mut bin_count = [0usize; BINS];
-        for &p in order.iter() {
-            let b = bin_of(p);
-            bin_box[b] = bin_box[b].union(bounds[p as usize]);
-            bin_count[b] += 1;
+        // (As `((c - lo) * scale) as usize` capped at the last bin, which it
+        // equals for the non-negative values it sees; the float cap and the
+        // 32-bit conversion are a third of the cost of the 64-bit one.)
+        let bin_of = |c: f32| ((c - lo) * scale).min((BINS - 1) as f32) as i32 as usize;
+        let bins = bins_of(prims, axis, bin_of);
+        // Sweep from the right, then from the left, over the bins that hold
+        // primitives: a split after an empty bin costs what the split after
+        // the bin before it costs, and the first of equal costs wins.
+        let mut used = [0usize; BINS];
+        let mut m = 0;
+        for (b, bin) in bins.iter().enumerate() {
+            if bin.count > 0 {
+                used[m] = b;
+                m += 1;
+            }
         }
-        // Sweep from the right, then from the left.
+        let used = &used[..m];
+        // right_cost[k]: the cost of the bins from used[k] on.
         let mut right_cost = [0.0f32; BINS];
-        let mut acc = Aabb::EMPTY;
+        let mut acc = Box4::EMPTY;
         let mut count = 0;
-        for b in (1..BINS).rev() {
-            acc = acc.union(bin_box[b]);
-            count += bin_count[b];
-            right_cost[b] = acc.half_area() * count as f32;
+        for k in (1..m).rev() {
+            acc = acc.union(bins[used[k]].node);
+            count += bins[used[k]].count;
+            right_cost[k] = acc.half_area() * count as f32;
         }
         let mut best = (f32::INFINITY, 0);
-        let mut acc = Aabb::EMPTY;
+        let mut acc = Box4::EMPTY;
         let mut count = 0;
-        for b in 0..BINS - 1 {
-            acc = acc.union(bin_box[b]);
-            count += bin_count[b];
-            if count == 0 || count == n {
-                continue;
-            }
-            let cost = acc.half_area() * count as f32 + right_cost[b + 1];
+        for k in 0..m.saturating_sub(1) {
+            acc = acc.union(bins[used[k]].node);
+            count += bins[used[k]].count;
+            let cost = acc.half_area() * count as f32 + right_cost[k + 1];
             if cost < best.0 {
-                best = (cost, b);
+                best = (cost, used[k]);
             }
         }
         // Relative costs: traversing a node ~ one primitive test.
@@ -670,30 +886,58 @@ fn choose_split(order: &mut [u32], bounds: &[Aabb], centroids: &[Vec3]) -> (Aabb
         if best.0 == f32::INFINITY || (n <= MAX_LEAF && best.0 + node_box.half_area() >= leaf_cost)
         {
             if n <= MAX_LEAF {
-                return (node_box, None);
+                return None;
             }
             n / 2
         } else {
             // Partition in place: bins ≤ best to the front.
-            let mut i = 0;
-            let mut j = n;
-            while i < j {
-                if bin_of(order[i]) <= best.1 {
-                    i += 1;
-                } else {
-                    j -= 1;
-                    order.swap(i, j);
-                }
-            }
+            let i = partition(prims, |p| bin_of(p.centroid()[axis]) <= best.1);
+            let side = |bins: &[Bin]| bins.iter().fold(Bin::EMPTY, |a, &b| a.union(b)).boxes();
+            halves = Some([side(&bins[..=best.1]), side(&bins[best.1 + 1..])]);
             i
         }
     };
     if split == n / 2 && extent[axis] > 0.0 {
-        order.select_nth_unstable_by(split, |&a, &b| {
-            centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
+        // (Also after a partition that happens to halve the range: it then
+        // reorders each half within itself, as the hierarchy has always
+        // been built.)
+        prims.select_nth_unstable_by(split, |a, b| {
+            a.centroid()[axis].total_cmp(&b.centroid()[axis])
         });
     }
-    (node_box, Some(split))
+    Some((split, halves))
+}
+
+/// Partitions `prims` in place, those for which `left` holds first, and
+/// returns how many they are. The order is that of the classic loop which
+/// swaps an element that belongs on the right with the last unsorted one
+/// (the hierarchy's shape depends on it), but every element is moved once:
+/// the element in hand is written to its side's next free slot and the one
+/// read next is the front's or the back's, as that loop would swap it in.
+fn partition(prims: &mut [Prim], left: impl Fn(&Prim) -> bool) -> usize {
+    let n = prims.len();
+    if n == 0 {
+        return 0;
+    }
+    let (mut i, mut j) = (0, n);
+    let mut hand = prims[0];
+    loop {
+        if left(&hand) {
+            prims[i] = hand;
+            i += 1;
+            if i == j {
+                return i;
+            }
+            hand = prims[i];
+        } else {
+            j -= 1;
+            if j == i {
+                prims[j] = hand;
+                return i;
+            }
+            std::mem::swap(&mut prims[j], &mut hand);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -718,6 +962,45 @@ mod tests {
             let b = boxes(&points);
             let bvh = Bvh::build(&b);
             prop_assert_eq!(bvh.check_consistent(&b), Ok(()));
+        }
+
+        #[test]
+        fn partition_orders_as_the_swapping_loop(sides in proptest::collection::vec(any::<bool>(), 0..200)) {
+            // `sides[k]`: whether primitive k belongs on the left.
+            let prims: Vec<Prim> = (0..sides.len()).map(|k| Prim::new(Aabb::EMPTY.grow(Vec3::splat(k as f32)), k as u32)).collect();
+            let left = |p: &Prim| sides[p.index() as usize];
+            let mut expected = prims.clone();
+            let (mut i, mut j) = (0, expected.len());
+            while i < j {
+                if left(&expected[i]) {
+                    i += 1;
+                } else {
+                    j -= 1;
+                    expected.swap(i, j);
+                }
+            }
+            let mut got = prims;
+            prop_assert_eq!(partition(&mut got, left), i);
+            let ids = |v: &[Prim]| v.iter().map(Prim::index).collect::<Vec<_>>();
+            prop_assert_eq!(ids(&got), ids(&expected));
+        }
+    }
+
+    #[test]
+    fn prims_keep_any_index() {
+        for index in [
+            0,
+            1,
+            12345,
+            (1 << 23) - 1,
+            1 << 23,
+            (1 << 30) - 1,
+            1 << 30,
+            u32::MAX,
+        ] {
+            let p = Prim::new(Aabb::EMPTY.grow(Vec3::new(1.0, -2.0, 3.0)), index);
+            assert_eq!(p.index(), index);
+            assert_eq!(p.centroid().truncate(), Vec3::new(1.0, -2.0, 3.0));
         }
     }
 

@@ -30,7 +30,7 @@ use crate::scene::{
 use crate::wide::boxes4::RayBoxes;
 use crate::wide::packet::{Frustum, PACKET, Rays8};
 use crate::wide::tri4::Tri4;
-use bvh::{Bvh, Node, traverse_leaves, traverse_leaves_unordered};
+use bvh::{Bvh, Node, Prim, traverse_leaves, traverse_leaves_unordered};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::cell::Cell;
@@ -176,19 +176,28 @@ impl<'a> Tracer<'a> {
             }
         }
         let ranges = TriangleRanges::new(mesh_list.iter().map(|m| m.triangles.len()));
-        let corners: Vec<[Vec3; 3]> = mesh_list
-            .par_iter()
-            .flat_map_iter(|m| (0..m.triangles.len()).map(|t| m.triangle_positions(t)))
-            .collect();
-        let bounds: Vec<Aabb> = corners
-            .par_iter()
-            .map(|c| Aabb::EMPTY.grow(c[0]).grow(c[1]).grow(c[2]))
-            .collect();
+        // One box per triangle, straight from the meshes: the build moves
+        // these, and the triangles' corners are read from the meshes again
+        // only when the leaves are filled (no copy of every corner).
+        let mut prims = Vec::with_capacity(mesh_list.iter().map(|m| m.triangles.len()).sum());
+        let mut first = 0u32;
+        for m in &mesh_list {
+            prims.par_extend((0..m.triangles.len()).into_par_iter().map(|t| {
+                let [a, b, c] = m.triangle_positions(t);
+                Prim::new(Aabb::EMPTY.grow(a).grow(b).grow(c), first + t as u32)
+            }));
+            first += m.triangles.len() as u32;
+        }
+        let triangle_count = prims.len() as u64;
         let Bvh {
             nodes: mut triangle_nodes,
             order: triangle_ids,
-        } = Bvh::build(&bounds);
-        let (blocks, block_first) = leaf_blocks(&mut triangle_nodes, &triangle_ids, &corners);
+        } = Bvh::build_prims(prims);
+        let corners_of = |id: u32| {
+            let (m, local) = ranges.locate(id);
+            mesh_list[m].triangle_positions(local as usize)
+        };
+        let (blocks, block_first) = leaf_blocks(&mut triangle_nodes, &triangle_ids, corners_of);
         let sphere_bounds: Vec<Aabb> = spheres
             .iter()
             .map(|s| Aabb {
@@ -198,7 +207,7 @@ impl<'a> Tracer<'a> {
             .collect();
         let sphere_bvh = Bvh::build(&sphere_bounds);
         let stats = TraceStats {
-            triangles: corners.len() as u64,
+            triangles: triangle_count,
             nodes: (triangle_nodes.len() + sphere_bvh.node_count()) as u64,
             build_seconds: start.elapsed().as_secs_f64(),
             ..Default::default()
@@ -584,17 +593,29 @@ fn cpu_has_avx() -> bool {
 /// Fills the blocks of four triangles, in leaf order, each leaf starting a
 /// new block, and points the leaf lanes of `nodes` at their first block.
 /// Returns the blocks and the BVH-order position of each block's lane 0.
-fn leaf_blocks(nodes: &mut [Node], order: &[u32], corners: &[[Vec3; 3]]) -> (Vec<Tri4>, Vec<u32>) {
-    // (first position, count, node, lane) of every leaf, in position order.
-    let mut leaves: Vec<(u32, u32, u32, u8)> = Vec::new();
-    for (i, n) in nodes.iter().enumerate() {
+fn leaf_blocks(
+    nodes: &mut [Node],
+    order: &[u32],
+    corners: impl Fn(u32) -> [Vec3; 3] + Sync,
+) -> (Vec<Tri4>, Vec<u32>) {
+    // (first position, count, node, lane) of every leaf, in position order:
+    // the order of a depth-first walk, lanes in order (the build numbers
+    // positions so).
+    fn walk(nodes: &[Node], i: u32, leaves: &mut Vec<(u32, u32, u32, u8)>) {
+        let n = &nodes[i as usize];
         for lane in 0..4 {
             if n.count[lane] > 0 {
-                leaves.push((n.child[lane], n.count[lane], i as u32, lane as u8));
+                leaves.push((n.child[lane], n.count[lane], i, lane as u8));
+            } else if n.is_used(lane) {
+                walk(nodes, n.child[lane], leaves);
             }
         }
     }
-    leaves.sort_unstable_by_key(|l| l.0);
+    let mut leaves: Vec<(u32, u32, u32, u8)> = Vec::new();
+    if !nodes.is_empty() {
+        walk(nodes, 0, &mut leaves);
+    }
+    debug_assert!(leaves.windows(2).all(|w| w[0].0 + w[0].1 == w[1].0));
     let mut block_first = Vec::new();
     for &(first, count, node, lane) in &leaves {
         nodes[node as usize].child[lane as usize] = block_first.len() as u32;
@@ -615,7 +636,7 @@ fn leaf_blocks(nodes: &mut [Node], order: &[u32], corners: &[[Vec3; 3]]) -> (Vec
         .map(|(&first, &end)| {
             let mut block = Tri4::default();
             for (lane, k) in (first..end.min(first + 4)).enumerate() {
-                let c = corners[order[k as usize] as usize];
+                let c = corners(order[k as usize]);
                 block.set(lane, c[0], c[1] - c[0], c[2] - c[0]);
             }
             block
