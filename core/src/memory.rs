@@ -21,7 +21,11 @@
 //! Loading is estimated apart, from the file before it is read
 //! ([`load_estimate`]): a mesh whose normals are computed holds about
 //! [`LOAD_PER_TRIANGLE`] a triangle while its builder runs; an OBJ file whose
-//! every corner has its own normal is kept as read ([`KEPT_LOAD_PER_TRIANGLE`]).
+//! every corner has its own normal is kept as read ([`KEPT_LOAD_PER_TRIANGLE`]);
+//! a PLY file of triangles is read straight into an indexed mesh, its bytes
+//! held with [`PLY_BINARY_LOAD_PER_TRIANGLE`] or [`PLY_ASCII_LOAD_PER_TRIANGLE`]
+//! a triangle (binary: when the file's size is exactly its header's
+//! triangles; ASCII: when the face lines at its end are triangles).
 //! The whole process peaks at the larger of the load and the render.
 
 use crate::io::ImageFormat;
@@ -41,10 +45,11 @@ pub const RASTER_PER_TRIANGLE: u64 = 13;
 /// A triangle of a sphere the rasterizer tessellates, its mesh included
 /// (1,000 and 10,000 spheres at 640 × 480).
 pub const TESSELLATED_PER_TRIANGLE: u64 = 64;
-/// The ray tracer's own cost a triangle: the BVH's nodes and its
-/// leaf-ordered copy of the triangles (175 bytes measured from five to ten
-/// dragons, less the 28 of the mesh).
-pub const TRACE_PER_TRIANGLE: u64 = 147;
+/// The ray tracer's own cost a triangle: the BVH's nodes, its leaf blocks
+/// of four triangles' corners and their ids (measured in all: ten dragons
+/// 123 bytes less one dragon's, the 10M- and 100M-triangle tori 109 and
+/// 116; less the 28 of the mesh).
+pub const TRACE_PER_TRIANGLE: u64 = 88;
 /// A mesh as loaded, a triangle: positions and normals (about half a vertex
 /// a triangle), the index triple and its polygon number.
 pub const MESH_PER_TRIANGLE: u64 = 28;
@@ -52,6 +57,14 @@ pub const MESH_PER_TRIANGLE: u64 = 28;
 /// runs (the mesh included): the dragon's ASCII PLY 166, a 2M-triangle OBJ
 /// and a binary PLY 148 to 158.
 pub const LOAD_PER_TRIANGLE: u64 = 155;
+/// Loading a binary PLY file of triangles, a triangle beyond the file's
+/// bytes (held while it is read): its vertices and index triples, read
+/// straight into an indexed mesh whose normals are computed by vertex (the
+/// 10M-triangle torus without normals: 365 MB, 17.5 beyond its 190 MB).
+pub const PLY_BINARY_LOAD_PER_TRIANGLE: u64 = 18;
+/// Loading an ASCII PLY file of triangles, a triangle beyond the file's
+/// bytes: the parsed pieces and the indexed mesh (the dragon: 35.7).
+pub const PLY_ASCII_LOAD_PER_TRIANGLE: u64 = 37;
 /// Loading an OBJ file whose every corner has its own normal, a triangle:
 /// its arrays are kept as read, with the parser's blocks beside them (a
 /// 2M-triangle torus with `v//vn` corners: 59 in all).
@@ -214,31 +227,33 @@ pub fn load_estimate(path: &Path) -> Option<u64> {
 /// position and normal.
 const GLTF_BYTES_PER_TRIANGLE: u64 = 24;
 
-/// From the header: `element face N` (polygons counted as triangles).
+/// From the header's face count, and from the file's size and last lines
+/// whether its faces are triangles read straight into an indexed mesh
+/// ([`PLY_BINARY_LOAD_PER_TRIANGLE`], [`PLY_ASCII_LOAD_PER_TRIANGLE`] beyond
+/// the file's bytes) or polygons ([`LOAD_PER_TRIANGLE`]).
 fn ply_load_estimate(path: &Path, size: u64) -> Option<u64> {
-    use std::io::Read;
-    let mut head = Vec::with_capacity(16 << 10);
-    std::fs::File::open(path)
-        .ok()?
-        .take(64 << 10)
-        .read_to_end(&mut head)
-        .ok()?;
+    use crate::io::ply::FacesAhead;
+    use std::io::{Read, Seek, SeekFrom};
+    const SAMPLE: u64 = 64 << 10;
+    let mut file = std::fs::File::open(path).ok()?;
+    let mut head = Vec::with_capacity(SAMPLE as usize);
+    (&mut file).take(SAMPLE).read_to_end(&mut head).ok()?;
     // Not a PLY file: the loader says so (bad input, not memory).
     let magic = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&head);
     if !magic.starts_with(b"ply") {
         return None;
     }
-    let text = String::from_utf8_lossy(&head);
-    let end = text.find("end_header").unwrap_or(text.len());
-    let faces = text[..end].lines().find_map(|l| {
-        let mut w = l.split_whitespace();
-        (w.next() == Some("element") && w.next() == Some("face"))
-            .then(|| w.next()?.parse::<u64>().ok())
-            .flatten()
-    });
-    // Without a face count (a damaged header), the ASCII worst case by size.
-    let triangles = faces.unwrap_or(size / 20);
-    Some(triangles * LOAD_PER_TRIANGLE)
+    let mut tail = Vec::with_capacity(SAMPLE as usize);
+    file.seek(SeekFrom::Start(size.saturating_sub(SAMPLE)))
+        .ok()?;
+    file.take(SAMPLE).read_to_end(&mut tail).ok()?;
+    Some(match crate::io::ply::faces_ahead(&head, &tail, size) {
+        Some((faces, FacesAhead::BinaryTriangles)) => size + faces * PLY_BINARY_LOAD_PER_TRIANGLE,
+        Some((faces, FacesAhead::AsciiTriangles)) => size + faces * PLY_ASCII_LOAD_PER_TRIANGLE,
+        Some((faces, FacesAhead::Unknown)) => faces * LOAD_PER_TRIANGLE,
+        // Without a face count (a damaged header), the ASCII worst case by size.
+        None => size / 20 * LOAD_PER_TRIANGLE,
+    })
 }
 
 /// An OBJ file's triangles from its size and the lines of its first and
@@ -604,6 +619,79 @@ mod tests {
         let estimate = load_estimate(&path);
         let _ = std::fs::remove_file(&path);
         assert_eq!(estimate, None);
+    }
+
+    /// A PLY file whose size is exactly its header's triangles (binary), or
+    /// whose last lines are triangles (ASCII), is estimated as the indexed
+    /// read holds it: its bytes and a few more a triangle; anything else as
+    /// polygons. A billion triangles are refused on any machine this runs
+    /// on, from a sparse file of the exact size.
+    #[test]
+    fn a_ply_file_of_triangles_is_estimated_as_read_into_an_indexed_mesh() {
+        let path =
+            std::env::temp_dir().join(format!("illume-memory-tri-{}.ply", std::process::id()));
+        let header = |format: &str, faces: u64| {
+            format!(
+                "ply\nformat {format} 1.0\nelement vertex 4\nproperty float x\nproperty float y\n\
+                 property float z\nelement face {faces}\nproperty list uchar uint vertex_indices\nend_header\n"
+            )
+        };
+        let mut bytes = header("binary_little_endian", 2).into_bytes();
+        bytes.extend_from_slice(&[0u8; 4 * 12]);
+        for t in [[0u32, 1, 2], [0, 2, 3]] {
+            bytes.push(3);
+            t.iter()
+                .for_each(|i| bytes.extend_from_slice(&i.to_le_bytes()));
+        }
+        let size = bytes.len() as u64;
+        let estimate = |bytes: &[u8]| {
+            std::fs::write(&path, bytes).unwrap();
+            load_estimate(&path)
+        };
+        assert_eq!(
+            estimate(&bytes),
+            Some(size + 2 * PLY_BINARY_LOAD_PER_TRIANGLE)
+        );
+        // One byte more (or less) than triangles take: polygons, or damaged.
+        bytes.push(0);
+        assert_eq!(estimate(&bytes), Some(2 * LOAD_PER_TRIANGLE));
+        bytes.truncate(bytes.len() - 2);
+        assert_eq!(estimate(&bytes), Some(2 * LOAD_PER_TRIANGLE));
+        let ascii = header("ascii", 2) + "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n";
+        assert_eq!(
+            estimate(ascii.as_bytes()),
+            Some(ascii.len() as u64 + 2 * PLY_ASCII_LOAD_PER_TRIANGLE)
+        );
+        let quad = header("ascii", 1) + "0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n";
+        assert_eq!(estimate(quad.as_bytes()), Some(LOAD_PER_TRIANGLE));
+        // 10^9 triangles over 5 * 10^8 vertices, binary: 19.5 GB of file.
+        let big = "ply\nformat binary_little_endian 1.0\nelement vertex 500000000\nproperty float x\n\
+                   property float y\nproperty float z\nelement face 1000000000\n\
+                   property list uchar uint vertex_indices\nend_header\n";
+        let size = big.len() as u64 + 500_000_000 * 12 + 1_000_000_000 * 13;
+        {
+            let f = std::fs::File::create(&path).unwrap();
+            use std::io::Write as _;
+            (&f).write_all(big.as_bytes()).unwrap();
+            f.set_len(size).unwrap();
+        }
+        let estimate = load_estimate(&path).unwrap();
+        assert_eq!(
+            estimate,
+            size + 1_000_000_000 * PLY_BINARY_LOAD_PER_TRIANGLE
+        );
+        set_limit(Some(24 << 30));
+        let refused = check_load(&path);
+        set_limit(None);
+        let _ = std::fs::remove_file(&path);
+        let message = refused
+            .expect_err("a billion triangles do not fit in 24 GiB")
+            .to_string();
+        assert!(
+            message.contains(&format!("would need about {} more", super::size(estimate)))
+                && message.contains("more than the --max-memory limit, 24.0 GiB"),
+            "{message}"
+        );
     }
 
     #[test]

@@ -12,7 +12,7 @@ mod memory_mesh;
 mod mesh_cache;
 mod mesh_scene;
 mod obj;
-mod ply;
+pub(crate) mod ply;
 mod scene_file;
 mod texture;
 

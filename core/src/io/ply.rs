@@ -139,6 +139,97 @@ pub fn load_ply_file_bytes(
 /// file that are parsed in parallel.
 const ASCII_PIECE: usize = 1 << 20;
 
+/// How a PLY file's faces will be read, as far as the file's first and last
+/// bytes tell before it is read ([`crate::memory`] estimates the load from
+/// it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum FacesAhead {
+    /// Binary, and the file is exactly as long as its header, its fixed-size
+    /// vertex records and triangle face records: read straight into an
+    /// indexed mesh.
+    BinaryTriangles,
+    /// ASCII, faces last, and the face lines at the end of the file are all
+    /// triangles: most likely read into an indexed mesh.
+    AsciiTriangles,
+    /// Polygons, or nothing certain.
+    Unknown,
+}
+
+/// The face count of a PLY file and how its faces will be read, from its
+/// first bytes `head` (which must hold the header), its last bytes `tail`
+/// and its size; `None` if `head` holds no readable header.
+pub(crate) fn faces_ahead(head: &[u8], tail: &[u8], size: u64) -> Option<(u64, FacesAhead)> {
+    let bom = head.starts_with(b"\xEF\xBB\xBF") as u64 * 3;
+    let head = &head[bom as usize..];
+    let header = read_header(head, Path::new("")).ok()?;
+    let face = header.elements.iter().find(|e| e.name == "face")?;
+    let faces = face.count as u64;
+    let triangle_list = match &face.properties[..] {
+        [p] => p
+            .list
+            .map(|count| (count.size() + 3 * p.item.size()) as u64),
+        _ => None,
+    };
+    let shape = match (header.format, triangle_list) {
+        (Format::BinaryLittle | Format::BinaryBig, Some(record)) => {
+            let fixed = header
+                .elements
+                .iter()
+                .filter(|e| e.name != "face")
+                .map(|e| {
+                    let mut stride = 0u64;
+                    for p in &e.properties {
+                        p.list.is_none().then_some(())?;
+                        stride += p.item.size() as u64;
+                    }
+                    (e.count as u64).checked_mul(stride)
+                })
+                .try_fold(0u64, |a, b| a.checked_add(b?));
+            let expected = fixed
+                .zip(faces.checked_mul(record))
+                .and_then(|(v, f)| (bom + header.body as u64).checked_add(v)?.checked_add(f));
+            if expected == Some(size) {
+                FacesAhead::BinaryTriangles
+            } else {
+                FacesAhead::Unknown
+            }
+        }
+        (Format::Ascii, Some(_)) if header.elements.last().is_some_and(|e| e.name == "face") => {
+            // The complete lines of the tail (not its first, cut one), or
+            // of the face section when the tail is the whole file.
+            let whole = tail.len() as u64 == size;
+            let (text, skip) = match whole {
+                true => {
+                    let before =
+                        header.elements.iter().map(|e| e.count).sum::<usize>() - face.count;
+                    (tail.get(bom as usize + header.body..)?, before)
+                }
+                false => (tail, 1),
+            };
+            let mut lines = text
+                .split(|&b| b == b'\n')
+                .skip(skip)
+                .map(|l| l.trim_ascii())
+                .filter(|l| !l.is_empty())
+                .peekable();
+            let sampled = lines.peek().is_some();
+            let triangles = lines.all(|l| {
+                let mut words = l
+                    .split(|b| b.is_ascii_whitespace())
+                    .filter(|w| !w.is_empty());
+                words.next() == Some(b"3") && words.count() == 3
+            });
+            if sampled && triangles {
+                FacesAhead::AsciiTriangles
+            } else {
+                FacesAhead::Unknown
+            }
+        }
+        _ => FacesAhead::Unknown,
+    };
+    Some((faces, shape))
+}
+
 /// What the bulk readers read: indexed triangles, or polygons.
 enum Bulk {
     Triangles(IndexedTriangles),
