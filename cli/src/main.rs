@@ -152,7 +152,8 @@ struct RenderArgs {
     #[arg(long)]
     stats: bool,
 
-    /// Render this many times and report the median render time (benchmarking).
+    /// Render this many times and report the median render (its time and, with --stats, its
+    /// stage times) for benchmarking.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
     repeat: u32,
 
@@ -615,19 +616,24 @@ fn render(args: RenderArgs) -> Result<()> {
     let show_bar = !args.quiet && std::io::stderr().is_terminal() && work > 3_000_000;
     let bar = Bar::new(show_bar);
 
-    let mut times = Vec::with_capacity(args.repeat as usize);
+    // Each render's time and counters: the statistics shown are the median
+    // render's (its stage times with it), the image the last one's.
+    let mut runs = Vec::with_capacity(args.repeat as usize);
     let mut output = None;
     for _ in 0..args.repeat {
         // The last frame's film goes before the next is made (peak memory).
         drop(output.take());
         let t = Instant::now();
-        output = Some(illume::render(&scene, &bar));
-        times.push(t.elapsed());
+        let out = illume::render(&scene, &bar);
+        runs.push((t.elapsed(), out.stats));
+        output = Some(out);
     }
     bar.finish();
-    let output = output.expect("at least one render");
-    times.sort();
-    let render_time = times[times.len() / 2];
+    let mut output = output.expect("at least one render");
+    runs.sort_by_key(|r| r.0);
+    let (render_time, median_stats) = runs[runs.len() / 2];
+    output.stats = median_stats;
+    let times: Vec<_> = runs.iter().map(|r| r.0).collect();
 
     let t_write = Instant::now();
     let aov_count = outputs.as_ref().map_or(0, io::Outputs::beside);

@@ -253,8 +253,7 @@ pub fn load_mesh(
                     "give a PLY file (its first line is 'ply')",
                 ));
             }
-            file.read_to_end(&mut bytes)
-                .map_err(|e| read_error(path, &e))?;
+            let bytes = read_rest(&file, bytes).map_err(|e| read_error(path, &e))?;
             let (mesh, origin) =
                 ply::load_ply_file_bytes(bytes, path, crease_angle_degrees, warnings)?;
             Ok(vec![MeshPart {
@@ -282,6 +281,47 @@ pub fn load_mesh(
         )
         .kind(ErrorKind::Unsupported)),
     }
+}
+
+/// `head`, the bytes of `file` read so far, and the rest of the file after
+/// them. A large file is read in pieces by every thread at once (on Unix:
+/// positioned reads into one buffer, whose pages each reader touches first),
+/// which halves the time of a file in the page cache on two cores; then
+/// whatever the file grew by while it was read is appended, as
+/// `read_to_end` would. A file that shrinks meanwhile is read again from
+/// `head` on, in one piece.
+fn read_rest(file: &std::fs::File, mut head: Vec<u8>) -> std::io::Result<Vec<u8>> {
+    use std::io::{Read, Seek, SeekFrom};
+    /// Bytes per piece, and the least file read in pieces.
+    const PIECE: usize = 4 << 20;
+    let from = head.len();
+    let size = file.metadata().map_or(0, |m| m.len()) as usize;
+    #[cfg(unix)]
+    if size >= from + 4 * PIECE {
+        use rayon::prelude::*;
+        use std::os::unix::fs::FileExt;
+        // (Zeroed by the allocator, untouched until a piece is read into it.)
+        let mut bytes = vec![0u8; size];
+        bytes[..from].copy_from_slice(&head);
+        let read = bytes[from..]
+            .par_chunks_mut(PIECE)
+            .enumerate()
+            .try_for_each(|(i, piece)| file.read_exact_at(piece, (from + i * PIECE) as u64));
+        match read {
+            Ok(()) => {
+                let mut file = file;
+                file.seek(SeekFrom::Start(size as u64))?;
+                file.read_to_end(&mut bytes)?;
+                return Ok(bytes);
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => {}
+            Err(e) => return Err(e),
+        }
+    }
+    let mut file = file;
+    file.seek(SeekFrom::Start(from as u64))?;
+    file.read_to_end(&mut head)?;
+    Ok(head)
 }
 
 /// Reads a UTF-8 text file, with a useful error; a byte-order mark at the
@@ -375,6 +415,28 @@ mod tests {
     }
 
     const BOM: &str = "\u{feff}";
+
+    #[test]
+    fn a_large_file_read_in_parallel_pieces_is_the_file() {
+        use std::io::Read;
+        // 17 MiB and a few bytes: pieces of 4 MiB and a short last one.
+        let bytes: Vec<u8> = (0..(17usize << 20) + 13)
+            .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
+            .collect();
+        let path = temp("pieces.bin", &bytes);
+        for head in [0, 8, 4099] {
+            let mut file = std::fs::File::open(&path).unwrap();
+            let mut start = Vec::new();
+            (&mut file).take(head).read_to_end(&mut start).unwrap();
+            let read = read_rest(&file, start).unwrap();
+            assert!(read == bytes, "head of {head} bytes");
+        }
+        // A small file takes the one-piece path.
+        let small = temp("small.bin", &bytes[..1000]);
+        let file = std::fs::File::open(&small).unwrap();
+        assert_eq!(read_rest(&file, Vec::new()).unwrap(), &bytes[..1000]);
+        std::fs::remove_file(path).unwrap();
+    }
 
     #[test]
     fn a_byte_order_mark_is_accepted_in_every_text_format() {

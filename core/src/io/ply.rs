@@ -992,7 +992,10 @@ struct AsciiPiece {
     normals: Vec<Vec3>,
     colors: Vec<Rgb>,
     uvs: Vec<Vec2>,
-    /// Per face, its corner count and then its vertex indices.
+    /// The faces while every face of the piece is a triangle.
+    triangles: Vec<[u32; 3]>,
+    /// After a face that is not: per face, its corner count and then its
+    /// vertex indices (the triangles before it moved here).
     faces: Vec<u32>,
 }
 
@@ -1181,6 +1184,7 @@ fn bulk_ascii(
                 return Some(out);
             }
             let mut values = vec![0.0f64; n_props];
+            let mut face = Vec::with_capacity(8);
             let mut at = 0;
             while record < n_records {
                 // Blank lines and leading whitespace, skipped as the record reader does.
@@ -1215,6 +1219,17 @@ fn bulk_ascii(
                             values[c] as f32,
                         ));
                     }
+                } else if out.faces.is_empty() {
+                    face.clear();
+                    ascii_face(text, &mut at, n_vertices, &mut face)?;
+                    if let &[3, a, b, c] = &face[..] {
+                        out.triangles.push([a, b, c]);
+                    } else {
+                        for [a, b, c] in out.triangles.drain(..) {
+                            out.faces.extend([3, a, b, c]);
+                        }
+                        out.faces.extend_from_slice(&face);
+                    }
                 } else {
                     ascii_face(text, &mut at, n_vertices, &mut out.faces)?;
                 }
@@ -1236,13 +1251,10 @@ fn bulk_ascii(
         return None;
     }
     // Triangles only (each face's record `3 a b c`): indexed as they are.
-    let triangles_only = parsed
-        .par_iter()
-        .all(|p| p.faces.len() % 4 == 0 && p.faces.chunks_exact(4).all(|f| f[0] == 3));
-    if triangles_only {
+    if parsed.iter().all(|p| p.faces.is_empty()) {
         let mut triangles = Vec::with_capacity(face.count);
         for p in &parsed {
-            triangles.extend(p.faces.chunks_exact(4).map(|f| [f[1], f[2], f[3]]));
+            triangles.extend_from_slice(&p.triangles);
         }
         if triangles.len() != face.count {
             return None;
@@ -1259,6 +1271,13 @@ fn bulk_ascii(
     }
     let (with_normals, with_uvs) = (normal_props.is_some(), uv_props.is_some());
     for p in &parsed {
+        for t in &p.triangles {
+            b.add_textured_polygon(
+                t.iter()
+                    .map(|&i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
+                0,
+            );
+        }
         let mut faces = &p.faces[..];
         while let [k, rest @ ..] = faces {
             let (corners, rest) = rest.split_at(*k as usize);

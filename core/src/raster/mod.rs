@@ -297,8 +297,10 @@ fn run(
         // visible ones one by one: `light_vertices`.)
         if on_demand && fast && gouraud_model(part, &lighting).is_none() {
             let n = part.mesh.positions.len();
+            // (In parallel: the pages of a large table are first touched here.)
             let side = |on: bool| {
                 (0..if on { n } else { 0 })
+                    .into_par_iter()
                     .map(|_| LitVertex::default())
                     .collect()
             };
