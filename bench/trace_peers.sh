@@ -83,16 +83,26 @@ sed -e 's/shadows = true/shadows = false\nterms = { specular = false }/' "$WORK/
 
 median() { sort -g | awk '{ a[NR] = $1 } END { print a[int((NR + 1) / 2)] }'; }
 
-pov_time() { # scene.pov -> "trace_s parse_s rss_mb"
-  local traces="" parses="" rss=0
+pov_time() { # scene.pov -> "trace_s parse_s rss_mb wall_s"
+  local traces="" parses="" walls="" rss=0
   for _ in $(seq "$REPS"); do
     local err
     err=$( { /usr/bin/time -v povray +I"$1" +O"$WORK/pov.png" +W1920 +H1080 -A +WT2 -D File_Gamma=1.0 +GS -V >/dev/null; } 2>&1 )
     traces="$traces $(echo "$err" | grep -m1 'Trace Time' | grep -o '([0-9.]* seconds)' | tr -d '(a-z )')"
     parses="$parses $(echo "$err" | grep -m1 'Parse Time' | grep -o '([0-9.]* seconds)' | tr -d '(a-z )')"
+    # "Elapsed (wall clock) time (h:mm:ss or m:ss): 0:05.92"
+    walls="$walls $(echo "$err" | awk '/Elapsed \(wall clock\)/ { n = split($NF, t, ":"); s = 0; for (i = 1; i <= n; i++) s = s * 60 + t[i]; print s }')"
     rss=$(echo "$err" | awk -F: '/Maximum resident/ { print int($2 / 1024) }')
   done
-  echo "$(echo $traces | tr ' ' '\n' | median) $(echo $parses | tr ' ' '\n' | median) $rss"
+  echo "$(echo $traces | tr ' ' '\n' | median) $(echo $parses | tr ' ' '\n' | median) $rss $(echo $walls | tr ' ' '\n' | median)"
+}
+illume_whole() { # scene.toml -> wall seconds of one whole process (load, build, render, PNG), median
+  local walls=""
+  for _ in $(seq "$REPS"); do
+    /usr/bin/time -o "$WORK/time.txt" -f '%e' "$ILLUME" render "$1" -q -o "$WORK/illume.png"
+    walls="$walls $(cat "$WORK/time.txt")"
+  done
+  echo $walls | tr ' ' '\n' | median
 }
 
 illume_time() { # scene.toml -> "render_ms build_ms mrays rss_mb"
@@ -109,16 +119,19 @@ illume_time() { # scene.toml -> "render_ms build_ms mrays rss_mb"
 field() { tr ' ' '\n' | awk -F= -v k="$1" '$1 == k { print $2 }'; }
 
 echo "== 5x5 sphere grid, 1920x1080, shadows on, 2 threads, median of $REPS"
-read -r pt pp prss <<<"$(pov_time "$WORK/grid.pov")"
+read -r pt pp prss _ <<<"$(pov_time "$WORK/grid.pov")"
 read -r it ib im irss <<<"$(illume_time "$WORK/grid.toml")"
 printf 'POV-Ray trace %.3f s (parse %.3f s, %s MiB)   illume render %.1f ms (%s MiB)   ratio illume/POV-Ray %.3f\n' \
   "$pt" "$pp" "$prss" "$it" "$irss" "$(echo "$it / 1000 / $pt" | bc -l)"
 
 echo "== torus, $(grep -c '^f ' "$TORUS") triangles, shadows on"
-read -r pt pp prss <<<"$(pov_time "$WORK/torus.pov")"
+read -r pt pp prss pw <<<"$(pov_time "$WORK/torus.pov")"
 read -r it ib im irss <<<"$(illume_time "$WORK/torus.toml")"
+iw=$(illume_whole "$WORK/torus.toml")
 printf 'POV-Ray parse+build %.2f s, trace %.3f s (%s MiB)   illume build %s ms, render %.1f ms incl. build (%s MiB, %s Mrays/s)   trace ratio illume/POV-Ray %.3f\n' \
   "$pp" "$pt" "$prss" "$ib" "$it" "$irss" "$im" "$(echo "($it - $ib) / 1000 / $pt" | bc -l)"
+printf 'whole process, start to written PNG: POV-Ray %.2f s   illume %.2f s   ratio illume/POV-Ray %.3f\n' \
+  "$pw" "$iw" "$(echo "$iw / $pw" | bc -l)"
 
 echo "== torus, primary rays (Lambert shading), against Embree rtcast"
 read -r it ib im irss <<<"$(illume_time "$WORK/torus_primary.toml")"

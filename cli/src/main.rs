@@ -487,6 +487,22 @@ fn return_freed_memory() {
     }
 }
 
+/// For a process that renders more than one frame (`--repeat`): buffers up
+/// to 256 MiB come from the allocator's heap and what a frame frees stays
+/// there for the next, instead of being unmapped and faulted in again (the
+/// kernel zeroing every page): on the dragon at 1920×1080 the page faults
+/// were a fifth of a repeated frame's time. Called after the scene is
+/// loaded, so that the load still gives back what it frees.
+fn keep_frame_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes thresholds of the allocator, which it
+    // reads under its own locks.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 256 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+    }
+}
+
 fn handle_signals() {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
@@ -618,6 +634,9 @@ fn render(args: RenderArgs) -> Result<()> {
 
     // Each render's time and counters: the statistics shown are the median
     // render's (its stage times with it), the image the last one's.
+    if args.repeat > 1 {
+        keep_frame_memory();
+    }
     let mut runs = Vec::with_capacity(args.repeat as usize);
     let mut output = None;
     for _ in 0..args.repeat {
