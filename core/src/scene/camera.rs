@@ -51,6 +51,16 @@ impl Default for Camera {
     }
 }
 
+/// Eight primary rays from the eye ([`View::primary_rays8`]): unit
+/// directions, structure of arrays, and each ray's `t` at the near and far
+/// planes.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Rays8Soa {
+    pub direction: [[f32; 8]; 3],
+    pub t_near: [f32; 8],
+    pub t_far: [f32; 8],
+}
+
 /// A camera prepared for one image size: its frame and the per-pixel mapping.
 #[derive(Clone, Copy, Debug)]
 pub struct View {
@@ -149,6 +159,45 @@ impl View {
         }
     }
 
+    /// [`View::primary_ray`] for eight raster points at once, as structure of
+    /// arrays: the directions' three components, and the near and far planes'
+    /// `t` (`near / depth_per_t`, `far / depth_per_t`, as the tracer clips
+    /// each ray). Every lane does `primary_ray`'s operations in its order (a
+    /// lane's bits are that ray's), written as loops over the lanes so that
+    /// they compile to vector instructions. `None` for an orthographic view.
+    #[inline]
+    pub(crate) fn primary_rays8(&self, x: &[f32; 8], y: &[f32; 8]) -> Option<Rays8Soa> {
+        if self.orthographic {
+            return None;
+        }
+        let (right, up, forward) = (self.frame.right, self.frame.up, self.frame.forward);
+        let mut out = Rays8Soa::default();
+        let mut len = [0.0f32; 8];
+        for k in 0..8 {
+            let ndc_x = 2.0 * x[k] / self.width - 1.0;
+            let ndc_y = 1.0 - 2.0 * y[k] / self.height;
+            let (sx, sy) = (ndc_x * self.half_width, ndc_y * self.half_height);
+            let d = [
+                forward.x + (right.x * sx + up.x * sy),
+                forward.y + (right.y * sx + up.y * sy),
+                forward.z + (right.z * sx + up.z * sy),
+            ];
+            len[k] = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            for (axis, &c) in d.iter().enumerate() {
+                out.direction[axis][k] = c;
+            }
+        }
+        for k in 0..8 {
+            for axis in 0..3 {
+                out.direction[axis][k] /= len[k];
+            }
+            let depth_per_t = 1.0 / len[k];
+            out.t_near[k] = self.near / depth_per_t;
+            out.t_far[k] = self.far / depth_per_t;
+        }
+        Some(out)
+    }
+
     /// How many pixels one world unit covers, across the view, at view depth `depth`.
     pub fn pixels_per_unit(&self, depth: f32) -> f32 {
         if self.orthographic {
@@ -237,6 +286,47 @@ mod tests {
                 assert!((v.depth(p) - 4.0 * depth_per_t).abs() < 1e-4);
             }
         }
+    }
+
+    proptest::proptest! {
+        /// The batched rays are the single rays, bit for bit, with the
+        /// tracer's near and far `t` (`near / depth_per_t`).
+        #[test]
+        fn eight_rays_are_the_single_rays(
+            eye in proptest::array::uniform3(-50.0f32..50.0),
+            target in proptest::array::uniform3(-50.0f32..50.0),
+            fov in 5.0f32..170.0,
+            size in (1u32..4000, 1u32..4000),
+            points in proptest::array::uniform8((0.0f32..1.0, 0.0f32..1.0)),
+        ) {
+            let (eye, target) = (Vec3::from(eye), Vec3::from(target));
+            proptest::prop_assume!(eye.distance(target) > 1e-2);
+            let camera = Camera {
+                eye,
+                target,
+                fov_y_degrees: fov,
+                near: 0.25,
+                far: 400.0,
+                ..Camera::default()
+            };
+            let v = camera.view(size.0, size.1);
+            let x = points.map(|p| p.0 * size.0 as f32);
+            let y = points.map(|p| p.1 * size.1 as f32);
+            let r = v.primary_rays8(&x, &y).expect("a perspective view");
+            for k in 0..8 {
+                let (ray, depth_per_t) = v.primary_ray(x[k], y[k]);
+                let d = [0, 1, 2].map(|a| r.direction[a][k].to_bits());
+                proptest::prop_assert_eq!(d, ray.direction.to_array().map(f32::to_bits));
+                proptest::prop_assert_eq!(r.t_near[k].to_bits(), (v.near / depth_per_t).to_bits());
+                proptest::prop_assert_eq!(r.t_far[k].to_bits(), (v.far / depth_per_t).to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn orthographic_views_have_no_batched_rays() {
+        let v = view(Projection::Orthographic { view_height: 3.0 });
+        assert!(v.primary_rays8(&[1.0; 8], &[1.0; 8]).is_none());
     }
 
     #[test]

@@ -834,6 +834,7 @@ struct Context<'a> {
 
 /// A primary ray through raster point `(x, y)`, its range (the view volume
 /// between the near and far planes) and its nearest hit.
+#[derive(Clone, Copy)]
 struct Primary {
     x: f32,
     y: f32,
@@ -860,6 +861,13 @@ impl Context<'_> {
         y1: u32,
         offsets: &[glam::Vec2],
     ) -> Vec<Primary> {
+        let tracer = self.tracer;
+        if tracer.avx
+            && !(tracer.triangle_nodes.is_empty() && tracer.sphere_bvh.nodes.is_empty())
+            && !self.view.is_orthographic()
+        {
+            return self.primary_packets(x0, y0, x1, y1, offsets);
+        }
         let spp = offsets.len();
         let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize * spp);
         for y in y0..y1 {
@@ -892,6 +900,96 @@ impl Context<'_> {
                 }
                 for packet in members.chunks(PACKET) {
                     self.trace_packet(&mut out, packet);
+                }
+            }
+        }
+        out
+    }
+
+    /// [`Context::primary_hits`] for a perspective view where packets are
+    /// traced: the rays of each packet made eight at a time
+    /// ([`View::primary_rays8`], the single rays' bits) straight into the
+    /// packet's lanes, in the blocks and order of `primary_hits`, instead of
+    /// one by one into a list and gathered from it again.
+    fn primary_packets(
+        &self,
+        x0: u32,
+        y0: u32,
+        x1: u32,
+        y1: u32,
+        offsets: &[glam::Vec2],
+    ) -> Vec<Primary> {
+        let tracer = self.tracer;
+        let cull = tracer.cull_backfaces;
+        let (spp, w) = (offsets.len(), (x1 - x0) as usize);
+        let eye = self.view.eye;
+        let unset = Primary {
+            x: 0.0,
+            y: 0.0,
+            ray: Ray::new(eye, Vec3::Z),
+            t_min: 0.0,
+            t_max: 0.0,
+            hit: None,
+        };
+        let mut out = vec![unset; w * (y1 - y0) as usize * spp];
+        // A packet's members: where each goes in `out`, and its raster point.
+        let mut members: Vec<(usize, f32, f32)> =
+            Vec::with_capacity((BLOCK.0 * BLOCK.1) as usize * spp);
+        for by in (y0..y1).step_by(BLOCK.1 as usize) {
+            for bx in (x0..x1).step_by(BLOCK.0 as usize) {
+                members.clear();
+                for y in by..(by + BLOCK.1).min(y1) {
+                    for x in bx..(bx + BLOCK.0).min(x1) {
+                        let first = ((y - y0) as usize * w + (x - x0) as usize) * spp;
+                        for (k, o) in offsets.iter().enumerate() {
+                            members.push((first + k, x as f32 + o.x, y as f32 + o.y));
+                        }
+                    }
+                }
+                for packet in members.chunks(PACKET) {
+                    let n = packet.len();
+                    // Lanes past the packet's rays repeat its last one, as
+                    // `Rays8::gather` fills them.
+                    let point = |j: usize| packet[j.min(n - 1)];
+                    let (xs, ys) = (
+                        std::array::from_fn(|j| point(j).1),
+                        std::array::from_fn(|j| point(j).2),
+                    );
+                    let Some(r) = self.view.primary_rays8(&xs, &ys) else {
+                        unreachable!("a perspective view")
+                    };
+                    let rays: [Ray; PACKET] = std::array::from_fn(|j| {
+                        let d = Vec3::new(r.direction[0][j], r.direction[1][j], r.direction[2][j]);
+                        Ray::new(eye, d)
+                    });
+                    let mut lanes = Rays8::gather(PACKET, |j| (rays[j], r.t_near[j]));
+                    let hits = match lanes.frustum() {
+                        Some(f) => crate::wide::packet::closest_hits(
+                            tracer,
+                            &f,
+                            &lanes,
+                            &rays[..n],
+                            &r.t_far[..n],
+                            cull,
+                        ),
+                        None => std::array::from_fn(|j| {
+                            (j < n)
+                                .then(|| {
+                                    tracer.closest_hit(&rays[j], r.t_near[j], r.t_far[j], cull)
+                                })
+                                .flatten()
+                        }),
+                    };
+                    for (j, &(i, x, y)) in packet.iter().enumerate() {
+                        out[i] = Primary {
+                            x,
+                            y,
+                            ray: rays[j],
+                            t_min: r.t_near[j],
+                            t_max: r.t_far[j],
+                            hit: hits[j],
+                        };
+                    }
                 }
             }
         }
