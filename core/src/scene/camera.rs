@@ -187,11 +187,11 @@ impl View {
                 out.direction[axis][k] = c;
             }
         }
-        for k in 0..8 {
+        for (k, &len) in len.iter().enumerate() {
             for axis in 0..3 {
-                out.direction[axis][k] /= len[k];
+                out.direction[axis][k] /= len;
             }
-            let depth_per_t = 1.0 / len[k];
+            let depth_per_t = 1.0 / len;
             out.t_near[k] = self.near / depth_per_t;
             out.t_far[k] = self.far / depth_per_t;
         }
