@@ -492,13 +492,26 @@ impl<'a> Tracer<'a> {
             all,
             t_lo,
             |child, count, lanes, limit| {
+                // Sphere by sphere, the eight rays at once: each ray meets the
+                // leaf's spheres in the order, and with the limits, that a walk
+                // ray by ray gives it.
                 let mut changed = false;
-                let mut m = lanes;
-                while m != 0 {
-                    let r = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    for k in child..child + count {
-                        let i = order[k as usize];
+                for k in child..child + count {
+                    let i = order[k as usize];
+                    let s = &self.spheres[i as usize];
+                    let (hits, t, exact) = lanes8.sphere_hits(s.a, s.b.x, limit, cull);
+                    let mut m = hits & lanes;
+                    while m != 0 {
+                        let r = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        limit[r] = t[r];
+                        best[r] = Some((t[r], Hit::Sphere { index: i }));
+                        changed = true;
+                    }
+                    let mut m = lanes & !exact;
+                    while m != 0 {
+                        let r = m.trailing_zeros() as usize;
+                        m &= m - 1;
                         if let Some(t) = self.sphere_hit(i, &rays[r], t_min[r], limit[r], cull) {
                             limit[r] = t;
                             best[r] = Some((t, Hit::Sphere { index: i }));

@@ -262,6 +262,48 @@ impl Rays8 {
         }
     }
 
+    /// The eight lanes against one sphere: the lanes that meet it in
+    /// `(t_min, limit)`, where (the nearer root inside the range, else with
+    /// `!front_only` the farther), and the lanes the common formula covers.
+    /// Each lane does [`Ray::sphere_roots`](crate::math::Ray::sphere_roots)'
+    /// operations and [`Ray::intersect_sphere`](crate::math::Ray::intersect_sphere)'s
+    /// (`intersect_sphere_front`'s) comparisons, as a loop over the lanes
+    /// without branches, which compiles to vector instructions; a lane outside
+    /// the third mask (a radius whose square is not a normal float, a
+    /// perpendicular distance whose square overflows) takes the rescaled
+    /// formula, which the caller asks of the single ray.
+    #[inline(always)]
+    pub(crate) fn sphere_hits(
+        &self,
+        center: Vec3,
+        radius: f32,
+        limit: &[f32; PACKET],
+        front_only: bool,
+    ) -> (u32, [f32; PACKET], u32) {
+        let r2 = radius * radius;
+        let r2_ok = r2.is_finite() && r2 >= f32::MIN_POSITIVE;
+        let c = [center.x, center.y, center.z];
+        let (mut t, mut hit, mut exact) = ([0.0f32; PACKET], 0u32, 0u32);
+        for i in 0..PACKET {
+            let oc = [0, 1, 2].map(|k| self.o[k][i] - c[k]);
+            let d = [0, 1, 2].map(|k| self.d[k][i]);
+            let b = oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2];
+            let perp = [0, 1, 2].map(|k| oc[k] - b * d[k]);
+            let p2 = perp[0] * perp[0] + perp[1] * perp[1] + perp[2] * perp[2];
+            let ok = r2_ok & p2.is_finite();
+            let disc = r2 - p2;
+            let root = disc.sqrt();
+            let (near, far) = (-b - root, -b + root);
+            let (lo, hi) = (self.t_min[i], limit[i]);
+            let near_in = (near > lo) & (near < hi);
+            let far_in = !front_only & (far > lo) & (far < hi);
+            t[i] = if near_in { near } else { far };
+            hit |= ((ok & (disc >= 0.0) & (near_in | far_in)) as u32) << i;
+            exact |= (ok as u32) << i;
+        }
+        (hit, t, exact)
+    }
+
     /// Scalar twin of [`Rays8::triangle_avx`]: [`Ray::intersect_triangle`](crate::math::Ray::intersect_triangle) per lane.
     #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
     pub(crate) fn triangle_scalar(
@@ -392,6 +434,7 @@ pub(crate) fn closest_hits(
 mod tests {
     use super::super::boxes4::RayBoxes;
     use super::*;
+    use crate::math::Ray;
     use proptest::prelude::*;
 
     fn lanes() -> impl Strategy<Value = [f32; 4]> {
@@ -497,6 +540,39 @@ mod tests {
                 prop_assert_eq!(a.1[lane].to_bits(), b.1[lane].to_bits());
                 prop_assert_eq!(a.2[lane].to_bits(), b.2[lane].to_bits());
                 prop_assert_eq!(a.3[lane].to_bits(), b.3[lane].to_bits());
+            }
+        }
+    }
+
+    proptest! {
+        /// Each lane's sphere hit is the single ray's, bit for bit.
+        #[test]
+        fn sphere_lanes_equal_single_rays(
+            jitter in proptest::collection::vec(proptest::array::uniform3(-0.3f32..0.3), 8),
+            origin in proptest::array::uniform3(-4.0f32..4.0),
+            center in proptest::array::uniform3(-2.0f32..2.0),
+            radius in prop_oneof![0.01f32..3.0, Just(1e-30f32), Just(3e19f32)],
+            t_min in 0.0f32..2.0,
+            limit in proptest::array::uniform8(0.0f32..20.0),
+            front_only in any::<bool>(),
+        ) {
+            let origin = Vec3::from(origin);
+            let center = Vec3::from(center);
+            let dirs = packet((center - origin).normalize_or(Vec3::X), &jitter);
+            let rays: Vec<Ray> = dirs.iter().map(|&d| Ray::new(origin, d)).collect();
+            let r = Rays8::new(&rays, &[t_min; 8]);
+            let (hit, t, exact) = r.sphere_hits(center, radius, &limit, front_only);
+            for (i, ray) in rays.iter().enumerate() {
+                if exact >> i & 1 == 0 {
+                    continue;
+                }
+                let single = if front_only {
+                    ray.intersect_sphere_front(center, radius, t_min, limit[i])
+                } else {
+                    ray.intersect_sphere(center, radius, t_min, limit[i])
+                };
+                let lane = (hit >> i & 1 == 1).then_some(t[i]);
+                prop_assert_eq!(lane.map(f32::to_bits), single.map(f32::to_bits));
             }
         }
     }
