@@ -498,7 +498,11 @@ fn keep_frame_memory() {
     // SAFETY: mallopt only changes thresholds of the allocator, which it
     // reads under its own locks.
     unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 256 << 20);
+        // (A glibc that refuses a threshold above 32 MiB, as older ones do,
+        // gets that.)
+        if libc::mallopt(libc::M_MMAP_THRESHOLD, 256 << 20) == 0 {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        }
         libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
     }
 }

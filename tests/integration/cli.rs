@@ -78,6 +78,50 @@ fn stats_and_help_are_printed() {
     }
 }
 
+/// `--repeat` (which keeps a frame's freed memory for the next) renders the
+/// same image as one render, with both backends, and reports its renders.
+#[test]
+fn repeated_renders_give_the_single_render_s_image() {
+    let dir = temp_dir("repeat");
+    for backend in ["raster", "trace"] {
+        let render = |repeat: &str, name: &str| {
+            let path = dir.join(format!("{backend}-{name}.png"));
+            let out = illume()
+                .args([
+                    "render",
+                    "--backend",
+                    backend,
+                    "--width",
+                    "160",
+                    "--height",
+                    "90",
+                ])
+                .args(["--samples", "4", "--stats", "--repeat", repeat, "-o"])
+                .arg(&path)
+                .output()
+                .unwrap();
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            (
+                std::fs::read(&path).unwrap(),
+                String::from_utf8_lossy(&out.stdout).into_owned(),
+            )
+        };
+        let (once, _) = render("1", "once");
+        let (again, stats) = render("4", "again");
+        assert!(once == again, "{backend}: --repeat 4 changed the image");
+        assert!(
+            stats
+                .lines()
+                .any(|l| l.contains("renders") && l.contains(" 4 ") && l.contains("median")),
+            "{backend}: {stats}"
+        );
+    }
+}
+
 /// Runs `illume render` on a scene file with this text; returns the error text.
 fn bad_scene(name: &str, text: &str, extra_files: &[(&str, &[u8])]) -> (String, PathBuf) {
     let dir = temp_dir(name);
