@@ -1270,23 +1270,22 @@ fn bulk_ascii(
         return Some((Bulk::Triangles(mesh), origin));
     }
     let (with_normals, with_uvs) = (normal_props.is_some(), uv_props.is_some());
+    let add = |b: &mut MeshBuilder, corners: &[u32]| {
+        b.add_textured_polygon(
+            corners
+                .iter()
+                .map(|&i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
+            0,
+        );
+    };
     for p in &parsed {
         for t in &p.triangles {
-            b.add_textured_polygon(
-                t.iter()
-                    .map(|&i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
-                0,
-            );
+            add(&mut b, t);
         }
         let mut faces = &p.faces[..];
         while let [k, rest @ ..] = faces {
             let (corners, rest) = rest.split_at(*k as usize);
-            b.add_textured_polygon(
-                corners
-                    .iter()
-                    .map(|&i| (i, with_normals.then_some(i), with_uvs.then_some(i))),
-                0,
-            );
+            add(&mut b, corners);
             faces = rest;
         }
     }

@@ -229,6 +229,12 @@ impl<'a> Tracer<'a> {
         }
     }
 
+    /// Whether primary rays are traced as packets: the CPU has AVX (and
+    /// `ILLUME_SIMD` allows it) and there is a hierarchy to walk.
+    fn packets(&self) -> bool {
+        self.avx && !(self.triangle_nodes.is_empty() && self.sphere_bvh.nodes.is_empty())
+    }
+
     /// The nearest hit in `(t_min, t_max)`; with `cull`, back faces are passed through.
     pub fn closest_hit(
         &self,
@@ -860,6 +866,43 @@ struct Primary {
 /// Pixels per packet block: 4 × 2 pixels, all their samples, [`PACKET`] rays at a time.
 const BLOCK: (u32, u32) = (4, 2);
 
+/// A primary ray of a packet: its position in a tile's list of primary rays
+/// (row by row, the samples of a pixel together), its pixel and its sample.
+#[derive(Clone, Copy)]
+struct Member {
+    index: usize,
+    x: u32,
+    y: u32,
+    sample: usize,
+}
+
+/// Calls `packet` with the members of each packet of the pixels `x0..x1` ×
+/// `y0..y1` (`spp` samples each), in tracing order: block by block of
+/// [`BLOCK`] pixels (aligned to multiples of its size, so a tile's blocks are
+/// the same whether it is rendered whole or probed), a block's rays
+/// [`PACKET`] at a time.
+fn each_packet(x0: u32, y0: u32, x1: u32, y1: u32, spp: usize, mut packet: impl FnMut(&[Member])) {
+    let w = (x1 - x0) as usize;
+    let mut members = Vec::with_capacity((BLOCK.0 * BLOCK.1) as usize * spp);
+    for by in (y0..y1).step_by(BLOCK.1 as usize) {
+        for bx in (x0..x1).step_by(BLOCK.0 as usize) {
+            members.clear();
+            for y in by..(by + BLOCK.1).min(y1) {
+                for x in bx..(bx + BLOCK.0).min(x1) {
+                    let first = ((y - y0) as usize * w + (x - x0) as usize) * spp;
+                    members.extend((0..spp).map(|sample| Member {
+                        index: first + sample,
+                        x,
+                        y,
+                        sample,
+                    }));
+                }
+            }
+            members.chunks(PACKET).for_each(&mut packet);
+        }
+    }
+}
+
 impl Context<'_> {
     /// The primary rays of the pixels `x0..x1` × `y0..y1` (row by row, the
     /// samples of a pixel together) with their nearest hits: the rays of each
@@ -874,11 +917,7 @@ impl Context<'_> {
         y1: u32,
         offsets: &[glam::Vec2],
     ) -> Vec<Primary> {
-        let tracer = self.tracer;
-        if tracer.avx
-            && !(tracer.triangle_nodes.is_empty() && tracer.sphere_bvh.nodes.is_empty())
-            && !self.view.is_orthographic()
-        {
+        if self.tracer.packets() && !self.view.is_orthographic() {
             return self.primary_packets(x0, y0, x1, y1, offsets);
         }
         let spp = offsets.len();
@@ -900,22 +939,9 @@ impl Context<'_> {
                 }
             }
         }
-        let w = (x1 - x0) as usize;
-        let mut members = Vec::with_capacity((BLOCK.0 * BLOCK.1) as usize * spp);
-        for by in (y0..y1).step_by(BLOCK.1 as usize) {
-            for bx in (x0..x1).step_by(BLOCK.0 as usize) {
-                members.clear();
-                for y in by..(by + BLOCK.1).min(y1) {
-                    for x in bx..(bx + BLOCK.0).min(x1) {
-                        let first = ((y - y0) as usize * w + (x - x0) as usize) * spp;
-                        members.extend(first..first + spp);
-                    }
-                }
-                for packet in members.chunks(PACKET) {
-                    self.trace_packet(&mut out, packet);
-                }
-            }
-        }
+        each_packet(x0, y0, x1, y1, spp, |packet| {
+            self.trace_packet(&mut out, packet)
+        });
         out
     }
 
@@ -945,83 +971,71 @@ impl Context<'_> {
             hit: None,
         };
         let mut out = vec![unset; w * (y1 - y0) as usize * spp];
-        // A packet's members: where each goes in `out`, and its raster point.
-        let mut members: Vec<(usize, f32, f32)> =
-            Vec::with_capacity((BLOCK.0 * BLOCK.1) as usize * spp);
-        for by in (y0..y1).step_by(BLOCK.1 as usize) {
-            for bx in (x0..x1).step_by(BLOCK.0 as usize) {
-                members.clear();
-                for y in by..(by + BLOCK.1).min(y1) {
-                    for x in bx..(bx + BLOCK.0).min(x1) {
-                        let first = ((y - y0) as usize * w + (x - x0) as usize) * spp;
-                        for (k, o) in offsets.iter().enumerate() {
-                            members.push((first + k, x as f32 + o.x, y as f32 + o.y));
-                        }
-                    }
-                }
-                for packet in members.chunks(PACKET) {
-                    let n = packet.len();
-                    // Lanes past the packet's rays repeat its last one, as
-                    // `Rays8::gather` fills them.
-                    let point = |j: usize| packet[j.min(n - 1)];
-                    let (xs, ys) = (
-                        std::array::from_fn(|j| point(j).1),
-                        std::array::from_fn(|j| point(j).2),
-                    );
-                    let Some(r) = self.view.primary_rays8(&xs, &ys) else {
-                        unreachable!("a perspective view")
-                    };
-                    let rays: [Ray; PACKET] = std::array::from_fn(|j| {
-                        let d = Vec3::new(r.direction[0][j], r.direction[1][j], r.direction[2][j]);
-                        Ray::new(eye, d)
-                    });
-                    let mut lanes = Rays8::gather(PACKET, |j| (rays[j], r.t_near[j]));
-                    let hits = match lanes.frustum() {
-                        Some(f) => crate::wide::packet::closest_hits(
-                            tracer,
-                            &f,
-                            &lanes,
-                            &rays[..n],
-                            &r.t_far[..n],
-                            cull,
-                        ),
-                        None => std::array::from_fn(|j| {
-                            (j < n)
-                                .then(|| {
-                                    tracer.closest_hit(&rays[j], r.t_near[j], r.t_far[j], cull)
-                                })
-                                .flatten()
-                        }),
-                    };
-                    for (j, &(i, x, y)) in packet.iter().enumerate() {
-                        out[i] = Primary {
-                            x,
-                            y,
-                            ray: rays[j],
-                            t_min: r.t_near[j],
-                            t_max: r.t_far[j],
-                            hit: hits[j],
-                        };
-                    }
-                }
+        each_packet(x0, y0, x1, y1, spp, |packet| {
+            let n = packet.len();
+            // Raster points; lanes past the packet's rays repeat its
+            // last one, as `Rays8::gather` fills them.
+            let point = |j: usize| {
+                let m = packet[j.min(n - 1)];
+                (
+                    m.x as f32 + offsets[m.sample].x,
+                    m.y as f32 + offsets[m.sample].y,
+                )
+            };
+            let (xs, ys) = (
+                std::array::from_fn(|j| point(j).0),
+                std::array::from_fn(|j| point(j).1),
+            );
+            let Some(r) = self.view.primary_rays8(&xs, &ys) else {
+                unreachable!("a perspective view")
+            };
+            let rays: [Ray; PACKET] = std::array::from_fn(|j| {
+                let d = Vec3::new(r.direction[0][j], r.direction[1][j], r.direction[2][j]);
+                Ray::new(eye, d)
+            });
+            let mut lanes = Rays8::gather(PACKET, |j| (rays[j], r.t_near[j]));
+            let hits = match lanes.frustum() {
+                Some(f) => crate::wide::packet::closest_hits(
+                    tracer,
+                    &f,
+                    &lanes,
+                    &rays[..n],
+                    &r.t_far[..n],
+                    cull,
+                ),
+                None => std::array::from_fn(|j| {
+                    (j < n)
+                        .then(|| tracer.closest_hit(&rays[j], r.t_near[j], r.t_far[j], cull))
+                        .flatten()
+                }),
+            };
+            for (j, m) in packet.iter().enumerate() {
+                out[m.index] = Primary {
+                    x: xs[j],
+                    y: ys[j],
+                    ray: rays[j],
+                    t_min: r.t_near[j],
+                    t_max: r.t_far[j],
+                    hit: hits[j],
+                };
             }
-        }
+        });
         out
     }
 
     /// Finds the nearest hits of the primary rays `members` of `primaries`
     /// (at most [`PACKET`]): as one packet when they share an origin and
     /// their directions' signs, one by one otherwise.
-    fn trace_packet(&self, primaries: &mut [Primary], members: &[usize]) {
+    fn trace_packet(&self, primaries: &mut [Primary], members: &[Member]) {
         let tracer = self.tracer;
         let cull = tracer.cull_backfaces;
         let n = members.len();
-        if tracer.avx && !(tracer.triangle_nodes.is_empty() && tracer.sphere_bvh.nodes.is_empty()) {
-            let origin = primaries[members[0]].ray.origin;
+        if tracer.packets() {
+            let origin = primaries[members[0].index].ray.origin;
             let mut rays = [Ray::new(origin, Vec3::X); PACKET];
             let (mut t_min, mut t_max) = ([0.0; PACKET], [0.0; PACKET]);
-            for (r, &i) in members.iter().enumerate() {
-                let p = &primaries[i];
+            for (r, m) in members.iter().enumerate() {
+                let p = &primaries[m.index];
                 (rays[r], t_min[r], t_max[r]) = (p.ray, p.t_min, p.t_max);
             }
             let mut lanes = Rays8::gather(n, |k| (rays[k], t_min[k]));
@@ -1034,14 +1048,14 @@ impl Context<'_> {
                     &t_max[..n],
                     cull,
                 );
-                for (&i, hit) in members.iter().zip(hits) {
-                    primaries[i].hit = hit;
+                for (m, hit) in members.iter().zip(hits) {
+                    primaries[m.index].hit = hit;
                 }
                 return;
             }
         }
-        for &i in members {
-            let p = &mut primaries[i];
+        for m in members {
+            let p = &mut primaries[m.index];
             p.hit = tracer.closest_hit(&p.ray, p.t_min, p.t_max, cull);
         }
     }
