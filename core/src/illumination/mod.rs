@@ -297,6 +297,64 @@ pub fn shade_terms_observed<O: Observer>(
     out
 }
 
+/// The model of `lighting` for `material` (untinted) as [`wide::shade`](crate::wide::shade())
+/// evaluates it, 8 points at a time: for point lights with no attenuation
+/// or the safe form, a constant ambient light and a lit material; `None`
+/// otherwise. Everything here is what [`shade_terms_observed`]
+/// computes before its loop over the lights, in the same way.
+pub(crate) fn batch_model(lighting: &Lighting, material: &Material) -> Option<crate::wide::Model> {
+    let terms = lighting.terms;
+    let tint = Tint::NONE;
+    if material.unlit || !matches!(lighting.ambient, Ambient::Constant(_)) || lighting.vast {
+        return None;
+    }
+    let lights = lighting
+        .lights
+        .iter()
+        .map(|light| match *light {
+            Light::Point {
+                position,
+                intensity,
+                attenuation,
+            } => {
+                let safe = match (terms.attenuation, attenuation) {
+                    (false, _) | (true, Attenuation::None) => None,
+                    (true, Attenuation::Safe { c1, c2, c3 }) => Some([c1, c2, c3]),
+                    _ => return None,
+                };
+                Some(crate::wide::PointLight {
+                    position: position.to_array(),
+                    intensity: intensity.to_array(),
+                    safe,
+                })
+            }
+            _ => None,
+        })
+        .collect::<Option<Vec<_>>>()?;
+    let ambient = if terms.ambient {
+        ambient_at(lighting.ambient, Vec3::ZERO) * material.ka * tint.ambient
+    } else {
+        Rgb::ZERO
+    };
+    let emission = if terms.emission {
+        material.emission
+    } else {
+        Rgb::ZERO
+    };
+    let ks = material.ks * tint.specular;
+    Some(crate::wide::Model {
+        ambient: ambient.to_array(),
+        emission: emission.to_array(),
+        kd: (material.kd * tint.diffuse).to_array(),
+        ks: ks.to_array(),
+        shininess: material.shininess,
+        diffuse: terms.diffuse,
+        specular: terms.specular && ks != Rgb::ZERO,
+        blinn: material.specular.unwrap_or(lighting.specular) == SpecularModel::Blinn,
+        lights,
+    })
+}
+
 /// One light's share at a point, as [`shade_terms_observed`] computed it:
 /// the quantities of SPEC §1 for `explain`.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -27,7 +27,7 @@ use crate::Progress;
 use crate::film::Film;
 use crate::illumination::{
     AlwaysVisible, HitRecord, Interpolation, LightTerm, Lighting, SampleRecord, SurfaceSample,
-    TermContributions, TermSample, VertexShade, ambient_at, shade, shade_terms,
+    TermContributions, TermSample, VertexShade, ambient_at, batch_model, shade, shade_terms,
     shade_terms_observed,
 };
 use crate::math::Rgb;
@@ -453,6 +453,7 @@ impl Mask {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::illumination::{LightSample, Visibility, sample_light};
     use crate::math::Ray;
     use proptest::prelude::*;
 
@@ -464,10 +465,12 @@ mod tests {
         /// The model of 8 points at a time (AVX2 where present, and its
         /// scalar twin) gives each lane the bits `illumination::shade` gives
         /// that point, for any mix of terms, both specular forms, attenuated
-        /// or not, k_s zero or not, points at a light and facing away.
+        /// or not, k_s zero or not, points at a light and facing away, and
+        /// with shadows: each light reaching the lanes of a random mask.
         #[test]
         fn batched_model_equals_the_model(
             seed in any::<u64>(),
+            masks in any::<[u8; 2]>(),
             blinn in any::<bool>(),
             safe in any::<bool>(),
             ks_zero in any::<bool>(),
@@ -534,11 +537,34 @@ mod tests {
                 samples.push(SurfaceSample { position, normal, to_viewer, material: &material, tint: Tint::NONE });
             }
             let bits = |out: [[f32; wide::LANES]; 3], i: usize| [0, 1, 2].map(|c| out[c][i].to_bits());
-            let (simd, scalar) = (wide::shade(&model, &points), wide::shade::shade_scalar(&model, &points));
+            let (simd, scalar) = (wide::shade(&model, &points), wide::shade::shade_scalar(&model, &points, &[]));
             for (i, sample) in samples.iter().enumerate() {
                 let expected = shade(sample, &lighting, &AlwaysVisible).to_array().map(f32::to_bits);
                 prop_assert_eq!(bits(simd, i), expected, "lane {} (SIMD)", i);
                 prop_assert_eq!(bits(scalar, i), expected, "lane {} (scalar)", i);
+            }
+            // Shadows: light j reaches lane i where bit i of masks[j] is set
+            // (the same mask for both lights if they coincide, when the
+            // model's query cannot tell them apart).
+            let masks = if lights[0] == lights[1] { [masks[0]; 2] } else { masks };
+            struct Masked<'a> { lane: usize, masks: [u8; 2], lights: &'a [Light], attenuation: bool }
+            impl Visibility for Masked<'_> {
+                fn is_unoccluded(&self, point: Vec3, light: &LightSample) -> bool {
+                    let j = self.lights.iter().position(|l| {
+                        sample_light(l, point, self.attenuation).is_some_and(|s| s == *light)
+                    }).expect("one of the lights");
+                    self.masks[j] & (1 << self.lane) != 0
+                }
+            }
+            let (simd, scalar) = (
+                wide::shade::shade_visible(&model, &points, &masks),
+                wide::shade::shade_scalar(&model, &points, &masks),
+            );
+            for (i, sample) in samples.iter().enumerate() {
+                let shadows = Masked { lane: i, masks, lights: &lights, attenuation: lighting.terms.attenuation };
+                let expected = shade(sample, &lighting, &shadows).to_array().map(f32::to_bits);
+                prop_assert_eq!(bits(simd, i), expected, "lane {} (SIMD, shadows)", i);
+                prop_assert_eq!(bits(scalar, i), expected, "lane {} (scalar, shadows)", i);
             }
         }
 

@@ -24,65 +24,6 @@ pub(super) struct Resolver<'a> {
     pub(super) models: Vec<Option<wide::Model>>,
 }
 
-/// The model of `lighting` for `material` (untinted) as [`wide::shade`]
-/// evaluates it, 8 points at a time: for point lights with no attenuation
-/// or the safe form, a constant ambient light and a lit material; `None`
-/// otherwise. Everything here is what `illumination::shade_terms_observed`
-/// computes before its loop over the lights, in the same way.
-pub(super) fn batch_model(lighting: &Lighting, material: &Material) -> Option<wide::Model> {
-    use crate::scene::{Ambient, Attenuation, Light, SpecularModel};
-    let terms = lighting.terms;
-    let tint = Tint::NONE;
-    if material.unlit || !matches!(lighting.ambient, Ambient::Constant(_)) || lighting.vast {
-        return None;
-    }
-    let lights = lighting
-        .lights
-        .iter()
-        .map(|light| match *light {
-            Light::Point {
-                position,
-                intensity,
-                attenuation,
-            } => {
-                let safe = match (terms.attenuation, attenuation) {
-                    (false, _) | (true, Attenuation::None) => None,
-                    (true, Attenuation::Safe { c1, c2, c3 }) => Some([c1, c2, c3]),
-                    _ => return None,
-                };
-                Some(wide::PointLight {
-                    position: position.to_array(),
-                    intensity: intensity.to_array(),
-                    safe,
-                })
-            }
-            _ => None,
-        })
-        .collect::<Option<Vec<_>>>()?;
-    let ambient = if terms.ambient {
-        ambient_at(lighting.ambient, Vec3::ZERO) * material.ka * tint.ambient
-    } else {
-        Rgb::ZERO
-    };
-    let emission = if terms.emission {
-        material.emission
-    } else {
-        Rgb::ZERO
-    };
-    let ks = material.ks * tint.specular;
-    Some(wide::Model {
-        ambient: ambient.to_array(),
-        emission: emission.to_array(),
-        kd: (material.kd * tint.diffuse).to_array(),
-        ks: ks.to_array(),
-        shininess: material.shininess,
-        diffuse: terms.diffuse,
-        specular: terms.specular && ks != Rgb::ZERO,
-        blinn: material.specular.unwrap_or(lighting.specular) == SpecularModel::Blinn,
-        lights,
-    })
-}
-
 /// Phong samples waiting to be shaded 8 at a time, all of one part.
 pub(super) struct Batch {
     pub(super) slot: usize,

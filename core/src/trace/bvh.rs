@@ -455,6 +455,72 @@ pub(super) fn packet_walk(
     }
 }
 
+/// The walk of eight rays (`lanes8`, each its own origin, with
+/// [`Rays8::same_signs`]) that ask only whether anything blocks them, each
+/// in `(t_min, limit)`: every leaf that a ray's own walk
+/// ([`traverse_leaves_unordered`]) would reach is offered to
+/// `leaf(child, count, rays)` with the rays among `live` that reach it, and
+/// `leaf` answers the rays it found blocked, which then stop. Returns the
+/// rays found blocked. Each ray's box tests are its own (eight at once), so
+/// each ray reaches the leaves its own walk reaches, and the order does not
+/// matter to a yes-or-no answer.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+pub(super) fn occlusion_walk(
+    nodes: &[Node],
+    lanes8: &Rays8,
+    limit: &[f32; PACKET],
+    live: u32,
+    mut leaf: impl FnMut(u32, u32, u32) -> u32,
+) -> u32 {
+    let mut blocked = 0u32;
+    if nodes.is_empty() || live == 0 {
+        return blocked;
+    }
+    // (node or leaf child, primitive count or 0, rays)
+    let mut stack: Stack<(u32, u32, u32), STACK> = Stack::new();
+    let (mut child, mut count, mut lanes) = (0u32, 0u32, live);
+    loop {
+        if count > 0 {
+            blocked |= leaf(child, count, lanes);
+            if blocked == live {
+                return blocked;
+            }
+        } else {
+            let node = &nodes[child as usize];
+            let mut first = None;
+            for c in 0..4 {
+                // An unused lane's empty box is rejected by every ray's test.
+                let rays = lanes8.enter_avx(&node.bounds, c, limit) & lanes;
+                if rays == 0 {
+                    continue;
+                }
+                let entry = (node.child[c], node.count[c], rays);
+                if first.is_none() {
+                    first = Some(entry);
+                } else {
+                    stack.push(entry);
+                }
+            }
+            if let Some(e) = first {
+                (child, count, lanes) = e;
+                continue;
+            }
+        }
+        loop {
+            let Some((c, k, l)) = stack.pop() else {
+                return blocked;
+            };
+            let l = l & !blocked;
+            if l != 0 {
+                (child, count, lanes) = (c, k, l);
+                break;
+            }
+        }
+    }
+}
+
 /// A binary node of the build: its box and either its right child (the left
 /// one follows it) or a run of primitives.
 #[derive(Clone, Copy, Debug)]

@@ -14,6 +14,7 @@
 //!
 //! Pixels are independent, so the image is the same for any thread count.
 
+mod batch;
 pub(crate) mod bvh;
 
 use crate::Progress;
@@ -536,6 +537,97 @@ impl<'a> Tracer<'a> {
         out
     }
 
+    /// Which of up to [`PACKET`] segments `rays[r]` (each from its own
+    /// origin, up to `t_max[r]`) something blocks, bit `r` for ray `r`:
+    /// [`Tracer::occluded`]'s answers, eight rays at a time
+    /// ([`Tracer::occluded_packet_avx`]) where the CPU has AVX and the rays'
+    /// directions agree in sign per axis, else ray by ray.
+    pub(crate) fn occluded_rays(&self, rays: &[Ray], t_max: &[f32]) -> u32 {
+        let n = rays.len();
+        debug_assert!(n <= PACKET && n == t_max.len());
+        if self.avx && n > 1 {
+            let mut lanes = Rays8::gather(n, |k| (rays[k], 0.0));
+            if lanes.same_signs() {
+                return crate::wide::packet::occluded(self, &lanes, rays, t_max);
+            }
+        }
+        (0..n).fold(0, |m, r| {
+            m | (self.occluded(&rays[r], t_max[r]) as u32) << r
+        })
+    }
+
+    /// [`Tracer::occluded_rays`] for eight rays at once: each hierarchy
+    /// walked by the packet with each ray's own box tests
+    /// ([`bvh::occlusion_walk`]), a leaf's triangles and spheres tested
+    /// against its rays eight at a time with the single ray's operations.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    pub(crate) fn occluded_packet_avx(&self, lanes8: &Rays8, rays: &[Ray], t_max: &[f32]) -> u32 {
+        let n = rays.len();
+        let limit: [f32; PACKET] = std::array::from_fn(|r| t_max[r.min(n - 1)]);
+        let live = (1u32 << n) - 1;
+        let mut blocked = bvh::occlusion_walk(
+            &self.triangle_nodes,
+            lanes8,
+            &limit,
+            live,
+            |child, count, lanes| {
+                let mut hit = 0;
+                for k in 0..count {
+                    let (p0, e1, e2) = self.blocks[(child + k / 4) as usize].get((k % 4) as usize);
+                    hit |= lanes8.triangle_avx(p0, e1, e2, &limit).0 & lanes;
+                    if hit == lanes {
+                        break;
+                    }
+                }
+                hit
+            },
+        );
+        let order = &self.sphere_bvh.order;
+        blocked |= bvh::occlusion_walk(
+            &self.sphere_bvh.nodes,
+            lanes8,
+            &limit,
+            live & !blocked,
+            |child, count, lanes| {
+                let mut hit = 0;
+                for k in child..child + count {
+                    let s = &self.spheres[order[k as usize] as usize];
+                    let (h, _, exact) = lanes8.sphere_hits(s.a, s.b.x, &limit, false);
+                    hit |= h & exact & lanes;
+                    let mut m = lanes & !exact & !hit;
+                    while m != 0 {
+                        let r = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        if rays[r]
+                            .intersect_sphere(s.a, s.b.x, 0.0, t_max[r])
+                            .is_some()
+                        {
+                            hit |= 1 << r;
+                        }
+                    }
+                    if hit == lanes {
+                        break;
+                    }
+                }
+                hit
+            },
+        );
+        let mut m = live & !blocked;
+        while m != 0 {
+            let r = m.trailing_zeros() as usize;
+            m &= m - 1;
+            if self
+                .planes
+                .iter()
+                .any(|p| rays[r].intersect_plane(p.a, p.b, 0.0, t_max[r]).is_some())
+            {
+                blocked |= 1 << r;
+            }
+        }
+        blocked
+    }
+
     /// Whether anything blocks the segment from `origin` along `direction` up to `t_max`.
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         let boxes = RayBoxes::new(ray.origin, ray.direction);
@@ -740,16 +832,25 @@ fn offset_origin(p: Vec3, geometric: Vec3, towards: Vec3) -> Vec3 {
     p + side * eps
 }
 
+/// The shadow ray from surface point `point` (geometric normal
+/// `geometric`) towards `light`, and how far it must stay unblocked: to just
+/// short of a point light, without end for a directional one.
+#[inline]
+fn shadow_query(point: Vec3, geometric: Vec3, light: &LightSample) -> (Ray, f32) {
+    let origin = offset_origin(point, geometric, light.to_light);
+    let ray = Ray::new(origin, light.to_light);
+    let t_max = if light.distance.is_finite() {
+        (light.position_seen_from(point) - origin).length() * (1.0 - 1e-5)
+    } else {
+        f32::INFINITY
+    };
+    (ray, t_max)
+}
+
 impl Visibility for ShadowRays<'_> {
     fn is_unoccluded(&self, point: Vec3, light: &LightSample) -> bool {
         self.counter.set(self.counter.get() + 1);
-        let origin = offset_origin(point, self.geometric, light.to_light);
-        let ray = Ray::new(origin, light.to_light);
-        let t_max = if light.distance.is_finite() {
-            (light.position_seen_from(point) - origin).length() * (1.0 - 1e-5)
-        } else {
-            f32::INFINITY
-        };
+        let (ray, t_max) = shadow_query(point, self.geometric, light);
         !self.tracer.occluded(&ray, t_max)
     }
 }
@@ -766,6 +867,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
     let image = &scene.image;
     let view = scene.camera.view(image.width, image.height);
     let lighting = Lighting::from_scene(scene);
+    let models = batch::models(scene, &lighting);
     let offsets = sample_offsets(image.samples);
     let tiles_x = image.width.div_ceil(TILE);
     let tiles_y = image.height.div_ceil(TILE);
@@ -799,15 +901,27 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
                 counts: &counts,
             };
             let primaries = ctx.primary_hits(x0, y0, x1, y1, &offsets);
-            for pixel in primaries.chunks_exact(offsets.len()) {
-                let mut sum = Rgb::ZERO;
-                for (p, t) in pixel.iter().zip(&mut samples) {
-                    let t = (!aovs.is_empty()).then_some(t);
-                    sum += ctx.pixel_sample(p, None, t);
+            if aovs.is_empty() {
+                // The image alone: hits shaded in batches where they fit.
+                let values = ctx.shade_primaries(&primaries, &models);
+                for pixel in values.chunks_exact(offsets.len()) {
+                    let mut sum = Rgb::ZERO;
+                    for &v in pixel {
+                        sum += v;
+                    }
+                    out.push(sum / offsets.len() as f32);
                 }
-                out.push(sum / offsets.len() as f32);
-                for (image, &aov) in terms.iter_mut().zip(aovs) {
-                    image.push(TermSample::reduce(aov, &samples));
+            } else {
+                for pixel in primaries.chunks_exact(offsets.len()) {
+                    let mut sum = Rgb::ZERO;
+                    for (p, t) in pixel.iter().zip(&mut samples) {
+                        let t = (!aovs.is_empty()).then_some(t);
+                        sum += ctx.pixel_sample(p, None, t);
+                    }
+                    out.push(sum / offsets.len() as f32);
+                    for (image, &aov) in terms.iter_mut().zip(aovs) {
+                        image.push(TermSample::reduce(aov, &samples));
+                    }
                 }
             }
             progress.advance(1);
@@ -1449,6 +1563,113 @@ mod tests {
                 prop_assert_eq!(key(packet[r]), key(single), "ray {} of {}", r, rays.len());
             }
         }
+    }
+
+    proptest! {
+        /// Shadow rays from different points, eight at a time, get each the
+        /// answer the single ray gets: random triangles, spheres and a plane,
+        /// points scattered around the scene (some on a sphere, where shadow
+        /// rays start in practice), towards one light.
+        #[test]
+        fn shadow_packets_equal_single_shadow_rays(
+            coords in proptest::collection::vec(-3.0f32..3.0, 9..450),
+            spheres in proptest::collection::vec((proptest::array::uniform3(-3.0f32..3.0), 0.1f32..1.5), 1..6),
+            plane in any::<bool>(),
+            light in proptest::array::uniform3(-8.0f32..8.0),
+            centre in proptest::array::uniform3(-2.0f32..2.0),
+            points in proptest::collection::vec((proptest::array::uniform3(-0.5f32..0.5), any::<bool>()), 1..9),
+        ) {
+            let n = coords.len() / 9 * 9;
+            let mut scene = scene_of(vec![soup(&coords[..n])]);
+            let first = spheres[0];
+            for (c, r) in spheres {
+                scene.objects.push(Object { name: "s".into(), shape: Shape::Sphere { center: Vec3::from(c), radius: r }, material: 0 });
+            }
+            if plane {
+                scene.objects.push(Object { name: "p".into(), shape: Shape::Plane { point: Vec3::new(0.0, -2.0, 0.0), normal: Vec3::Y }, material: 0 });
+            }
+            let tracer = Tracer::new(&scene);
+            let light = Vec3::from(light);
+            let (mut rays, mut t_max) = (Vec::new(), Vec::new());
+            for (offset, on_sphere) in points {
+                let p = Vec3::from(centre) + Vec3::from(offset);
+                let p = match (on_sphere, (p - Vec3::from(first.0)).try_normalize()) {
+                    (true, Some(n)) => {
+                        let q = Vec3::from(first.0) + first.1 * n;
+                        offset_origin(q, n, light - q)
+                    }
+                    _ => p,
+                };
+                let Some(d) = (light - p).try_normalize() else { continue };
+                rays.push(Ray::new(p, d));
+                t_max.push((light - p).length() * (1.0 - 1e-5));
+            }
+            prop_assume!(!rays.is_empty());
+            let packet = tracer.occluded_rays(&rays, &t_max);
+            for (r, ray) in rays.iter().enumerate() {
+                prop_assert_eq!(packet >> r & 1 == 1, tracer.occluded(ray, t_max[r]), "ray {} of {}", r, rays.len());
+            }
+        }
+    }
+
+    /// The image of every scene in `scenes/` with the hits shaded in batches
+    /// (the image alone) has the bits of the one shaded hit by hit (a term
+    /// image asked for beside it takes that path): shadows on and off, one
+    /// and four samples, each shading method.
+    #[test]
+    fn batched_shading_gives_the_hit_by_hit_image() {
+        use crate::scene::{Aov, Shading};
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
+        let mut paths: Vec<std::path::PathBuf> = [root.clone(), root.join("gallery")]
+            .iter()
+            .flat_map(|dir| {
+                std::fs::read_dir(dir)
+                    .expect("scenes/")
+                    .map(|e| e.expect("an entry").path())
+            })
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
+        paths.sort();
+        let mut checked = 0;
+        for path in paths {
+            let base = crate::io::load_scene(&path).expect("a scene of the repo");
+            for (shadows, samples, shading) in [
+                (true, 1, Shading::Phong),
+                (false, 4, Shading::Flat),
+                (true, 4, Shading::Gouraud),
+            ] {
+                let mut scene = base.clone();
+                scene.image.width = 64;
+                scene.image.height = 48;
+                scene.image.samples = samples;
+                scene.render.shadows = shadows;
+                scene.render.shading = shading;
+                scene.render.aovs.clear();
+                let (batched, _, stats) = render(&scene, &crate::progress::NoProgress);
+                scene.render.aovs = vec![Aov::Ambient];
+                let (single, _, single_stats) = render(&scene, &crate::progress::NoProgress);
+                let bits = |f: &Film| {
+                    f.pixels
+                        .iter()
+                        .flat_map(|p| p.to_array())
+                        .map(f32::to_bits)
+                        .collect::<Vec<_>>()
+                };
+                assert!(
+                    bits(&batched) == bits(&single),
+                    "{} ({shadows}, {samples}, {shading:?})",
+                    path.display()
+                );
+                assert_eq!(
+                    stats.shadow_rays,
+                    single_stats.shadow_rays,
+                    "{}",
+                    path.display()
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked >= 80, "only {checked} renders of scenes/");
     }
 
     #[test]

@@ -211,6 +211,26 @@ impl Rays8 {
         Some(f)
     }
 
+    /// For rays that need not share an origin (shadow rays): whether every
+    /// lane's reciprocal direction is finite with the same sign per axis, as
+    /// the eight-ray box test ([`Rays8::enter_avx`]) needs to pick each
+    /// lane's near and far planes as its own test does; if so, sets them.
+    pub(crate) fn same_signs(&mut self) -> bool {
+        for axis in 0..3 {
+            let inv = &self.inv[axis];
+            let negative = inv[0].is_sign_negative();
+            if !inv
+                .iter()
+                .all(|x| x.is_finite() & (x.is_sign_negative() == negative))
+            {
+                return false;
+            }
+            self.near_row[axis] = if negative { axis + 3 } else { axis };
+            self.far_row[axis] = if negative { axis } else { axis + 3 };
+        }
+        true
+    }
+
     /// The ray of `lane`.
     fn ray(&self, lane: usize) -> crate::math::Ray {
         let v = |r: &[[f32; PACKET]; 3]| Vec3::new(r[0][lane], r[1][lane], r[2][lane]);
@@ -428,6 +448,27 @@ pub(crate) fn closest_hits(
     }
     let _ = frustum;
     tracer.closest_hits_packet_scalar(lanes, rays, t_max, cull)
+}
+
+/// Which of up to [`PACKET`] shadow rays (`rays`, prepared as `lanes` with
+/// [`Rays8::same_signs`], each up to `t_max[r]`) something blocks, bit `r`
+/// for ray `r`: [`Tracer::occluded`](crate::trace::Tracer::occluded)'s
+/// answers, the packet's walk where the CPU has AVX, else ray by ray.
+pub(crate) fn occluded(
+    tracer: &crate::trace::Tracer,
+    lanes: &Rays8,
+    rays: &[crate::math::Ray],
+    t_max: &[f32],
+) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if super::avx() {
+        // SAFETY: the CPU has AVX, the one feature the walk is compiled with.
+        return unsafe { tracer.occluded_packet_avx(lanes, rays, t_max) };
+    }
+    let _ = lanes;
+    (0..rays.len()).fold(0, |m, r| {
+        m | (tracer.occluded(&rays[r], t_max[r]) as u32) << r
+    })
 }
 
 #[cfg(test)]

@@ -58,21 +58,34 @@ pub struct Points {
 }
 
 /// The intensity I (before depth cueing) at each of the 8 points, channel
-/// `c` of lane `i` at `[c][i]`.
+/// `c` of lane `i` at `[c][i]`, every light reaching every point.
 #[inline]
 pub fn shade(model: &Model, points: &Points) -> [[f32; LANES]; 3] {
+    shade_visible(model, points, &[])
+}
+
+/// [`shade`] with shadows: bit `i` of `visible[j]` clear means light `j`
+/// does not reach point `i` (its shadow ray was blocked), which the model
+/// treats as `Visibility::is_unoccluded` answering false. An empty
+/// `visible` lets every light reach every point.
+///
+/// # Panics
+/// If `visible` is neither empty nor one mask per light.
+#[inline]
+pub fn shade_visible(model: &Model, points: &Points, visible: &[u8]) -> [[f32; LANES]; 3] {
+    assert!(visible.is_empty() || visible.len() == model.lights.len());
     #[cfg(target_arch = "x86_64")]
     if super::avx2() {
         // SAFETY: AVX2 is present.
-        return unsafe { super::x86::shade_avx2(model, points) };
+        return unsafe { super::x86::shade_avx2(model, points, visible) };
     }
-    shade_scalar(model, points)
+    shade_scalar(model, points, visible)
 }
 
-/// The portable path of [`shade`], lane by lane: the model as
+/// The portable path of [`shade_visible`], lane by lane: the model as
 /// `illumination::shade_terms_observed` writes it.
 #[allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
-pub fn shade_scalar(model: &Model, points: &Points) -> [[f32; LANES]; 3] {
+pub fn shade_scalar(model: &Model, points: &Points, visible: &[u8]) -> [[f32; LANES]; 3] {
     let mut out = [[0f32; LANES]; 3];
     for i in 0..LANES {
         let p = [0, 1, 2].map(|k| points.p[k][i]);
@@ -82,7 +95,10 @@ pub fn shade_scalar(model: &Model, points: &Points) -> [[f32; LANES]; 3] {
         let mut diffuse = [0f32; 3];
         let mut specular = [0f32; 3];
         if model.diffuse || model.specular {
-            for light in &model.lights {
+            for (j, light) in model.lights.iter().enumerate() {
+                if visible.get(j).is_some_and(|m| m & (1 << i) == 0) {
+                    continue;
+                }
                 let offset = [0, 1, 2].map(|k| light.position[k] - p[k]);
                 let distance = dot(offset, offset).sqrt();
                 if !(distance > 0.0 && distance.is_finite()) {

@@ -106,6 +106,7 @@ pub unsafe fn occupancy_avx2(ids: &[u32], empty: u32, out: &mut [u64]) {
 pub unsafe fn shade_avx2(
     model: &super::shade::Model,
     points: &super::shade::Points,
+    visible: &[u8],
 ) -> [[f32; 8]; 3] {
     // SAFETY (whole body): loads and stores of whole `[f32; 8]` arrays.
     unsafe {
@@ -130,10 +131,11 @@ pub unsafe fn shade_avx2(
                 _mm256_cmp_ps::<_CMP_LT_OQ>(x, infinity),
             )
         };
+        let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
         let mut diffuse = [zero; 3];
         let mut specular = [zero; 3];
         if model.diffuse || model.specular {
-            for light in &model.lights {
+            for (j, light) in model.lights.iter().enumerate() {
                 let offset =
                     [0, 1, 2].map(|k| _mm256_sub_ps(_mm256_set1_ps(light.position[k]), p[k]));
                 let distance = _mm256_sqrt_ps(dot(offset, offset));
@@ -158,7 +160,11 @@ pub unsafe fn shade_avx2(
                 // Where the light is reached and in front: the scalar model's
                 // `continue`s elsewhere; masked lanes add +0, which leaves a
                 // sum that started at +0 unchanged.
-                let lit = _mm256_and_ps(reached, _mm256_cmp_ps::<_CMP_GT_OQ>(n_dot_l, zero));
+                let mut lit = _mm256_and_ps(reached, _mm256_cmp_ps::<_CMP_GT_OQ>(n_dot_l, zero));
+                if let Some(&m) = visible.get(j) {
+                    let m = _mm256_and_si256(_mm256_set1_epi32(m as i32), bits);
+                    lit = _mm256_and_ps(lit, _mm256_castsi256_ps(_mm256_cmpeq_epi32(m, bits)));
+                }
                 let lanes = _mm256_movemask_ps(lit);
                 if lanes == 0 {
                     continue;
