@@ -65,9 +65,24 @@ impl Shape {
         shading: Shading,
         analytic_uv: bool,
     ) -> SurfaceGeometry {
+        self.surface_at_face(position, hit, shading, analytic_uv, None)
+    }
+
+    /// [`Shape::surface_at_with`], given a triangle's face normal when the
+    /// caller has it as [`Mesh::face_normal`] computes it (the ray tracer,
+    /// from the corner and edges its hierarchy keeps).
+    #[inline]
+    pub fn surface_at_face(
+        &self,
+        position: Vec3,
+        hit: ShapeHit,
+        shading: Shading,
+        analytic_uv: bool,
+        face: Option<Vec3>,
+    ) -> SurfaceGeometry {
         match (self, hit) {
             (Shape::Mesh(mesh), ShapeHit::Triangle { index, weights }) => {
-                let geometric = mesh.face_normal(index as usize);
+                let geometric = face.unwrap_or_else(|| mesh.face_normal(index as usize));
                 let normal = match shading {
                     Shading::Flat => geometric,
                     _ => mesh.interpolated_normal(index as usize, weights, geometric),

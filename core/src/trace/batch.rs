@@ -8,7 +8,7 @@
 //! order — so each pixel keeps its bits; everything else goes through
 //! `pixel_sample`.
 
-use super::{Context, Primary, Tracer, shadow_query};
+use super::{Context, Primary, shadow_query};
 use crate::illumination::{Lighting, batch_model, sample_light};
 use crate::math::{Ray, Rgb};
 use crate::scene::{MaterialId, Scene};
@@ -83,51 +83,83 @@ impl Batch {
     }
 }
 
+/// A tile's values as its primary rays come in: the hits that fit wait in
+/// batches, the others are shaded at once by [`Context::pixel_sample`].
+struct Shader<'c, 'a> {
+    ctx: &'c Context<'a>,
+    models: &'c [Option<wide::Model>],
+    values: Vec<Rgb>,
+    waiting: Vec<Batch>,
+}
+
+impl Shader<'_, '_> {
+    /// Takes primary ray `p`, whose value goes to `values[k]`.
+    #[inline]
+    fn add(&mut self, k: usize, p: &Primary) {
+        let Some((t, hit)) = p.hit else { return };
+        let ctx = self.ctx;
+        let scene = ctx.tracer.scene;
+        let s = ctx.tracer.surface(&p.ray, t, hit, scene.render.shading);
+        let material = scene.objects[s.object].material;
+        if self.models[material as usize].is_none() || s.geometry.color.is_some() {
+            self.values[k] = ctx.pixel_sample(p, None, None);
+            return;
+        }
+        let at = match self.waiting.iter().position(|b| b.material == material) {
+            Some(at) => at,
+            None => {
+                if self.waiting.len() == WAITING {
+                    let oldest = self.waiting.remove(0);
+                    ctx.flush(&oldest, self.models, &mut self.values);
+                }
+                self.waiting.push(Batch::new(material));
+                self.waiting.len() - 1
+            }
+        };
+        let batch = &mut self.waiting[at];
+        batch.push(k, s.position, s.normal, -p.ray.direction, s.geometric);
+        if batch.len == LANES {
+            ctx.flush(batch, self.models, &mut self.values);
+            batch.len = 0;
+        }
+    }
+
+    /// The values, once every primary ray has come in.
+    fn finish(mut self) -> Vec<Rgb> {
+        for batch in &self.waiting {
+            self.ctx.flush(batch, self.models, &mut self.values);
+        }
+        self.values
+    }
+}
+
 impl Context<'_> {
-    /// The final intensity of each of a tile's `primaries`, as
+    /// The final intensity of each primary ray of the pixels `x0..x1` ×
+    /// `y0..y1` (row by row, the samples of a pixel together), as
     /// [`Context::pixel_sample`] gives it (without records or term images),
     /// with the hits on materials that have a model in `models` shaded in
-    /// batches.
-    pub(super) fn shade_primaries(
+    /// batches, once the whole tile is traced. (Shading each packet as it
+    /// came from the walk measured 3–4 % slower on the torus.)
+    pub(super) fn shade_tile(
         &self,
-        primaries: &[Primary],
+        x0: u32,
+        y0: u32,
+        x1: u32,
+        y1: u32,
+        offsets: &[glam::Vec2],
         models: &[Option<wide::Model>],
     ) -> Vec<Rgb> {
-        let tracer: &Tracer = self.tracer;
-        let scene = tracer.scene;
-        let shading = scene.render.shading;
-        let mut values = vec![scene.image.background; primaries.len()];
-        let mut waiting: Vec<Batch> = Vec::with_capacity(WAITING);
-        for (k, p) in primaries.iter().enumerate() {
-            let Some((t, hit)) = p.hit else { continue };
-            let s = tracer.surface(&p.ray, t, hit, shading);
-            let material = scene.objects[s.object].material;
-            if models[material as usize].is_none() || s.geometry.color.is_some() {
-                values[k] = self.pixel_sample(p, None, None);
-                continue;
-            }
-            let at = match waiting.iter().position(|b| b.material == material) {
-                Some(at) => at,
-                None => {
-                    if waiting.len() == WAITING {
-                        let oldest = waiting.remove(0);
-                        self.flush(&oldest, models, &mut values);
-                    }
-                    waiting.push(Batch::new(material));
-                    waiting.len() - 1
-                }
-            };
-            let batch = &mut waiting[at];
-            batch.push(k, s.position, s.normal, -p.ray.direction, s.geometric);
-            if batch.len == LANES {
-                self.flush(batch, models, &mut values);
-                batch.len = 0;
-            }
+        let n = ((x1 - x0) * (y1 - y0)) as usize * offsets.len();
+        let mut shader = Shader {
+            ctx: self,
+            models,
+            values: vec![self.tracer.scene.image.background; n],
+            waiting: Vec::with_capacity(WAITING),
+        };
+        for (k, p) in self.primary_hits(x0, y0, x1, y1, offsets).iter().enumerate() {
+            shader.add(k, p);
         }
-        for batch in &waiting {
-            self.flush(batch, models, &mut values);
-        }
-        values
+        shader.finish()
     }
 
     /// Shades `batch` into `values`: its shadow rays light by light, then

@@ -383,7 +383,8 @@ fn nearest_first(mask: u32, near: &[f32; 4]) -> ([usize; 4], usize) {
 /// [`traverse_leaves`] walks one ray: one interval test per node for the
 /// whole packet, each ray's own box test (eight at once) for the leaves,
 /// and `leaf(child, count, rays, limit)` for every leaf with the rays that
-/// enter it; `leaf` tests its primitives, shrinks `limit` (the rays' current
+/// enter it (`fetch(child)` as soon as some ray is known to enter it, to
+/// start loading its primitives); `leaf` tests its primitives, shrinks `limit` (the rays' current
 /// `t_max`, beyond `t_lo`, the smallest `t_min`) and says whether it did.
 ///
 /// Compiled with AVX (the eight-ray box test), and so is everything
@@ -401,6 +402,7 @@ pub(super) fn packet_walk(
     n: usize,
     all: u32,
     t_lo: f32,
+    fetch: impl Fn(u32),
     mut leaf: impl FnMut(u32, u32, u32, &mut [f32; PACKET]) -> bool,
 ) {
     if nodes.is_empty() {
@@ -430,12 +432,19 @@ pub(super) fn packet_walk(
                     rays_of[c] = lanes8.enter_avx(&node.bounds, c, limit) & lanes;
                     if rays_of[c] == 0 {
                         mask &= !(1 << c);
+                    } else {
+                        // The leaf's primitives, fetched while the walk goes on.
+                        fetch(node.child[c]);
                     }
                 }
             }
             if mask != 0 {
                 let (order, k) = nearest_first(mask, &near);
                 for &c in order[1..k].iter().rev() {
+                    if node.count[c] == 0 {
+                        // Fetched while the nearer subtree is walked.
+                        crate::wide::prefetch(&nodes[node.child[c] as usize]);
+                    }
                     stack.push((node.child[c], node.count[c], rays_of[c], near[c]));
                 }
                 let c = order[0];

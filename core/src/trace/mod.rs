@@ -101,8 +101,10 @@ const ONE_RAY_BLOCK_COST: u32 = 5;
 /// What a ray hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Hit {
-    /// Triangle `index` (BVH order) at barycentric (u, v).
-    Triangle { index: u32, u: f32, v: f32 },
+    /// The triangle in lane `lane` of block `block` (BVH position
+    /// `block_first[block] + lane`) at barycentric (u, v): the block keeps
+    /// the corner and edges the face normal is made of.
+    Triangle { block: u32, lane: u8, u: f32, v: f32 },
     /// Sphere `index` in the scene's sphere list.
     Sphere { index: u32 },
     /// Plane `index` in the scene's plane list.
@@ -253,11 +255,12 @@ impl<'a> Tracer<'a> {
             &boxes,
             t_min,
             &mut t_best,
-            |block, lane, k, t, u, v| {
+            |block, b, lane, t, u, v| {
                 if cull && faces_away(block.get(lane), d) {
                     return false;
                 }
-                best = Some((t, Hit::Triangle { index: k, u, v }));
+                let lane = lane as u8;
+                best = Some((t, Hit::Triangle { block: b, lane, u, v }));
                 true
             },
         );
@@ -330,8 +333,8 @@ impl<'a> Tracer<'a> {
     }
 
     /// Tests triangles leaf by leaf, four at a time, in leaf order;
-    /// `accept(block, lane, k, t, u, v)` is called for each geometric hit
-    /// closer than `t_best` (`k` its BVH-order position) and returns whether
+    /// `accept(block, b, lane, t, u, v)` is called for each geometric hit
+    /// closer than `t_best` (`b` the block's index) and returns whether
     /// to keep it. The calls are those of testing the leaf's triangles one by
     /// one, in order, each against the closest hit kept so far.
     #[inline]
@@ -341,7 +344,7 @@ impl<'a> Tracer<'a> {
         boxes: &RayBoxes,
         t_min: f32,
         t_best: &mut f32,
-        mut accept: impl FnMut(&Tri4, usize, u32, f32, f32, f32) -> bool,
+        mut accept: impl FnMut(&Tri4, u32, usize, f32, f32, f32) -> bool,
     ) {
         traverse_leaves(
             &self.triangle_nodes,
@@ -357,8 +360,7 @@ impl<'a> Tracer<'a> {
                         let lane = m.trailing_zeros() as usize;
                         m &= m - 1;
                         let t = h.t[lane];
-                        let k = self.block_first[b as usize] + lane as u32;
-                        if t < *limit && accept(block, lane, k, t, h.u[lane], h.v[lane]) {
+                        if t < *limit && accept(block, b, lane, t, h.u[lane], h.v[lane]) {
                             *limit = t;
                         }
                     }
@@ -422,6 +424,7 @@ impl<'a> Tracer<'a> {
             n,
             all,
             t_lo,
+            |child| crate::wide::prefetch(&self.blocks[child as usize]),
             |child, count, lanes, limit| {
                 let mut changed = false;
                 let blocks = count.div_ceil(4);
@@ -436,7 +439,6 @@ impl<'a> Tracer<'a> {
                         let (p0, e1, e2) = corners;
                         let (mask, t, u, v) = lanes8.triangle_avx(p0, e1, e2, limit);
                         let mut hits = mask & lanes;
-                        let index = self.block_first[b] + lane as u32;
                         while hits != 0 {
                             let r = hits.trailing_zeros() as usize;
                             hits &= hits - 1;
@@ -444,7 +446,8 @@ impl<'a> Tracer<'a> {
                                 continue;
                             }
                             let hit = Hit::Triangle {
-                                index,
+                                block: b as u32,
+                                lane: lane as u8,
                                 u: u[r],
                                 v: v[r],
                             };
@@ -471,11 +474,11 @@ impl<'a> Tracer<'a> {
                                 if t >= limit[r] || (cull && faces_away(block.get(lane), d)) {
                                     continue;
                                 }
-                                let index = self.block_first[b as usize] + lane as u32;
                                 best[r] = Some((
                                     t,
                                     Hit::Triangle {
-                                        index,
+                                        block: b,
+                                        lane: lane as u8,
                                         u: h.u[lane],
                                         v: h.v[lane],
                                     },
@@ -498,6 +501,7 @@ impl<'a> Tracer<'a> {
             n,
             all,
             t_lo,
+            |_| {},
             |child, count, lanes, limit| {
                 // Sphere by sphere, the eight rays at once: each ray meets the
                 // leaf's spheres in the order, and with the limits, that a walk
@@ -759,8 +763,14 @@ fn leaf_blocks(
 impl Tracer<'_> {
     fn surface(&self, ray: &Ray, t: f32, hit: HitRef, shading: Shading) -> Surface<'_> {
         let position = ray.at(t);
+        // A triangle's face normal from its block, as `Mesh::face_normal`
+        // computes it from the same corner and edges.
+        let mut face = None;
         let (shape, shape_hit, material, object) = match hit.0 {
-            Hit::Triangle { index, u, v } => {
+            Hit::Triangle { block, lane, u, v } => {
+                let (_, e1, e2) = self.blocks[block as usize].get(lane as usize);
+                face = Some(e1.cross(e2).try_normalize().unwrap_or(Vec3::Y));
+                let index = self.block_first[block as usize] + lane as u32;
                 let (m, local) = self.ranges.locate(self.triangle_ids[index as usize]);
                 let (shape, material, object) = self.meshes[m];
                 let weights = Vec3::new(1.0 - u - v, u, v);
@@ -783,7 +793,7 @@ impl Tracer<'_> {
             ShapeHit::Triangle { index, .. } => Some(index),
             ShapeHit::Exact => None,
         };
-        let g = shape.surface_at_with(position, shape_hit, shading, material.maps.any());
+        let g = shape.surface_at_face(position, shape_hit, shading, material.maps.any(), face);
         let flipped = g.geometric.dot(ray.direction) > 0.0;
         let side = if flipped { -1.0 } else { 1.0 };
         Surface {
@@ -900,10 +910,9 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
                 lighting: &lighting,
                 counts: &counts,
             };
-            let primaries = ctx.primary_hits(x0, y0, x1, y1, &offsets);
             if aovs.is_empty() {
                 // The image alone: hits shaded in batches where they fit.
-                let values = ctx.shade_primaries(&primaries, &models);
+                let values = ctx.shade_tile(x0, y0, x1, y1, &offsets, &models);
                 for pixel in values.chunks_exact(offsets.len()) {
                     let mut sum = Rgb::ZERO;
                     for &v in pixel {
@@ -912,6 +921,7 @@ pub fn render(scene: &Scene, progress: &dyn Progress) -> (Film, Vec<Film>, Trace
                     out.push(sum / offsets.len() as f32);
                 }
             } else {
+                let primaries = ctx.primary_hits(x0, y0, x1, y1, &offsets);
                 for pixel in primaries.chunks_exact(offsets.len()) {
                     let mut sum = Rgb::ZERO;
                     for (p, t) in pixel.iter().zip(&mut samples) {

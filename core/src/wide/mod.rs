@@ -87,6 +87,31 @@ pub fn sse() -> bool {
     cfg!(target_arch = "x86_64") && simd_allowed()
 }
 
+/// Asks the CPU to bring the cache lines of `value` (up to three, 192
+/// bytes from its start) into the caches, without waiting for them: for a
+/// hierarchy node or leaf a walk will visit soon.
+#[inline(always)]
+pub(crate) fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let p = (value as *const T).cast::<i8>();
+        // SAFETY: a prefetch is a hint that never faults; each line starts
+        // inside `value`, a valid reference.
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(p);
+            if std::mem::size_of::<T>() > 64 {
+                _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64));
+            }
+            if std::mem::size_of::<T>() > 128 {
+                _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(128));
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
+}
+
 pub use shade::{Model, PointLight, Points, shade};
 #[cfg(target_arch = "x86_64")]
 mod x86;
