@@ -127,11 +127,7 @@ impl Batch {
         points: &mut wide::Points,
         geometric: &mut [Vec3; LANES],
     ) {
-        let (mut p, mut g, mut n) = (
-            [[0f32; LANES]; 3],
-            [[0f32; LANES]; 3],
-            [[0f32; LANES]; 3],
-        );
+        let (mut p, mut g, mut n) = ([[0f32; LANES]; 3], [[0f32; LANES]; 3], [[0f32; LANES]; 3]);
         let normalized_or = |q: [f32; 3], fallback: [f32; 3]| {
             let rcp = 1.0 / (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
             let ok = rcp.is_finite() & (rcp > 0.0);
@@ -367,7 +363,11 @@ impl Context<'_> {
             values: vec![self.tracer.scene.image.background; n],
             waiting: Vec::with_capacity(WAITING),
         };
-        for (k, p) in self.primary_hits(x0, y0, x1, y1, offsets).iter().enumerate() {
+        for (k, p) in self
+            .primary_hits(x0, y0, x1, y1, offsets)
+            .iter()
+            .enumerate()
+        {
             shader.add(k, p);
         }
         shader.finish()
@@ -402,7 +402,7 @@ impl Context<'_> {
                 let mut t_max = [0.0f32; LANES];
                 let mut lane_of = [0usize; LANES];
                 let mut q = 0;
-                for i in 0..n {
+                for (i, &geometric) in geometric.iter().enumerate().take(n) {
                     let point = Batch::lane(&points.p, i);
                     let Some(ls) = sample_light(light, point, terms.attenuation) else {
                         continue;
@@ -412,7 +412,7 @@ impl Context<'_> {
                     if !facing {
                         continue;
                     }
-                    (rays[q], t_max[q]) = shadow_query(point, geometric[i], &ls);
+                    (rays[q], t_max[q]) = shadow_query(point, geometric, &ls);
                     lane_of[q] = i;
                     q += 1;
                 }

@@ -104,7 +104,12 @@ enum Hit {
     /// The triangle in lane `lane` of block `block` (BVH position
     /// `block_first[block] + lane`) at barycentric (u, v): the block keeps
     /// the corner and edges the face normal is made of.
-    Triangle { block: u32, lane: u8, u: f32, v: f32 },
+    Triangle {
+        block: u32,
+        lane: u8,
+        u: f32,
+        v: f32,
+    },
     /// Sphere `index` in the scene's sphere list.
     Sphere { index: u32 },
     /// Plane `index` in the scene's plane list.
@@ -260,7 +265,15 @@ impl<'a> Tracer<'a> {
                     return false;
                 }
                 let lane = lane as u8;
-                best = Some((t, Hit::Triangle { block: b, lane, u, v }));
+                best = Some((
+                    t,
+                    Hit::Triangle {
+                        block: b,
+                        lane,
+                        u,
+                        v,
+                    },
+                ));
                 true
             },
         );
