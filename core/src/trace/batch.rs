@@ -284,9 +284,14 @@ impl Shader<'_, '_> {
                 return;
             }
             let (_, e1, e2) = tracer.blocks[block as usize].get(lane as usize);
-            let [a, b, c] = mesh.triangles[local as usize];
-            let n = &mesh.normals;
-            let normals = [n[a as usize], n[b as usize], n[c as usize]];
+            // Flat shading reads no vertex normal (nor does `Tracer::surface`).
+            let normals = if scene.render.shading == Shading::Flat {
+                [Vec3::ZERO; 3]
+            } else {
+                let [a, b, c] = mesh.triangles[local as usize];
+                let n = &mesh.normals;
+                [n[a as usize], n[b as usize], n[c as usize]]
+            };
             let weights = Vec3::new(1.0 - u - v, u, v);
             let at = self.batch(material);
             self.waiting[at].push_triangle(k, &p.ray, t, (e1, e2), normals, weights);
