@@ -1,12 +1,14 @@
 //! Primary hits shaded eight at a time: the hits of a tile whose material
-//! fits [`wide::shade_visible`] (point lights, a constant ambient light, no
-//! textures, vertex colours or mirror, no term images) wait in a batch per
-//! material; a full batch casts its shadow rays light by light as one
-//! packet ([`Tracer::occluded_rays`]) and is lit by the 8-wide model. Every
-//! step is a lane of what [`Context::pixel_sample`] does for one hit — the
-//! same surface, the same shadow rays, the model's operations in the same
-//! order — so each pixel keeps its bits; everything else goes through
-//! `pixel_sample`.
+//! fits [`wide::shade::shade_visible`] (point lights, a constant ambient
+//! light, no textures, vertex colours or mirror, no term images) wait in a
+//! batch per material (sphere and triangle hits as what their surface is
+//! made of); a full batch finds its eight surfaces at once, casts its shadow
+//! rays light by light as one packet
+//! ([`Tracer::occluded_rays`](super::Tracer::occluded_rays)) and is lit by
+//! the 8-wide model. Every step is a lane of what [`Context::pixel_sample`]
+//! does for one hit — the same surface, the same shadow rays, the model's
+//! operations in the same order — so each pixel keeps its bits; everything
+//! else goes through `pixel_sample`.
 
 use super::{Context, Hit, Primary, shadow_query};
 use crate::illumination::{Lighting, batch_model, sample_light};
@@ -22,7 +24,7 @@ const MAX_LIGHTS: usize = 32;
 /// the oldest (a part-filled batch gives the same bits).
 const WAITING: usize = 8;
 
-/// Per material, the model of [`wide::shade`] when its hits may be batched.
+/// Per material, the model of [`wide::shade()`] when its hits may be batched.
 pub(super) fn models(scene: &Scene, lighting: &Lighting) -> Vec<Option<wide::Model>> {
     let terms = scene.render.terms;
     scene
@@ -297,6 +299,7 @@ impl Shader<'_, '_> {
             self.waiting[at].push_triangle(k, &p.ray, t, (e1, e2), normals, weights);
             self.full(at);
         } else {
+            // A plane: its surface at once (it is one subtraction away).
             let s = ctx.tracer.surface(&p.ray, t, hit, scene.render.shading);
             let material = scene.objects[s.object].material;
             if self.models[material as usize].is_none() || s.geometry.color.is_some() {
