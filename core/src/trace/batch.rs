@@ -66,6 +66,39 @@ struct Batch {
     weights: [[f32; LANES]; 3],
 }
 
+/// `q` normalised as glam's `try_normalize` does it (`q · (1 / |q|)` where
+/// that reciprocal is finite and positive), else `fallback`; without
+/// branches, so that a loop over lanes of it compiles to vector code.
+#[inline(always)]
+fn normalized_or(q: [f32; 3], fallback: [f32; 3]) -> [f32; 3] {
+    let rcp = 1.0 / (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
+    let ok = rcp.is_finite() & (rcp > 0.0);
+    [0, 1, 2].map(|k| if ok { q[k] * rcp } else { fallback[k] })
+}
+
+/// Three components of eight lanes: `[k][i]` is component `k` of lane `i`.
+type Rows = [[f32; LANES]; 3];
+
+/// Copies the lanes of `mask` of the positions, shading normals and
+/// geometric normals `(p, n, g)` found for them into the batch's points.
+fn take_lanes(
+    mask: u8,
+    (p, n, g): (&Rows, &Rows, &Rows),
+    points: &mut wide::Points,
+    geometric: &mut [Vec3; LANES],
+) {
+    let mut m = mask;
+    while m != 0 {
+        let i = m.trailing_zeros() as usize;
+        m &= m - 1;
+        for k in 0..3 {
+            points.p[k][i] = p[k][i];
+            points.n[k][i] = n[k][i];
+        }
+        geometric[i] = Batch::lane(g, i);
+    }
+}
+
 impl Batch {
     fn new(material: MaterialId) -> Self {
         Batch {
@@ -100,10 +133,8 @@ impl Batch {
         normals: [Vec3; 3],
         weights: Vec3,
     ) {
-        let i = self.len;
+        let i = self.push_ray(dest, ray, t);
         for k in 0..3 {
-            self.points.v[k][i] = -ray.direction[k];
-            self.origin[k][i] = ray.origin[k];
             self.e1[k][i] = e1[k];
             self.e2[k][i] = e2[k];
             self.weights[k][i] = weights[k];
@@ -111,10 +142,7 @@ impl Batch {
                 self.corner_normals[c][k][i] = n[k];
             }
         }
-        self.t[i] = t;
-        self.dest[i] = dest;
         self.triangles |= 1 << i;
-        self.len += 1;
     }
 
     /// The surface of each triangle lane as `Tracer::surface` finds it for
@@ -130,11 +158,6 @@ impl Batch {
         geometric: &mut [Vec3; LANES],
     ) {
         let (mut p, mut g, mut n) = ([[0f32; LANES]; 3], [[0f32; LANES]; 3], [[0f32; LANES]; 3]);
-        let normalized_or = |q: [f32; 3], fallback: [f32; 3]| {
-            let rcp = 1.0 / (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
-            let ok = rcp.is_finite() & (rcp > 0.0);
-            [0, 1, 2].map(|k| if ok { q[k] * rcp } else { fallback[k] })
-        };
         for i in 0..LANES {
             let d = [0, 1, 2].map(|k| -self.points.v[k][i]);
             let at = [0, 1, 2].map(|k| self.origin[k][i] + self.t[i] * d[k]);
@@ -160,31 +183,31 @@ impl Batch {
                 n[k][i] = side * shading[k];
             }
         }
-        let mut m = self.triangles;
-        while m != 0 {
-            let i = m.trailing_zeros() as usize;
-            m &= m - 1;
-            for k in 0..3 {
-                points.p[k][i] = p[k][i];
-                points.n[k][i] = n[k][i];
-            }
-            geometric[i] = Batch::lane(&g, i);
-        }
+        take_lanes(self.triangles, (&p, &n, &g), points, geometric);
     }
 
     /// A sphere hit at `t` along `ray`: its surface is found at the flush.
     fn push_sphere(&mut self, dest: usize, ray: &Ray, t: f32, center: Vec3, radius: f32) {
+        let i = self.push_ray(dest, ray, t);
+        for k in 0..3 {
+            self.center[k][i] = center[k];
+        }
+        self.radius[i] = radius;
+        self.spheres |= 1 << i;
+    }
+
+    /// A new lane for a hit at `t` along `ray` whose surface waits: V, the
+    /// ray's origin and `t`, and where its value goes.
+    fn push_ray(&mut self, dest: usize, ray: &Ray, t: f32) -> usize {
         let i = self.len;
         for k in 0..3 {
             self.points.v[k][i] = -ray.direction[k];
             self.origin[k][i] = ray.origin[k];
-            self.center[k][i] = center[k];
         }
         self.t[i] = t;
-        self.radius[i] = radius;
         self.dest[i] = dest;
-        self.spheres |= 1 << i;
         self.len += 1;
+        i
     }
 
     /// The surface of each sphere lane as `Tracer::surface` finds it for
@@ -198,9 +221,7 @@ impl Batch {
             let d = [0, 1, 2].map(|k| -self.points.v[k][i]);
             let at = [0, 1, 2].map(|k| self.origin[k][i] + self.t[i] * d[k]);
             let q = [0, 1, 2].map(|k| (at[k] - self.center[k][i]) / self.radius[i]);
-            let rcp = 1.0 / (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
-            let ok = rcp.is_finite() & (rcp > 0.0);
-            let unit = [0, 1, 2].map(|k| if ok { q[k] * rcp } else { Vec3::Y[k] });
+            let unit = normalized_or(q, Vec3::Y.to_array());
             let flipped = unit[0] * d[0] + unit[1] * d[1] + unit[2] * d[2] > 0.0;
             let side = if flipped { -1.0 } else { 1.0 };
             for k in 0..3 {
@@ -208,16 +229,8 @@ impl Batch {
                 n[k][i] = side * unit[k];
             }
         }
-        let mut m = self.spheres;
-        while m != 0 {
-            let i = m.trailing_zeros() as usize;
-            m &= m - 1;
-            for k in 0..3 {
-                points.p[k][i] = p[k][i];
-                points.n[k][i] = n[k][i];
-            }
-            geometric[i] = Batch::lane(&n, i);
-        }
+        // A sphere's geometric normal is its shading normal.
+        take_lanes(self.spheres, (&p, &n, &n), points, geometric);
     }
 
     fn lane(rows: &[[f32; LANES]; 3], i: usize) -> Vec3 {

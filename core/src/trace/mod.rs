@@ -568,7 +568,12 @@ impl<'a> Tracer<'a> {
                 return crate::wide::packet::occluded(self, &lanes, rays, t_max);
             }
         }
-        (0..n).fold(0, |m, r| {
+        self.occluded_each(rays, t_max)
+    }
+
+    /// [`Tracer::occluded_rays`] ray by ray.
+    pub(crate) fn occluded_each(&self, rays: &[Ray], t_max: &[f32]) -> u32 {
+        (0..rays.len()).fold(0, |m, r| {
             m | (self.occluded(&rays[r], t_max[r]) as u32) << r
         })
     }
@@ -1531,6 +1536,34 @@ mod tests {
         }
     }
 
+    /// A soup of the whole triangles in `coords`, the spheres (centre,
+    /// radius) and, with `plane`, the plane y = −2 facing up.
+    fn mixed_scene(coords: &[f32], spheres: &[([f32; 3], f32)], plane: bool) -> Scene {
+        let n = coords.len() / 9 * 9;
+        let mut scene = scene_of(vec![soup(&coords[..n])]);
+        for &(c, r) in spheres {
+            scene.objects.push(Object {
+                name: "s".into(),
+                shape: Shape::Sphere {
+                    center: Vec3::from(c),
+                    radius: r,
+                },
+                material: 0,
+            });
+        }
+        if plane {
+            scene.objects.push(Object {
+                name: "p".into(),
+                shape: Shape::Plane {
+                    point: Vec3::new(0.0, -2.0, 0.0),
+                    normal: Vec3::Y,
+                },
+                material: 0,
+            });
+        }
+        scene
+    }
+
     proptest! {
         /// Packet traversal gives each ray of the packet the hit that
         /// single-ray traversal gives it, bit for bit (issue 19, item 4): random
@@ -1549,15 +1582,8 @@ mod tests {
             t_min in prop_oneof![Just(0.0f32), 0.0f32..2.0],
             limit in prop_oneof![Just(f32::INFINITY), 0.5f32..20.0],
         ) {
-            let n = coords.len() / 9 * 9;
-            let mut scene = scene_of(vec![soup(&coords[..n])]);
+            let mut scene = mixed_scene(&coords, &spheres, plane);
             scene.render.cull_backfaces = cull;
-            for (c, r) in spheres {
-                scene.objects.push(Object { name: "s".into(), shape: Shape::Sphere { center: Vec3::from(c), radius: r }, material: 0 });
-            }
-            if plane {
-                scene.objects.push(Object { name: "p".into(), shape: Shape::Plane { point: Vec3::new(0.0, -2.0, 0.0), normal: Vec3::Y }, material: 0 });
-            }
             let tracer = Tracer::new(&scene);
             if !tracer.avx {
                 return Ok(()); // the packet path is the AVX one; without AVX it is the single path
@@ -1602,15 +1628,8 @@ mod tests {
             centre in proptest::array::uniform3(-2.0f32..2.0),
             points in proptest::collection::vec((proptest::array::uniform3(-0.5f32..0.5), any::<bool>()), 1..9),
         ) {
-            let n = coords.len() / 9 * 9;
-            let mut scene = scene_of(vec![soup(&coords[..n])]);
+            let scene = mixed_scene(&coords, &spheres, plane);
             let first = spheres[0];
-            for (c, r) in spheres {
-                scene.objects.push(Object { name: "s".into(), shape: Shape::Sphere { center: Vec3::from(c), radius: r }, material: 0 });
-            }
-            if plane {
-                scene.objects.push(Object { name: "p".into(), shape: Shape::Plane { point: Vec3::new(0.0, -2.0, 0.0), normal: Vec3::Y }, material: 0 });
-            }
             let tracer = Tracer::new(&scene);
             let light = Vec3::from(light);
             let (mut rays, mut t_max) = (Vec::new(), Vec::new());

@@ -466,9 +466,7 @@ pub(crate) fn occluded(
         return unsafe { tracer.occluded_packet_avx(lanes, rays, t_max) };
     }
     let _ = lanes;
-    (0..rays.len()).fold(0, |m, r| {
-        m | (tracer.occluded(&rays[r], t_max[r]) as u32) << r
-    })
+    tracer.occluded_each(rays, t_max)
 }
 
 #[cfg(test)]
